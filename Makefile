@@ -1,0 +1,107 @@
+# marcha offline build and test path.
+#
+# PlatformIO is the users' build (`pio run -e teensy31 -t upload`, `pio test -e native`); this
+# Makefile builds the same sources with what Debian and PyPI give, for machines that cannot reach
+# PlatformIO's registry (and for CI):
+#   make test                 every C suite under test/test_*/ (offline Unity fallback), then pytest
+#   make test UNITY_DIR=DIR   the same suites against a real Unity checkout (DIR = Unity/src)
+#   make demo                 the main job (see README)
+#   make m4                   cross-compile lib/ for the Teensy 3.1 (Cortex-M4, soft float)
+#   make gen                  regenerate the C constants and test vectors from the Python side
+# Every target installs what it needs first (`make setup`: Debian packages when root, a venv).
+
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV ?= .venv
+PY := $(VENV)/bin/python
+BUILD := build
+NATIVE := $(BUILD)/native
+M4 := $(BUILD)/m4
+
+# Debian packages the offline path needs (tool -> package)
+DEB_PKGS := gcc make gcc-arm-none-eabi libnewlib-arm-none-eabi binutils-arm-none-eabi
+
+LIB_DIRS := $(patsubst %/,%,$(wildcard lib/*/))
+LIB_SRCS := $(wildcard $(addsuffix /src/*.c,$(LIB_DIRS)))
+LIB_INCS := $(addprefix -I,$(wildcard $(addsuffix /include,$(LIB_DIRS))))
+SUITES := $(patsubst test/%/,%,$(wildcard test/test_*/))
+
+ifeq ($(strip $(UNITY_DIR)),)
+UNITY_SRC := test/unity_fallback/unity.c
+UNITY_INC := -Itest/unity_fallback
+UNITY_TAG := fallback
+else
+UNITY_SRC := $(UNITY_DIR)/unity.c
+UNITY_INC := -I$(UNITY_DIR)
+UNITY_TAG := real
+endif
+
+NATIVE_CFLAGS := -std=c11 -O2 -g -Wall -Wextra -Werror -Wdouble-promotion -Wshadow -Wno-unused-function \
+                 $(LIB_INCS) -Itest
+# Cortex-M4 as the Teensy 3.1 build: soft float (no FPU), -O2 like the Teensy core's default
+M4_CC := arm-none-eabi-gcc
+M4_CFLAGS := -mcpu=cortex-m4 -mthumb -mfloat-abi=soft -O2 -std=c11 -ffunction-sections -fdata-sections \
+             -Wall -Wextra -Werror -Wdouble-promotion -fstack-usage $(LIB_INCS)
+
+.PHONY: all setup test test-c test-py demo gen m4 clean
+
+all: test
+
+# ---------------------------------------------------------------- set-up
+$(BUILD)/.deb-deps:
+	@mkdir -p $(BUILD)
+	@missing=""; \
+	for tool in gcc make arm-none-eabi-gcc; do command -v $$tool >/dev/null || missing=yes; done; \
+	[ -f /usr/lib/arm-none-eabi/include/stdint.h ] || missing=yes; \
+	if [ -n "$$missing" ]; then \
+	  if [ "$$(id -u)" = 0 ]; then \
+	    echo "setup: installing Debian packages: $(DEB_PKGS)"; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $(DEB_PKGS) >/dev/null; \
+	  else \
+	    echo "setup: missing Debian packages; run: sudo apt-get install $(DEB_PKGS)" >&2; exit 1; \
+	  fi; \
+	fi
+	@touch $@
+
+$(VENV)/.installed: host/pyproject.toml
+	@command -v $(PYTHON) >/dev/null || { echo "setup: $(PYTHON) not found" >&2; exit 1; }
+	@[ -x $(PY) ] || $(PYTHON) -m venv $(VENV)
+	@echo "setup: installing the marcha Python package into $(VENV)"
+	@$(PY) -m pip install -q --disable-pip-version-check -e 'host[test]'
+	@touch $@
+
+setup: $(BUILD)/.deb-deps $(VENV)/.installed
+
+# ---------------------------------------------------------------- native C suites
+$(NATIVE)/$(UNITY_TAG)/%: test/%/*.c $(LIB_SRCS) $(wildcard lib/*/include/*.h) $(wildcard test/vectors/*.h) $(UNITY_SRC) | $(BUILD)/.deb-deps
+	@mkdir -p $(dir $@)
+	$(CC) $(NATIVE_CFLAGS) $(UNITY_INC) -o $@ $(wildcard test/$*/*.c) $(LIB_SRCS) $(UNITY_SRC)
+
+SUITE_BINS := $(addprefix $(NATIVE)/$(UNITY_TAG)/,$(SUITES))
+
+test-c: $(SUITE_BINS)
+
+test: setup $(SUITE_BINS)
+	@$(PY) test/run_all.py --c-suites $(SUITE_BINS) --pytest host/tests
+
+test-py: setup
+	@$(PY) test/run_all.py --pytest host/tests
+
+# ---------------------------------------------------------------- Cortex-M4 cross build of lib/
+M4_OBJS := $(patsubst %.c,$(M4)/%.o,$(LIB_SRCS))
+$(M4)/%.o: %.c $(wildcard lib/*/include/*.h) | $(BUILD)/.deb-deps
+	@mkdir -p $(dir $@)
+	$(M4_CC) $(M4_CFLAGS) -c $< -o $@
+
+m4: $(M4_OBJS)
+	@arm-none-eabi-size -t $(M4_OBJS) | tail -n 1
+
+# ---------------------------------------------------------------- main job and generators
+demo: setup
+	$(VENV)/bin/marcha pose
+
+gen: setup
+	$(PY) -m marcha.codegen
+
+clean:
+	rm -rf $(BUILD)

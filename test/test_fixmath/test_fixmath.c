@@ -1,0 +1,86 @@
+/* fixmath: table sine/cosine, Q30 multiply, integer square roots. */
+#include <stdint.h>
+
+#include "fixmath.h"
+#include "unity.h"
+
+void setUp(void) {}
+void tearDown(void) {}
+
+/* angle in millidegrees -> bam32 */
+static uint32_t bam_mdeg(int64_t mdeg) { return (uint32_t)(int64_t)((mdeg * 4294967296LL) / 360000LL); }
+
+static void test_sin_cos_exact_at_quadrants(void)
+{
+    TEST_ASSERT_EQUAL_INT32(0, fx_sin_q30(0u));
+    TEST_ASSERT_EQUAL_INT32(FX_Q30_ONE, fx_sin_q30(FX_BAM_90));
+    TEST_ASSERT_EQUAL_INT32(0, fx_sin_q30(FX_BAM_180));
+    TEST_ASSERT_EQUAL_INT32(-FX_Q30_ONE, fx_sin_q30(FX_BAM_180 + FX_BAM_90));
+    TEST_ASSERT_EQUAL_INT32(FX_Q30_ONE, fx_cos_q30(0u));
+    TEST_ASSERT_EQUAL_INT32(-FX_Q30_ONE, fx_cos_q30(FX_BAM_180));
+}
+
+static void test_sin_known_values(void)
+{
+    /* sin 30 deg = 0.5, sin 45 deg = 0.70710678, sin -123.8 deg = -0.83098 (Q30 within 5e-6) */
+    const int32_t tol = 5369; /* 5e-6 * 2^30 */
+    TEST_ASSERT_INT32_WITHIN(tol, FX_Q30_ONE / 2, fx_sin_q30(bam_mdeg(30000)));
+    TEST_ASSERT_INT32_WITHIN(tol, 759250125, fx_sin_q30(bam_mdeg(45000)));
+    TEST_ASSERT_INT32_WITHIN(tol, -892262780, fx_sin_q30(bam_mdeg(-123800)));
+    TEST_ASSERT_INT32_WITHIN(tol, -FX_Q30_ONE / 2, fx_cos_q30(bam_mdeg(120000)));
+}
+
+static void test_sin_is_odd_and_pythagorean(void)
+{
+    /* sweep one turn in odd steps: sin(-x) = -sin(x) within one LSB, sin^2 + cos^2 = 1 within 1e-5 */
+    for (uint32_t a = 12345u; a < 0xFFF00000u; a += 0x00A3D70Bu) {
+        int32_t s = fx_sin_q30(a), c = fx_cos_q30(a);
+        TEST_ASSERT_INT32_WITHIN(1, -s, fx_sin_q30((uint32_t)0u - a));
+        int64_t one = ((int64_t)s * s + (int64_t)c * c) >> 30;
+        TEST_ASSERT_INT64_WITHIN(10737, FX_Q30_ONE, one);
+    }
+}
+
+static void test_mul_q30_rounds_to_nearest(void)
+{
+    TEST_ASSERT_EQUAL_INT32(222760, fx_mul_q30(222760, FX_Q30_ONE));
+    TEST_ASSERT_EQUAL_INT32(-111380, fx_mul_q30(222760, -FX_Q30_ONE / 2));
+    TEST_ASSERT_EQUAL_INT32(2, fx_mul_q30(3, FX_Q30_ONE / 2)); /* 1.5 rounds up */
+    TEST_ASSERT_EQUAL_INT32(-1, fx_mul_q30(-3, FX_Q30_ONE / 2)); /* -1.5 rounds up to -1 */
+}
+
+static void test_isqrt(void)
+{
+    TEST_ASSERT_EQUAL_UINT32(0u, fx_isqrt32(0u));
+    TEST_ASSERT_EQUAL_UINT32(1u, fx_isqrt32(3u));
+    TEST_ASSERT_EQUAL_UINT32(2u, fx_isqrt32(4u));
+    TEST_ASSERT_EQUAL_UINT32(65535u, fx_isqrt32(0xFFFFFFFFu));
+    TEST_ASSERT_EQUAL_UINT32(4294967295u, fx_isqrt64(0xFFFFFFFFFFFFFFFFull));
+    TEST_ASSERT_EQUAL_UINT32(3000000000u, fx_isqrt64(9000000000000000000ull));
+    TEST_ASSERT_EQUAL_UINT32(2999999999u, fx_isqrt64(8999999999999999999ull));
+    for (uint64_t r = 1u; r < 4000000000ull; r = r * 3u + 7u) {
+        TEST_ASSERT_EQUAL_UINT32((uint32_t)r, fx_isqrt64(r * r));
+        TEST_ASSERT_EQUAL_UINT32((uint32_t)r, fx_isqrt64(r * r + 2u * r));
+        TEST_ASSERT_EQUAL_UINT32((uint32_t)r - 1u, fx_isqrt64(r * r - 1u));
+    }
+}
+
+static void test_norms(void)
+{
+    TEST_ASSERT_EQUAL_UINT32(5u, fx_norm2(3, -4));
+    TEST_ASSERT_EQUAL_UINT32(13u, fx_norm3(-3, 4, 12));
+    /* 222.76 mm leg in um: 3-4-12 scaled */
+    TEST_ASSERT_EQUAL_UINT32(1300000u, fx_norm3(300000, -400000, 1200000));
+}
+
+int main(void)
+{
+    UNITY_BEGIN();
+    RUN_TEST(test_sin_cos_exact_at_quadrants);
+    RUN_TEST(test_sin_known_values);
+    RUN_TEST(test_sin_is_odd_and_pythagorean);
+    RUN_TEST(test_mul_q30_rounds_to_nearest);
+    RUN_TEST(test_isqrt);
+    RUN_TEST(test_norms);
+    return UNITY_END();
+}
