@@ -38,7 +38,7 @@ def test_lib_compiles_for_cortex_m4_without_soft_float(tmp_path):
 
 def test_soft_float_detector_catches_a_float(tmp_path):
     src = tmp_path / "f.c"
-    src.write_text("float half(float x) { return x * 0.5f; }\ndouble twice(double x) { return x * 2.0; }\n")
+    src.write_text("float half(float x) { return x * 0.5f; }\ndouble thrice(double x) { return x * 3.0; }\n")
     if shutil.which("arm-none-eabi-gcc") is None:
         pytest.fail("arm-none-eabi-gcc not found: run `make setup`")
     obj = tmp_path / "f.o"
