@@ -50,5 +50,8 @@ def pose(q_text: str) -> None:
     click.echo(f"ZMP at rest:          ({z[0]:8.2f}, {z[1]:8.2f}) mm")
 
 
+from .cli_host import register as _register_host; _register_host(main)  # issue 7: host commands
+
+
 if __name__ == "__main__":
     main()

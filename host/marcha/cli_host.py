@@ -1,0 +1,11 @@
+"""Registers the host-side commands (issue 7) in the `marcha` group: one line in cli.py calls this."""
+from __future__ import annotations
+
+import click
+
+
+def register(main: click.Group) -> None:
+    from .cli_legacy import legacy
+    from .cli_ports import ports
+    for cmd in (ports, legacy):
+        main.add_command(cmd)
