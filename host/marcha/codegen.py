@@ -246,6 +246,10 @@ GENERATED: dict[str, Callable[[], str]] = {
     "test/vectors/model_vectors.h": gen_model_vectors,
 }
 
+# host link protocol (issue 6): C message layouts and shared vectors from data/protocol.toml
+from . import link as _link  # noqa: E402
+GENERATED.update(_link.GENERATED_FILES)
+
 
 def stale_files(root: Path = REPO) -> list[str]:
     """Generated files whose committed content differs from what the generators give now."""

@@ -1,0 +1,92 @@
+"""Host link codec (Python twin of lib/host_link) against the shared vectors and the protocol file."""
+import struct
+
+import pytest
+from cobs import cobs
+
+from marcha import link
+from marcha.link import PROTOCOL, FrameDecoder, ProtocolError, encode_frame, pack, unpack
+
+
+def test_crc_is_ccitt_false_check_value():
+    assert link.crc16(b"123456789") == 0x29B1
+
+
+def test_frame_layout_by_hand():
+    wire = encode_frame(0x08, 5, b"\x01")
+    raw = cobs.decode(wire[:-1])
+    assert wire[-1] == 0 and 0 not in wire[:-1]
+    assert raw[:4] == bytes([0x08, 5, 1, 1])
+    assert int.from_bytes(raw[4:], "big") == link.crc16(bytes([0x08, 5, 1, 1]))
+
+
+@pytest.mark.parametrize("name,seq,fields", link.vector_messages(), ids=lambda v: str(v) if isinstance(v, str) else None)
+def test_good_vectors_round_trip(name, seq, fields):
+    payload = pack(name, **fields)
+    frames = list(FrameDecoder().feed(encode_frame(PROTOCOL.by_name[name].id, seq, payload)))
+    assert len(frames) == 1 and isinstance(frames[0], link.Frame)
+    f = frames[0]
+    assert (f.type, f.seq, f.payload) == (PROTOCOL.by_name[name].id, seq, payload)
+    got_name, got = unpack(f.type, f.payload)
+    assert got_name == name
+    for k, v in fields.items():
+        assert got[k] == v
+
+
+@pytest.mark.parametrize("what,wire,frame_reason,msg_reason", link.vector_bad_frames(), ids=lambda v: v if isinstance(v, str) else None)
+def test_bad_vectors_rejected_with_reason(what, wire, frame_reason, msg_reason):
+    out = list(FrameDecoder().feed(wire))
+    assert len(out) == 1
+    if frame_reason:
+        assert isinstance(out[0], ProtocolError) and out[0].reason == frame_reason, out[0]
+    else:
+        with pytest.raises(ProtocolError) as e:
+            unpack(out[0].type, out[0].payload)
+        assert e.value.reason == msg_reason
+
+
+def test_range_error_names_field_value_and_range():
+    with pytest.raises(ProtocolError) as e:
+        unpack(PROTOCOL.by_name["TORQUE"].id, b"\x02")
+    assert (e.value.reason, e.value.field, e.value.value, e.value.min, e.value.max) == (PROTOCOL.nack["RANGE"], 0, 2, 0, 1)
+    assert "TORQUE.on = 2" in str(e.value) and "0..1" in str(e.value)
+
+
+def test_pack_refuses_out_of_range_unless_asked():
+    with pytest.raises(ProtocolError):
+        pack("GET_PARAMS", group=3)
+    assert pack("GET_PARAMS", check=False, group=3) == b"\x03"
+
+
+def test_decoder_resyncs_after_noise_and_split_reads():
+    good = encode_frame(0x09, 77, b"")
+    stream = b"\x13\x37\xff\x00\x00\x42\x00" + good + good
+    dec = FrameDecoder()
+    out = []
+    for i in range(0, len(stream), 3):        # arbitrary read boundaries
+        out += list(dec.feed(stream[i:i + 3]))
+    assert [type(o).__name__ for o in out] == ["ProtocolError", "ProtocolError", "Frame", "Frame"]
+    assert out[2].seq == 77
+
+
+def test_every_message_fits_and_ids_are_unique_and_directed():
+    assert {m.dir for m in PROTOCOL.messages} == {"h2d", "d2h"}
+    for m in PROTOCOL.messages:
+        assert m.max_size <= PROTOCOL.max_payload
+        assert (m.id & 0x80 != 0) == (m.dir == "d2h"), m.name
+
+
+def test_log_record_has_every_field_the_issue_asks_for():
+    names = [f.name for f in PROTOCOL.by_name["LOG"].fields]
+    for want in ["time_us", "zmp_ref_x_um", "zmp_before_x_um", "zmp_after_x_um", "com_z_um", "fitness",
+                 "generations", "cycles", "servo_errors", "index"]:
+        assert want in names
+
+
+def test_c_header_matches_protocol_constants():
+    h = link.gen_c_header()
+    assert f"#define HL_MAX_PAYLOAD {PROTOCOL.max_payload}u" in h
+    for k, v in PROTOCOL.nack.items():
+        assert f"#define HL_NACK_{k} {v}u" in h
+    # struct sizes: the largest message fits the C payload buffer
+    assert max(m.max_size for m in PROTOCOL.messages) == struct.calcsize("<BB32i")
