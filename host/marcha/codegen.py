@@ -246,6 +246,10 @@ GENERATED: dict[str, Callable[[], str]] = {
     "test/vectors/model_vectors.h": gen_model_vectors,
 }
 
+# gait and optimizer parameters (issue 3): C header, descriptor table and validator vectors
+from . import params as _params  # noqa: E402
+GENERATED.update(_params.GENERATED)
+
 # host link protocol (issue 6): C message layouts and shared vectors from data/protocol.toml
 from . import link as _link  # noqa: E402
 GENERATED.update(_link.GENERATED_FILES)

@@ -1,0 +1,107 @@
+"""The one parameter definition: ranges, cross-field rules, user files, C representation."""
+import pytest
+
+from marcha import params as P
+
+
+def test_defaults_are_valid_and_match_the_issue():
+    g = P.GaitParams()
+    P.check_gait(g)
+    P.check_ga(P.GaParams())
+    assert (g.Lp, g.Ep, g.T, g.Tss, g.Tsd) == (60.0, 20.0, 1.0, 0.7, 0.3)
+    assert 205.0 <= g.Hc <= 215.0 < 222.76
+    ga = P.GaParams()
+    assert (ga.pop, ga.gens, ga.W, ga.Pc, ga.Pm, ga.lam) == (12, 12, 0.5, 0.8, 0.1, 0.4)
+
+
+def test_every_field_has_a_description_unit_and_c_form():
+    for group in P.GROUPS:
+        for s in P.SPECS[group]:
+            assert s.description and s.unit and s.c_name
+            assert s.min <= s.default <= s.max
+
+
+def test_c_values_scale_to_um_and_us():
+    c = P.GaitParams().c_values()
+    assert c["lp_um"] == 60000 and c["t_us"] == 1000000 and c["tsd_us"] == 300000
+    assert c["phase_shift_mpct"] == 50000 and c["samples_per_step"] == 50
+
+
+@pytest.mark.parametrize("field,value,lo,hi", [("Lp", 130.0, 0.0, 120.0), ("k", 1, 2, 200),
+                                               ("Hc", 100.0, 150.0, 222.0)])
+def test_out_of_range_is_rejected_with_field_value_range(field, value, lo, hi):
+    with pytest.raises(P.ParamError) as e:
+        P.make("gait", {field: value})
+    assert (e.value.field, e.value.value, e.value.lo, e.value.hi) == (field, value, lo, hi)
+    assert f"gait.{field} = " in str(e.value) and f"{lo:g}..{hi:g}" in str(e.value)
+
+
+def test_period_rule():
+    with pytest.raises(P.ParamError) as e:
+        P.make("gait", {"Tsd": 0.4})
+    assert e.value.rule == "PERIOD" and e.value.field == "Tsd"
+    assert e.value.lo == pytest.approx(0.3) and e.value.hi == pytest.approx(0.3)
+    P.make("gait", {"T": 1.2, "Tss": 0.84, "Tsd": 0.36})
+
+
+def test_grid_rules():
+    with pytest.raises(P.ParamError) as e:
+        P.make("gait", {"samples_per_step": 7})
+    assert e.value.rule == "SAMPLE_PERIOD"
+    with pytest.raises(P.ParamError) as e:
+        P.make("gait", {"Tss": 0.69, "Tsd": 0.31})
+    assert e.value.rule == "PHASE_GRID" and (e.value.lo, e.value.hi) == (0.3, 0.32)
+
+
+def test_feet_rules():
+    with pytest.raises(P.ParamError) as e:
+        P.make("gait", {"Fp": 30.0})
+    assert e.value.rule == "FP_LCP" and e.value.lo == pytest.approx(35.36)
+    with pytest.raises(P.ParamError) as e:
+        P.make("gait", {"Lcp": 25.0, "Fp": 40.0})
+    assert e.value.rule == "FEET_OVERLAP" and e.value.lo == 30.0
+
+
+def test_reach_rules():
+    # straight legs hang 222.76 mm; with the 30 mm forward and 25 mm sideways offsets the hip must be lower
+    with pytest.raises(P.ParamError) as e:
+        P.make("gait", {"Hc": 221.0})
+    assert e.value.rule == "HC_REACH" and 215.0 < e.value.hi < 222.76
+    with pytest.raises(P.ParamError) as e:
+        P.make("gait", {"Ep": 45.0})
+    assert e.value.rule == "EP_REACH" and 30.0 < e.value.hi < 45.0
+    # a lower hip allows a higher step
+    P.make("gait", {"Hc": 215.0, "Ep": 45.0})
+
+
+def test_reach_constants_come_from_the_model():
+    r = P.REACH
+    assert (r.hip_pitch_drop_um, r.hip_half_width_um, r.ankle_height_um) == (41090, 35360, 32700)
+    assert 152000 < r.reach_max_um < 152200 and 90000 < r.reach_min_um < 91000
+
+
+def test_user_file_overrides_and_rejects(tmp_path):
+    f = tmp_path / "p.toml"
+    f.write_text("[gait]\nLp = 40\nk = 4\n[ga]\npop = 16\n")
+    ps = P.load_params(f)
+    assert ps.gait.Lp == 40.0 and ps.gait.k == 4 and ps.ga.pop == 16 and ps.gait.T == 1.0
+    for text, field in [("[gait]\nbogus = 1\n", "bogus"), ("[gait]\nk = 2.5\n", "k"),
+                        ('[gait]\nLp = "far"\n', "Lp"), ("[walk]\nLp = 1\n", "walk"),
+                        ("[gait\n", str(f))]:
+        f.write_text(text)
+        with pytest.raises(P.ParamError) as e:
+            P.load_params(f)
+        assert e.value.field == field
+
+
+def test_c_verdict_equals_python_verdict():
+    # every generated vector case: Python's integer verdict agrees with the user-unit validator
+    for group, c in P.params_vector_cases():
+        verdict = P.check_c(group, c)
+        values = {s.name: s.from_c(c[s.c_name]) for s in P.SPECS[group]}
+        try:
+            P.CHECKS[group](values)
+            ok = True
+        except P.ParamError:
+            ok = False
+        assert ok == (verdict is None), (group, c, verdict)
