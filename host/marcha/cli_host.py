@@ -6,6 +6,7 @@ import click
 
 def register(main: click.Group) -> None:
     from .cli_legacy import legacy
+    from .cli_params import params_cmd
     from .cli_ports import ports
-    for cmd in (ports, legacy):
+    for cmd in (ports, legacy, params_cmd):
         main.add_command(cmd)

@@ -1,0 +1,83 @@
+"""`marcha params` and the parameter-file loader of `marcha upload` (offline)."""
+import json
+import tomllib
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from marcha import params as P
+from marcha.cli import main
+from marcha.cli_common import CliError
+from marcha.cli_params import defaults_toml, load_param_file
+from marcha.link import PROTOCOL
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def test_example_default_is_the_current_defaults_output():
+    text = (EXAMPLES / "default.toml").read_text()
+    assert text == defaults_toml(), "host/examples/default.toml is stale: marcha params --defaults > host/examples/default.toml"
+
+
+def test_defaults_output_parses_to_every_definition_default():
+    r = CliRunner().invoke(main, ["params", "--defaults"])
+    assert r.exit_code == 0, r.output
+    d = tomllib.loads(r.output)
+    for g in P.GROUPS:
+        assert list(d[g]) == [s.name for s in P.SPECS[g]]
+        for s in P.SPECS[g]:
+            assert d[g][s.name] == s.default and type(d[g][s.name]) is (int if s.integer else float), s.name
+    assert d["app"] == {a["name"]: a["default"] for a in PROTOCOL.app_params}
+    pf = load_param_file(EXAMPLES / "default.toml")
+    assert pf.params == P.default_params()
+    # the wire integers of the defaults are the C defaults (what the firmware boots with)
+    assert pf.wire_values()["gait"] == list(P.default_params().gait.c_values().values())
+
+
+@pytest.mark.parametrize("name", ["default.toml", "short_steps.toml", "quick.json"])
+def test_every_example_validates(name):
+    r = CliRunner().invoke(main, ["params", "--check", str(EXAMPLES / name)])
+    assert r.exit_code == 0, r.output
+
+
+def test_partial_file_fills_defaults_and_converts_units(tmp_path):
+    p = tmp_path / "p.toml"
+    p.write_text("[gait]\nLp = 50.0\n[ga]\npop = 16\n[app]\nlog_every = 2\n")
+    pf = load_param_file(p)
+    w = pf.wire_values()
+    names = [s.name for s in P.SPECS["gait"]]
+    assert w["gait"][names.index("Lp")] == 50000                     # mm -> um
+    assert w["gait"][names.index("T")] == 1_000_000                  # default 1 s -> us
+    assert w["ga"][[s.name for s in P.SPECS["ga"]].index("pop")] == 16
+    assert w["app"] == [1000, 500, 2]
+
+
+@pytest.mark.parametrize("text, suffix, msg", [
+    ("[gait]\nLp = 500.0\n", ".toml", "gait.Lp = 500 mm is not allowed: allowed range 0..120 mm"),
+    ("[gait]\nTsd = 0.4\n", ".toml", "gait.Tsd = 0.4 s is not allowed"),               # Tss + Tsd != T
+    ("[gait]\nLq = 1\n", ".toml", "unknown field"),
+    ("[walk]\nk = 1\n", ".toml", "unknown group [walk]; known: gait, ga, app"),
+    ("[ga]\npop = 2.5\n", ".toml", "ga.pop = 2.5"),
+    ("[app]\nlog_every = 0\n", ".toml", "app.log_every = 0 instants is not allowed: allowed range 1..100 instants"),
+    ("[app]\nlink_timeout = 3\n", ".toml", "app.link_timeout: unknown field"),
+    ("[gait\nLp = 1\n", ".toml", "not valid TOML"),
+    ('{"gait": {"k": 1}}', ".json", "gait.k = 1 steps is not allowed: allowed range 2..200 steps"),
+    ('{"gait": ', ".json", "not valid JSON"),
+    ('[1, 2]', ".json", "the top level must be a table"),
+])
+def test_bad_files_name_the_file_field_value_and_range(tmp_path, text, suffix, msg):
+    p = tmp_path / f"bad{suffix}"
+    p.write_text(text)
+    with pytest.raises(CliError) as e:
+        load_param_file(p)
+    assert str(e.value.message).startswith(str(p)) and msg in e.value.message
+    r = CliRunner().invoke(main, ["params", "--check", str(p)])
+    assert r.exit_code == 1 and msg in r.output and len(r.output.strip().splitlines()) == 1
+
+
+def test_params_needs_exactly_one_mode(tmp_path):
+    r = CliRunner().invoke(main, ["params"])
+    assert r.exit_code == 2 and "exactly one of --defaults or --check" in r.output
+    r = CliRunner().invoke(main, ["params", "--check", str(tmp_path / "missing.toml")])
+    assert r.exit_code == 1 and "cannot read" in r.output
