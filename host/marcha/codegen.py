@@ -75,6 +75,21 @@ const int32_t fx_sin_table_q30[FX_SIN_TABLE_SIZE + 1] = {{
 """
 
 
+def _servo_zero_bam(offsets_deg) -> str:
+    """Servo zero offsets (deg from the servo centre) as bam32; |offset| <= 150 deg (the AX range)."""
+    for v in offsets_deg:
+        if not -150.0 <= v <= 150.0:
+            raise ValueError(f"servos zero_offset_deg {v}: allowed -150..150 (AX-18A range 300 deg)")
+    return ", ".join(f"{bam32_deg(v)}u" for v in offsets_deg)
+
+
+def _servo_dirs(dirs) -> str:
+    for v in dirs:
+        if v not in (1, -1):
+            raise ValueError(f"servos dir {v}: allowed +1 or -1")
+    return ", ".join(str(int(v)) for v in dirs)
+
+
 def gen_robot_constants(robot: Robot = ROBOT) -> str:
     rows = []
     for r in robot.rows:
@@ -150,6 +165,13 @@ static const uint32_t MODEL_JOINT_MAX_BAM[MODEL_JOINTS] = {{ {lim_hi} }};
 /* Dynamixel IDs in joint order q1..q5 */
 static const uint8_t MODEL_SERVO_ID_RIGHT[MODEL_JOINTS] = {{ {", ".join(map(str, robot.right_ids))} }};
 static const uint8_t MODEL_SERVO_ID_LEFT[MODEL_JOINTS] = {{ {", ".join(map(str, robot.left_ids))} }};
+
+/* servo calibration in joint order q1..q5: servo angle from its centre (position 512) at joint
+ * angle 0 (signed bam32, int32 cast), and direction sign (+1: servo angle grows with the joint) */
+static const uint32_t MODEL_SERVO_ZERO_BAM_RIGHT[MODEL_JOINTS] = {{ {_servo_zero_bam(robot.right_zero_offset_deg)} }};
+static const uint32_t MODEL_SERVO_ZERO_BAM_LEFT[MODEL_JOINTS] = {{ {_servo_zero_bam(robot.left_zero_offset_deg)} }};
+static const int8_t MODEL_SERVO_DIR_RIGHT[MODEL_JOINTS] = {{ {_servo_dirs(robot.right_dir)} }};
+static const int8_t MODEL_SERVO_DIR_LEFT[MODEL_JOINTS] = {{ {_servo_dirs(robot.left_dir)} }};
 
 #endif /* ROBOT_MODEL_CONSTANTS_H */
 """
@@ -253,6 +275,10 @@ GENERATED.update(_params.GENERATED)
 # host link protocol (issue 6): C message layouts and shared vectors from data/protocol.toml
 from . import link as _link  # noqa: E402
 GENERATED.update(_link.GENERATED_FILES)
+
+# optimizer (issue 4): PRNG, GA-decision, fitness and smoothing vectors from the Python twin
+from . import optimizer_vectors as _optimizer_vectors  # noqa: E402
+GENERATED.update(_optimizer_vectors.GENERATED)
 
 
 def stale_files(root: Path = REPO) -> list[str]:

@@ -39,6 +39,11 @@ class Robot:
     joint_max_deg: np.ndarray
     right_ids: tuple[int, ...]
     left_ids: tuple[int, ...]
+    # servo calibration (joint order q1..q5): zero offset from the servo centre, direction sign
+    right_zero_offset_deg: tuple[float, ...] = (0.0,) * 5
+    left_zero_offset_deg: tuple[float, ...] = (0.0,) * 5
+    right_dir: tuple[int, ...] = (1,) * 5
+    left_dir: tuple[int, ...] = (1,) * 5
 
     @property
     def total_mass_g(self) -> float:
@@ -68,6 +73,10 @@ def load_robot(text: str | None = None) -> Robot:
         joint_max_deg=np.array(j["max_deg"], dtype=float),
         right_ids=tuple(d["servos"]["right_ids"]),
         left_ids=tuple(d["servos"]["left_ids"]),
+        right_zero_offset_deg=tuple(float(v) for v in d["servos"].get("right_zero_offset_deg", (0.0,) * 5)),
+        left_zero_offset_deg=tuple(float(v) for v in d["servos"].get("left_zero_offset_deg", (0.0,) * 5)),
+        right_dir=tuple(int(v) for v in d["servos"].get("right_dir", (1,) * 5)),
+        left_dir=tuple(int(v) for v in d["servos"].get("left_dir", (1,) * 5)),
     )
 
 

@@ -66,4 +66,11 @@ static const uint32_t MODEL_JOINT_MAX_BAM[MODEL_JOINTS] = { 298261618u, 10737418
 static const uint8_t MODEL_SERVO_ID_RIGHT[MODEL_JOINTS] = { 9, 11, 13, 15, 17 };
 static const uint8_t MODEL_SERVO_ID_LEFT[MODEL_JOINTS] = { 10, 12, 14, 16, 18 };
 
+/* servo calibration in joint order q1..q5: servo angle from its centre (position 512) at joint
+ * angle 0 (signed bam32, int32 cast), and direction sign (+1: servo angle grows with the joint) */
+static const uint32_t MODEL_SERVO_ZERO_BAM_RIGHT[MODEL_JOINTS] = { 0u, 0u, 0u, 0u, 0u };
+static const uint32_t MODEL_SERVO_ZERO_BAM_LEFT[MODEL_JOINTS] = { 0u, 0u, 0u, 0u, 0u };
+static const int8_t MODEL_SERVO_DIR_RIGHT[MODEL_JOINTS] = { 1, 1, 1, 1, 1 };
+static const int8_t MODEL_SERVO_DIR_LEFT[MODEL_JOINTS] = { 1, 1, 1, 1, 1 };
+
 #endif /* ROBOT_MODEL_CONSTANTS_H */
