@@ -7,6 +7,7 @@ import click
 def register(main: click.Group) -> None:
     from .cli_legacy import legacy
     from .cli_params import params_cmd
+    from .cli_plot import plot
     from .cli_ports import ports
-    for cmd in (ports, legacy, params_cmd):
+    for cmd in (ports, legacy, params_cmd, plot):
         main.add_command(cmd)
