@@ -50,6 +50,13 @@ typedef struct {
     int32_t threshold_um;  /* threshold: stability gate: instants whose unoptimized ZMP is within this distance of the reference are kept [0..50 mm, x1000] */
     uint32_t seed;  /* seed: seed of the optimizer's random generator [0..4294967295 1, x1] */
     uint16_t harmonics;  /* harmonics: harmonics of the truncated Fourier series that smooths each optimized joint trajectory [0..50 1, x1] */
+    int32_t conv_q16;  /* conv: convergence rule: stop when the population's fitness std is below conv * its mean (0: never) [0..1 1, x65536] */
+    uint16_t nonuniform;  /* nonuniform: mutation: 0 = uniform redraw in the band (source), 1 = non-uniform c +- span*r*(1-g/gmax)^b [0..1 switch, x1] */
+    uint16_t nonuniform_b;  /* nonuniform_b: exponent b of the non-uniform mutation [0..16 1, x1] */
+    uint16_t elitism;  /* elitism: 1: the best individual of a generation survives unchanged [0..1 switch, x1] */
+    uint16_t warm_start;  /* warm_start: 1: one individual of the initial population is the previous instant's best [0..1 switch, x1] */
+    uint16_t flat_ankle;  /* flat_ankle: ankle roll: 0 = held at 0 (source), 1 = q5 = -q1 so hip roll does not roll the sole [0..1 switch, x1] */
+    int32_t w_tilt_um_per_deg;  /* w_tilt: sole-tilt penalty: mm of fitness per degree of the mean tilt of the two soles from level [0..50 mm/deg, x1000] */
 } gait_ga_params_t;
 
 /* field indices (the order of data/params.toml; GAIT_GA_P_* for the [ga] group) */
@@ -92,11 +99,18 @@ enum {
     GAIT_GA_P_THRESHOLD = 9,
     GAIT_GA_P_SEED = 10,
     GAIT_GA_P_HARMONICS = 11,
-    GAIT_GA_P_COUNT = 12
+    GAIT_GA_P_CONV = 12,
+    GAIT_GA_P_NONUNIFORM = 13,
+    GAIT_GA_P_NONUNIFORM_B = 14,
+    GAIT_GA_P_ELITISM = 15,
+    GAIT_GA_P_WARM_START = 16,
+    GAIT_GA_P_FLAT_ANKLE = 17,
+    GAIT_GA_P_W_TILT = 18,
+    GAIT_GA_P_COUNT = 19
 };
 
 #define GAIT_PARAMS_DEFAULT_INIT { 60000, 20000, 6u, 1000000, 700000, 300000, 205000, 0, 25000, 35360, 40000, 0, 50u, 50000, 65536, 0, 65536, 0, 65536, 0, 65536, 0 }
-#define GAIT_GA_PARAMS_DEFAULT_INIT { 12u, 12u, 32768, 393216, 1000, 1000, 52429, 6554, 26214, 5000, 20261213u, 10u }
+#define GAIT_GA_PARAMS_DEFAULT_INIT { 12u, 12u, 32768, 393216, 1000, 1000, 52429, 6554, 26214, 5000, 20261213u, 10u, 3277, 0u, 2u, 0u, 0u, 0u, 0 }
 
 typedef enum { PARAM_I32 = 0, PARAM_U16 = 1, PARAM_U32 = 2 } param_type_t;
 

@@ -41,4 +41,11 @@ const param_desc_t GAIT_GA_PARAM_DESC[GAIT_GA_P_COUNT] = {
     { "threshold", "threshold_um", (uint16_t)offsetof(gait_ga_params_t, threshold_um), PARAM_I32, 0, 50000 },
     { "seed", "seed", (uint16_t)offsetof(gait_ga_params_t, seed), PARAM_U32, 0, 4294967295 },
     { "harmonics", "harmonics", (uint16_t)offsetof(gait_ga_params_t, harmonics), PARAM_U16, 0, 50 },
+    { "conv", "conv_q16", (uint16_t)offsetof(gait_ga_params_t, conv_q16), PARAM_I32, 0, 65536 },
+    { "nonuniform", "nonuniform", (uint16_t)offsetof(gait_ga_params_t, nonuniform), PARAM_U16, 0, 1 },
+    { "nonuniform_b", "nonuniform_b", (uint16_t)offsetof(gait_ga_params_t, nonuniform_b), PARAM_U16, 0, 16 },
+    { "elitism", "elitism", (uint16_t)offsetof(gait_ga_params_t, elitism), PARAM_U16, 0, 1 },
+    { "warm_start", "warm_start", (uint16_t)offsetof(gait_ga_params_t, warm_start), PARAM_U16, 0, 1 },
+    { "flat_ankle", "flat_ankle", (uint16_t)offsetof(gait_ga_params_t, flat_ankle), PARAM_U16, 0, 1 },
+    { "w_tilt", "w_tilt_um_per_deg", (uint16_t)offsetof(gait_ga_params_t, w_tilt_um_per_deg), PARAM_I32, 0, 50000 },
 };

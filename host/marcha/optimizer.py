@@ -1,0 +1,499 @@
+"""Per-instant genetic algorithm of spec section 3: the double-precision twin of
+``lib/gait_optimizer`` (see docs/optimizer.md).
+
+The GA's decisions are integer and identical to the C library's: genes are signed bam32
+(joints) and um (hip) held in Python ints / int64 arrays, the PRNG is the same xorshift32
+(``marcha.prng``), probabilities and the crossover weight are Q16, and the fitness is an integer
+number of um. Only the fitness itself differs: here it is the double-precision model
+(``marcha.model``, vectorized over a population below) floored to um, in C the fixed-point
+``model_pose``. With a fitness that both languages compute exactly (the tests use a synthetic
+one) the two runs are identical bit for bit; with the model fitness they differ only where a
+1-2 um difference between the models flips a comparison (bounded in test_gait_optimizer).
+
+Units: user-facing mm and degrees; inside, um and bam32 as in C.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from . import model, params
+from .prng import XorShift32, instant_seed
+from .robot import ROBOT, Robot
+
+GENES = 11
+JOINT_GENES = 8
+HIP_X, HIP_Y, HIP_Z = 8, 9, 10
+POP_MAX = 32
+GEN_MAX = 64
+Q16 = 65536
+TWO32 = 1 << 32
+
+FLAG_ELITISM = 0x01
+FLAG_WARM_START = 0x02
+FLAG_NONUNIFORM = 0x04
+FLAG_FLAT_ANKLE = 0x08
+
+
+# ---------------------------------------------------------------- unit conversions
+def bam_from_rad(rad) -> np.ndarray:
+    """Signed bam32 (int64 array) from radians."""
+    return np.rint(np.asarray(rad, dtype=float) / (2.0 * math.pi) * TWO32).astype(np.int64)
+
+
+def rad_from_bam(bam) -> np.ndarray:
+    return np.asarray(bam, dtype=float) * (2.0 * math.pi / TWO32)
+
+
+def bam_from_deg(deg) -> np.ndarray:
+    return bam_from_rad(np.radians(deg))
+
+
+def deg_from_bam(bam) -> np.ndarray:
+    return np.degrees(rad_from_bam(bam))
+
+
+def um_from_mm(mm) -> np.ndarray:
+    return np.rint(np.asarray(mm, dtype=float) * 1000.0).astype(np.int64)
+
+
+def q16(x: float) -> int:
+    return int(round(x * Q16))
+
+
+# ---------------------------------------------------------------- parameters
+def ga_params(**kw):
+    """A validated params.GaParams ([ga] of data/params.toml) from the defaults plus ``kw``."""
+    return params.make("ga", kw)
+
+
+def flags_of(ga) -> int:
+    return ((FLAG_ELITISM if ga.elitism else 0) | (FLAG_WARM_START if ga.warm_start else 0)
+            | (FLAG_NONUNIFORM if ga.nonuniform else 0) | (FLAG_FLAT_ANKLE if ga.flat_ankle else 0))
+
+
+def ga_fixed(ga) -> "GaFixed":
+    """The C ga_params_t of a params.GaParams (user units -> um, bam32, Q16)."""
+    bj = int(bam_from_deg(ga.depth * ga.band_joint))
+    bh = int(um_from_mm(ga.depth * ga.band_hip))
+    # w_tilt: mm per degree -> um per unit sin(tilt) (sin x ~ x for the small tilts concerned)
+    w_tilt_um = int(round(ga.w_tilt * 1000.0 * 180.0 / math.pi))
+    return GaFixed(pop=ga.pop, gens=ga.gens, pc_q16=q16(ga.Pc), pm_q16=q16(ga.Pm),
+                   lambda_q16=q16(ga.lam), conv_q16=q16(ga.conv),
+                   nonuniform_b=ga.nonuniform_b, flags=flags_of(ga), w_foot_q16=q16(ga.W),
+                   w_tilt_um=w_tilt_um, gate_um=int(um_from_mm(ga.threshold)),
+                   band=(bj,) * JOINT_GENES + (bh,) * 3)
+
+
+@dataclass(frozen=True)
+class GaFixed:
+    """The C ga_params_t, field for field (integer units)."""
+    pop: int
+    gens: int
+    pc_q16: int
+    pm_q16: int
+    lambda_q16: int
+    conv_q16: int
+    nonuniform_b: int
+    flags: int
+    w_foot_q16: int
+    w_tilt_um: int
+    gate_um: int
+    band: tuple
+
+    def check(self) -> int:
+        """0 when valid, else the 1-based index of the bad field (as ga_params_check)."""
+        checks = [2 <= self.pop <= POP_MAX, 1 <= self.gens <= GEN_MAX, 0 <= self.pc_q16 <= Q16,
+                  0 <= self.pm_q16 <= Q16, 0 <= self.lambda_q16 <= Q16, 0 <= self.conv_q16 <= Q16,
+                  0 <= self.nonuniform_b <= 16, self.flags & ~0x0F == 0,
+                  0 <= self.w_foot_q16 <= 64 << 16, 0 <= self.w_tilt_um <= 10_000_000,
+                  self.gate_um >= -1, all(b >= 0 for b in self.band)]
+        for i, ok in enumerate(checks):
+            if not ok:
+                return i + 1
+        return 0
+
+
+# ---------------------------------------------------------------- one instant's reference
+@dataclass
+class InstantRef:
+    """One instant's reference, user units (mm, rad, mm/s^2)."""
+    q: np.ndarray              # (2, 4) joint references q1..q4, right then left, rad
+    hip: np.ndarray            # (3,) hip reference, mm
+    acc: np.ndarray            # (3,) CoM (= hip) acceleration for the cart-table ZMP, mm/s^2
+    feet: np.ndarray           # (2, 3) sole point references, mm
+    zmp_ref: np.ndarray        # (2,) ZMP reference, mm
+    contact: tuple = (True, True)   # feet on the floor (support polygon), right, left
+    t: float = 0.0             # time, s
+
+    def fixed(self) -> dict:
+        return {"q_bam": bam_from_rad(self.q), "hip_um": um_from_mm(self.hip),
+                "acc_um_s2": um_from_mm(self.acc), "foot_um": um_from_mm(self.feet),
+                "zmp_ref_um": um_from_mm(self.zmp_ref)}
+
+
+# ---------------------------------------------------------------- population-wide model
+def _dh_batch(theta: np.ndarray, l: float, alpha: float) -> np.ndarray:
+    ct, st = np.cos(theta), np.sin(theta)
+    ca, sa = math.cos(alpha), math.sin(alpha)
+    a = np.zeros(theta.shape + (4, 4))
+    a[..., 0, 0] = ct
+    a[..., 0, 1] = -st * ca
+    a[..., 0, 2] = st * sa
+    a[..., 0, 3] = l * ct
+    a[..., 1, 0] = st
+    a[..., 1, 1] = ct * ca
+    a[..., 1, 2] = -ct * sa
+    a[..., 1, 3] = l * st
+    a[..., 2, 1] = sa
+    a[..., 2, 2] = ca
+    a[..., 3, 3] = 1.0
+    return a
+
+
+def pose_batch(q_right: np.ndarray, q_left: np.ndarray, hip: np.ndarray, robot: Robot = ROBOT):
+    """model.sole_point / link_centres / com for P poses at once.
+
+    q_right, q_left: (P, 5) rad; hip (P, 3) mm. Returns soles (P, 2, 3), sole normals (P, 2, 3)
+    (= -x axis of frame 9, as robot_model), CoM (P, 3), all mm.
+    """
+    p = q_right.shape[0]
+    masses = model.link_masses(robot)
+    com = hip * robot.torso_g + robot.torso_g * robot.torso_offset_mm
+    soles = np.empty((p, 2, 3))
+    normals = np.empty((p, 2, 3))
+    for side, q in ((model.RIGHT, q_right), (model.LEFT, q_left)):
+        sign = 1.0 if side == model.RIGHT else -1.0
+        f = np.tile(np.eye(4), (p, 1, 1))
+        f[:, :3, 3] = hip
+        frames = [f]
+        for r in robot.rows:
+            theta = np.full(p, sign * math.radians(r.theta_deg))
+            if r.joint:
+                theta = theta + q[:, r.joint - 1]
+            f = f @ _dh_batch(theta, r.l_mm, sign * math.radians(r.alpha_deg))
+            frames.append(f)
+        for k, link in enumerate(robot.links):
+            off = link.offset_mm if side == model.RIGHT else model.mirror_y(link.offset_mm)
+            fr = frames[link.after_row]
+            c = fr[:, :3, :3] @ off + fr[:, :3, 3]
+            com = com + link.mass_g * c
+        soles[:, side] = frames[-1][:, :3, 3]
+        normals[:, side] = -frames[-1][:, :3, 0]
+    return soles, normals, com / masses.sum()
+
+
+def leg_angles(genes: np.ndarray, flags: int) -> tuple[np.ndarray, np.ndarray]:
+    """(P, 11) integer genes -> right and left (P, 5) joint angles, rad (as ga_leg_angles)."""
+    g = np.asarray(genes, dtype=np.int64).reshape(-1, GENES)
+    out = []
+    for s in (0, 1):
+        q = np.zeros((g.shape[0], 5))
+        q[:, :4] = rad_from_bam(g[:, 4 * s:4 * s + 4])
+        if flags & FLAG_FLAT_ANKLE:
+            q[:, 4] = -q[:, 0]
+        out.append(q)
+    return out[0], out[1]
+
+
+@dataclass
+class Terms:
+    zmp: np.ndarray        # (P, 2) mm
+    zmp_err: np.ndarray    # (P,) mm
+    foot_err: np.ndarray   # (P, 2) mm
+    tilt_deg: np.ndarray   # (P, 2) deg
+    soles: np.ndarray      # (P, 2, 3) mm
+
+    def row(self, i: int) -> "Terms":
+        return Terms(self.zmp[i], self.zmp_err[i], self.foot_err[i], self.tilt_deg[i], self.soles[i])
+
+
+def fitness_batch(ref: InstantRef, fp: GaFixed, genes, form: str = "corrected"):
+    """Fitness of spec 3 (um, int64, floored) and its terms for each row of genes (P, 11)."""
+    g = np.asarray(genes, dtype=np.int64).reshape(-1, GENES)
+    qr, ql = leg_angles(g, fp.flags)
+    hip = g[:, HIP_X:HIP_Z + 1] / 1000.0
+    soles, normals, com = pose_batch(qr, ql, hip)
+    ax, ay, az = ref.acc
+    gz = ROBOT.g_mm_s2
+    if form == "corrected":
+        zmp = np.stack([com[:, 0] - com[:, 2] * ax / (az + gz), com[:, 1] - com[:, 2] * ay / (az + gz)], 1)
+    else:
+        zmp = np.stack([com[:, 0] + (com[:, 2] * ax - com[:, 0] * az) / gz,
+                        com[:, 1] + (com[:, 2] * ay - com[:, 1] * az) / gz], 1)
+    zerr = np.hypot(*(zmp - ref.zmp_ref).T)
+    d = np.linalg.norm(soles - ref.feet[None], axis=2)
+    sin_tilt = np.clip(np.hypot(normals[..., 0], normals[..., 1]), 0.0, 1.0)
+    f_mm = zerr + (fp.w_foot_q16 / Q16) * d.sum(1) / 2.0 + (fp.w_tilt_um / 1000.0) * sin_tilt.sum(1) / 2.0
+    f_um = np.floor(f_mm * 1000.0).astype(np.int64)
+    return f_um, Terms(zmp, zerr, d, np.degrees(np.arcsin(sin_tilt)), soles)
+
+
+# ---------------------------------------------------------------- ranges and the GA
+def joint_limits_bam(robot: Robot = ROBOT) -> tuple[np.ndarray, np.ndarray]:
+    """(8,) lower and upper limits of the joint genes, signed bam32 (left: -max..-min).
+
+    The C side uses MODEL_JOINT_MIN/MAX_BAM, generated from the same robot.toml."""
+    lo = bam_from_deg(robot.joint_min_deg[:4])
+    hi = bam_from_deg(robot.joint_max_deg[:4])
+    return np.concatenate([lo, -hi]), np.concatenate([hi, -lo])
+
+
+def gene_ranges(reff: dict, fp: GaFixed) -> tuple[np.ndarray, np.ndarray]:
+    """As ga_gene_ranges: ref +- band saturated to the joint limits; hip ref +- band."""
+    llo, lhi = joint_limits_bam()
+    lo = np.empty(GENES, dtype=np.int64)
+    hi = np.empty(GENES, dtype=np.int64)
+    qref = np.asarray(reff["q_bam"]).reshape(8)
+    band = np.asarray(fp.band, dtype=np.int64)
+    for g in range(JOINT_GENES):
+        a, b = qref[g] - band[g], qref[g] + band[g]
+        if a > lhi[g]:
+            lo[g] = hi[g] = lhi[g]
+        elif b < llo[g]:
+            lo[g] = hi[g] = llo[g]
+        else:
+            lo[g], hi[g] = max(a, llo[g]), min(b, lhi[g])
+    lo[HIP_X:] = reff["hip_um"] - band[HIP_X:]
+    hi[HIP_X:] = reff["hip_um"] + band[HIP_X:]
+    return lo, hi
+
+
+def reference_genes(reff: dict, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    g = np.concatenate([np.asarray(reff["q_bam"]).reshape(8), reff["hip_um"]]).astype(np.int64)
+    return np.clip(g, lo, hi)
+
+
+@dataclass
+class GaResult:
+    genes: np.ndarray          # (11,) int64: best individual
+    fitness_um: int
+    ref_fitness_um: int
+    terms: object              # terms of the best (Terms row, or whatever a custom fitness gives)
+    evals: int
+    gens_run: int
+    skipped: bool
+    history: list = field(default_factory=list)   # best fitness (um) after each generation
+
+
+def _converged(fit: list[int], conv_q16: int) -> bool:
+    n = len(fit)
+    mean = sum(fit) // n
+    var = sum((f - mean) ** 2 for f in fit) // n
+    return (math.isqrt(var) << 16) < mean * conv_q16
+
+
+def _tournament(rng: XorShift32, fit: list[int]) -> int:
+    i = rng.range(0, len(fit) - 1)
+    j = rng.range(0, len(fit) - 1)
+    return j if fit[j] < fit[i] else i
+
+
+def _nonuniform_factor(g: int, gmax: int, b: int) -> int:
+    t = Q16 - ((g << 16) // gmax)
+    f = Q16
+    for _ in range(b):
+        f = (f * t) >> 16
+    return f
+
+
+def _mutate(rng: XorShift32, fp: GaFixed, lo, hi, gen: int, c: list[int]) -> bool:
+    if (rng.next() >> 16) >= fp.pm_q16:
+        return False
+    g = rng.range(0, GENES - 1)
+    if not fp.flags & FLAG_NONUNIFORM:
+        c[g] = rng.range(int(lo[g]), int(hi[g]))
+    else:
+        up = rng.next() >> 31
+        r = rng.next() >> 16
+        f = _nonuniform_factor(gen, fp.gens, fp.nonuniform_b)
+        span = int(hi[g]) - c[g] if up else c[g] - int(lo[g])
+        delta = (span * r * f) >> 32
+        c[g] = min(max(c[g] + delta if up else c[g] - delta, int(lo[g])), int(hi[g]))
+    return True
+
+
+def run_custom(fit_fn, fp: GaFixed, seed: int, lo, hi, start, warm=None) -> GaResult:
+    """The GA with any batch fitness ``fit_fn(genes (P, 11) int64) -> (F int array, terms)``
+    where ``terms`` has ``.row(i)`` and ``.zmp_err`` in mm (or ``zmp_err_um``). As ga_run_custom."""
+    bad = fp.check()
+    if bad:
+        raise ValueError(f"GA parameter field {bad} out of range")
+    lo = [int(v) for v in lo]
+    hi = [int(v) for v in hi]
+    pop = fp.pop
+    s = [min(max(int(v), a), b) for v, a, b in zip(start, lo, hi)]
+    f0, t0 = fit_fn(np.array([s], dtype=np.int64))
+    best = GaResult(np.array(s, dtype=np.int64), int(f0[0]), int(f0[0]), t0.row(0), 1, 0, False)
+    zerr_um = int(np.floor(t0.zmp_err[0] * 1000.0)) if not hasattr(t0, "zmp_err_um") else int(t0.zmp_err_um[0])
+    if fp.gate_um >= 0 and zerr_um <= fp.gate_um:
+        best.skipped = True
+        return best
+    rng = XorShift32(seed)
+
+    def keep(rows, fits, terms, idx):
+        for k, i in enumerate(idx):
+            if fits[k] < best.fitness_um:
+                best.genes = np.array(rows[i], dtype=np.int64)
+                best.fitness_um = int(fits[k])
+                best.terms = terms.row(k)
+
+    popl = []
+    for i in range(pop):
+        if i == 0 and warm is not None and fp.flags & FLAG_WARM_START:
+            popl.append([min(max(int(v), a), b) for v, a, b in zip(warm, lo, hi)])
+        else:
+            popl.append([rng.range(lo[g], hi[g]) for g in range(GENES)])
+    fa, ta = fit_fn(np.array(popl, dtype=np.int64))
+    fit = [int(v) for v in fa]
+    best.evals += pop
+    keep(popl, fit, ta, range(pop))
+    best.gens_run = 1
+    best.history.append(best.fitness_um)
+    lam = fp.lambda_q16
+    for gen in range(1, fp.gens):
+        if fp.conv_q16 and _converged(fit, fp.conv_q16):
+            break
+        new, nfit, dirty = [], [], []
+        if fp.flags & FLAG_ELITISM:
+            b = min(range(pop), key=lambda i: (fit[i], i))
+            new.append(list(popl[b]))
+            nfit.append(fit[b])
+            dirty.append(False)
+        while len(new) < pop:
+            a = _tournament(rng, fit)
+            b = _tournament(rng, fit)
+            p1, p2 = popl[a], popl[b]
+            fc = [fit[a], fit[b]]
+            if (rng.next() >> 16) < fp.pc_q16:
+                c1, c2 = [], []
+                for g in range(GENES):
+                    w = ((p1[g] - p2[g]) * lam + 32768) >> 16
+                    c1.append(min(max(p2[g] + w, lo[g]), hi[g]))
+                    c2.append(min(max(p1[g] - w, lo[g]), hi[g]))
+                ch, dr = [c1, c2], [True, True]
+            else:
+                ch, dr = [list(p1), list(p2)], [False, False]
+            for k in range(2):
+                dr[k] = _mutate(rng, fp, lo, hi, gen, ch[k]) or dr[k]
+            for k in range(2):
+                if len(new) < pop:
+                    new.append(ch[k])
+                    nfit.append(fc[k])
+                    dirty.append(dr[k])
+        idx = [i for i in range(pop) if dirty[i]]
+        if idx:
+            fd, td = fit_fn(np.array([new[i] for i in idx], dtype=np.int64))
+            for k, i in enumerate(idx):
+                nfit[i] = int(fd[k])
+            best.evals += len(idx)
+            keep(new, [int(v) for v in fd], td, idx)
+        popl, fit = new, nfit
+        best.gens_run += 1
+        best.history.append(best.fitness_um)
+    return best
+
+
+def run_instant(ref: InstantRef, fp: GaFixed, seed: int, warm=None, form: str = "corrected") -> GaResult:
+    """One instant: gate, then the GA (as ga_run_instant)."""
+    reff = ref.fixed()
+    lo, hi = gene_ranges(reff, fp)
+    start = reference_genes(reff, lo, hi)
+    return run_custom(lambda g: fitness_batch(ref, fp, g, form), fp, seed, lo, hi, start, warm)
+
+
+def replan(refs: list[InstantRef], fp: GaFixed, run_seed: int, progress=None) -> list[GaResult]:
+    """Every instant in order, instant i warm-starting from i-1 when the flag is set (ga_replan)."""
+    out: list[GaResult] = []
+    for i, ref in enumerate(refs):
+        warm = out[-1].genes if out else None
+        out.append(run_instant(ref, fp, instant_seed(run_seed, i), warm))
+        if progress is not None:
+            progress(1)
+    return out
+
+
+# ---------------------------------------------------------------- smoothing
+def smooth_fourier(x, h: int) -> np.ndarray:
+    """Least-squares truncated Fourier series (harmonics 0..h) of a periodic, uniformly sampled
+    trajectory: the truncated DFT. 2h < len(x)."""
+    x = np.asarray(x, dtype=float)
+    n = len(x)
+    if not 0 <= 2 * h < n:
+        raise ValueError(f"harmonics = {h} must satisfy 0 <= 2*harmonics < samples = {n}")
+    c = np.fft.rfft(x)
+    c[h + 1:] = 0.0
+    return np.fft.irfft(c, n)
+
+
+# ---------------------------------------------------------------- support polygon
+def sole_corners(centre, yaw: float = 0.0, robot: Robot = ROBOT) -> np.ndarray:
+    """The 4 floor corners (x, y) of a sole rectangle centred on a sole point, mm."""
+    hl, hw = robot.sole_length_mm / 2.0, robot.sole_width_mm / 2.0
+    c, s = math.cos(yaw), math.sin(yaw)
+    pts = np.array([[hl, hw], [-hl, hw], [-hl, -hw], [hl, -hw]])
+    return np.asarray(centre)[:2] + pts @ np.array([[c, s], [-s, c]])
+
+
+def convex_hull(pts: np.ndarray) -> np.ndarray:
+    """Counter-clockwise convex hull (monotone chain) of 2-D points."""
+    p = sorted(map(tuple, np.asarray(pts, dtype=float)))
+    if len(p) <= 2:
+        return np.array(p)
+
+    def cross(o, a, b):
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+    lower, upper = [], []
+    for q in p:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], q) <= 0:
+            lower.pop()
+        lower.append(q)
+    for q in reversed(p):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], q) <= 0:
+            upper.pop()
+        upper.append(q)
+    return np.array(lower[:-1] + upper[:-1])
+
+
+def support_polygon(ref: InstantRef) -> np.ndarray:
+    pts = [sole_corners(ref.feet[s]) for s in (0, 1) if ref.contact[s]]
+    return convex_hull(np.concatenate(pts))
+
+
+def polygon_margin(poly: np.ndarray, p) -> float:
+    """Signed distance (mm) from p to the edges of a CCW convex polygon: > 0 inside."""
+    p = np.asarray(p, dtype=float)
+    m = math.inf
+    for i in range(len(poly)):
+        a, b = poly[i], poly[(i + 1) % len(poly)]
+        e = b - a
+        n = np.array([-e[1], e[0]]) / np.hypot(*e)   # inward normal of a CCW polygon
+        m = min(m, float((p - a) @ n))
+    return m
+
+
+# ---------------------------------------------------------------- a synthetic reference for tests
+def sway_refs(n: int = 12, sway_mm: float = 20.0, period_s: float = 1.0, crouch_deg: float = 15.0,
+              zmp_gain: float = 1.0) -> list[InstantRef]:
+    """A small self-contained reference (tests, vectors): the robot crouched in double support,
+    swaying its hip sideways sinusoidally (y = sway sin(2 pi t / period)); ZMP reference
+    zmp_gain * (the hip's y); joint references the crouch; feet fixed on the floor."""
+    c = math.radians(crouch_deg)
+    q_right = np.array([0.0, c, -2.0 * c, c, 0.0])
+    sole0 = model.sole_point(model.RIGHT, q_right)
+    hz = -sole0[2]
+    feet = np.array([model.sole_point(model.RIGHT, q_right, (0, 0, hz)),
+                     model.sole_point(model.LEFT, -q_right, (0, 0, hz))])
+    feet[:, 2] = 0.0
+    out = []
+    for i in range(n):
+        t = i * period_s / n
+        w = 2.0 * math.pi / period_s
+        y = sway_mm * math.sin(w * t)
+        ay = -sway_mm * w * w * math.sin(w * t)
+        out.append(InstantRef(q=np.array([q_right[:4], -q_right[:4]]), hip=np.array([0.0, y, hz]),
+                              acc=np.array([0.0, ay, 0.0]), feet=feet.copy(),
+                              zmp_ref=np.array([feet[0, 0], zmp_gain * y]), t=t))
+    return out

@@ -1,0 +1,163 @@
+/* gait_optimizer: the per-instant genetic algorithm of spec section 3, its stability gate,
+ * and the truncated-Fourier smoothing of the optimized joint trajectories, in fixed point
+ * for a Cortex-M4 without FPU.
+ *
+ * Units: joint genes are signed bam32 held in int32 (2^32 = one turn; +-180 deg range);
+ * hip genes, positions, distances and fitness are int32 um; sole normals Q30;
+ * probabilities and the crossover weight are Q16 (65536 = 1.0).
+ * No heap, no float, no double. Every buffer is caller-owned and sized by the compile-time
+ * maxima below. The double-precision twin is host/marcha/optimizer.py: same PRNG
+ * (xorshift32), same integer decisions; test/test_gait_optimizer checks the two agree
+ * through test/vectors/optimizer_vectors.h.
+ */
+#ifndef GAIT_OPTIMIZER_H
+#define GAIT_OPTIMIZER_H
+
+#include <stdint.h>
+
+#include "robot_model.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ------------------------------------------------------------------ compile-time maxima */
+#define GA_POP_MAX 32u            /* individuals per population */
+#define GA_GEN_MAX 64u            /* generations per instant */
+#define GA_SMOOTH_MAX_N 1024u     /* samples of one smoothed trajectory */
+#define GA_SMOOTH_MAX_H 64u       /* harmonics of the smoothing */
+
+/* Chromosome (spec 3): right q1..q4, left q1..q4 (bam32), hip x, y, z (um). */
+#define GA_GENES 11u
+#define GA_JOINT_GENES 8u
+#define GA_GENE_HIP_X 8u
+#define GA_GENE_HIP_Y 9u
+#define GA_GENE_HIP_Z 10u
+
+/* ga_params_t.flags */
+#define GA_FLAG_ELITISM 0x01u     /* the best individual survives unchanged (ours) */
+#define GA_FLAG_WARM_START 0x02u  /* individual 0 starts at the previous instant's best (ours) */
+#define GA_FLAG_NONUNIFORM 0x04u  /* non-uniform mutation c +- span*r*(1-g/gmax)^b (spec option) */
+#define GA_FLAG_FLAT_ANKLE 0x08u  /* ankle roll q5 = -q1 keeps the sole level in roll (ours);
+                                   * off: q5 = 0 as in the source */
+
+/* One instant's reference: everything the fitness needs, prepared once per instant. */
+typedef struct {
+    int32_t q_bam[2][4];          /* joint references q1..q4, by model_side_t (signed bam32) */
+    vec3_um_t hip_um;             /* hip (pelvis centre) reference */
+    model_zmp_coeffs_t zmp_k;     /* ZMP coefficients of this instant's CoM acceleration */
+    vec3_um_t foot_um[2];         /* sole point references, by model_side_t */
+    int32_t zmp_ref_um[2];        /* ZMP reference x, y */
+} ga_instant_ref_t;
+
+typedef struct {
+    uint8_t pop;                  /* population, 2..GA_POP_MAX */
+    uint8_t gens;                 /* g_max: generations evaluated, 1..GA_GEN_MAX */
+    uint32_t pc_q16;              /* crossover probability, 0..65536 */
+    uint32_t pm_q16;              /* mutation probability per individual, 0..65536 */
+    uint32_t lambda_q16;          /* arithmetic crossover weight, 0..65536 */
+    uint32_t conv_q16;            /* stop when std(F) < conv * mean(F); 0.05 = 3277; 0: never */
+    uint8_t nonuniform_b;         /* exponent b of the non-uniform mutation */
+    uint8_t flags;                /* GA_FLAG_* */
+    uint32_t w_foot_q16;          /* W: weight of the mean sole-point distance (um per um) */
+    uint32_t w_tilt_um;           /* tilt penalty: um of fitness per unit sin(tilt), mean of soles */
+    int32_t gate_um;              /* stability gate: skip an instant whose reference ZMP error is
+                                   * within this (um); negative: optimize every instant */
+    int32_t band[GA_GENES];       /* exploration half-widths: joints bam32, hip um; >= 0 */
+} ga_params_t;
+
+/* Terms of one fitness evaluation. */
+typedef struct {
+    int32_t zmp_um[2];            /* model ZMP */
+    int32_t zmp_err_um;           /* |ZMP_ref - ZMP| */
+    int32_t foot_err_um[2];       /* 3-D sole-point distance to its reference, by side */
+    int32_t tilt_q30[2];          /* sin of each sole's tilt from level, Q30 */
+} ga_terms_t;
+
+typedef struct {
+    int32_t genes[GA_GENES];      /* best individual (the reference when skipped or not beaten) */
+    int32_t fitness_um;           /* its fitness */
+    int32_t ref_fitness_um;       /* fitness of the unoptimized reference pose */
+    ga_terms_t terms;             /* its terms */
+    uint16_t evals;               /* fitness evaluations used, reference pose included */
+    uint8_t gens_run;             /* generations evaluated (0 when skipped) */
+    uint8_t skipped;              /* 1: the stability gate kept the reference */
+} ga_result_t;
+
+/* Caller-owned GA workspace (about 3.2 KB at the default maxima). */
+typedef struct {
+    int32_t genes[2][GA_POP_MAX][GA_GENES];
+    int32_t fit[2][GA_POP_MAX];
+    int32_t lo[GA_GENES], hi[GA_GENES];   /* allowed range of each gene: band within limits */
+    uint32_t rng;                         /* xorshift32 state */
+} ga_workspace_t;
+
+/* Signature of a fitness for ga_run_custom: genes in, fitness (um, >= 0) out. */
+typedef int32_t (*ga_fitness_fn)(const void *ctx, const int32_t genes[GA_GENES], ga_terms_t *terms);
+
+/* ------------------------------------------------------------------ PRNG */
+/* xorshift32 (Marsaglia 13/17/5). A zero seed is replaced by GA_SEED_ZERO_SUBST. */
+#define GA_SEED_ZERO_SUBST 0x9E3779B9u
+uint32_t ga_rng_seed(uint32_t seed);            /* returns the state to start from */
+uint32_t ga_rng_next(uint32_t *state);
+/* uniform integer in [lo, hi] (hi >= lo), from one draw: lo + (r * (hi - lo + 1)) >> 32 */
+int32_t ga_rng_range(uint32_t *state, int32_t lo, int32_t hi);
+
+/* ------------------------------------------------------------------ GA */
+/* Checks params: 0 when valid, else the 1-based index of the first bad field in the
+ * order pop, gens, pc, pm, lambda, conv, nonuniform_b, flags, w_foot, w_tilt, gate, band. */
+int ga_params_check(const ga_params_t *p);
+
+/* Joint angles of one leg (q1..q5, bam32) from the 4 genes of that leg under the flags. */
+void ga_leg_angles(const int32_t genes4[4], uint8_t flags, uint32_t q_bam[MODEL_JOINTS]);
+
+/* The fitness of spec 3 (minimized), um:
+ *   F = |ZMP_ref - ZMP(c)| + W (d_R + d_L)/2 + w_tilt (sin tilt_R + sin tilt_L)/2.
+ * One model_pose and one model_zmp_apply; terms may be NULL. This is the function whose
+ * Cortex-M4 cost is budgeted (3,000 instructions per evaluation). */
+int32_t ga_fitness(const ga_instant_ref_t *ref, const ga_params_t *p, const int32_t genes[GA_GENES],
+                   ga_terms_t *terms);
+
+/* Gene ranges [lo, hi] for an instant: ref +- band, saturated to the joint limits
+ * (MODEL_JOINT_MIN/MAX_BAM; left leg -max..-min; the knee is never hyperextended). */
+void ga_gene_ranges(const ga_instant_ref_t *ref, const ga_params_t *p, int32_t lo[GA_GENES],
+                    int32_t hi[GA_GENES]);
+
+/* Reference pose as genes (joint refs and hip ref, saturated into the ranges). */
+void ga_reference_genes(const ga_instant_ref_t *ref, const int32_t lo[GA_GENES],
+                        const int32_t hi[GA_GENES], int32_t genes[GA_GENES]);
+
+/* One instant: gate, then the GA. seed: PRNG seed of this instant. warm: previous instant's
+ * best genes, used when GA_FLAG_WARM_START is set (NULL: none). Returns 0, or -1 on bad params. */
+int ga_run_instant(const ga_instant_ref_t *ref, const ga_params_t *p, uint32_t seed,
+                   const int32_t *warm, ga_workspace_t *ws, ga_result_t *out);
+
+/* The GA with any fitness over given ranges and start genes (the tests use it to check the
+ * GA's decisions bit for bit against the Python twin). start: the unoptimized genes, which
+ * are evaluated first (the gate) and returned when nothing beats them. */
+int ga_run_custom(ga_fitness_fn fit, const void *ctx, const ga_params_t *p, uint32_t seed,
+                  const int32_t lo[GA_GENES], const int32_t hi[GA_GENES],
+                  const int32_t start[GA_GENES], const int32_t *warm, ga_workspace_t *ws,
+                  ga_result_t *out);
+
+/* Seed of instant i under a run seed (both languages): seed ^ (i * 0x9E3779B9). */
+uint32_t ga_instant_seed(uint32_t run_seed, uint32_t instant);
+
+/* Replan instants first..first+count-1 of a step (or a whole gait) into results[], in slices
+ * as the caller likes: instant i warm-starts from results[i-1] when i > 0. Returns the number
+ * of instants done, or -1 on bad params or a range outside n. */
+int ga_replan(const ga_instant_ref_t *refs, uint16_t n, uint16_t first, uint16_t count,
+              const ga_params_t *p, uint32_t run_seed, ga_workspace_t *ws, ga_result_t *results);
+
+/* ------------------------------------------------------------------ smoothing */
+/* Truncated Fourier fit of one periodic trajectory x[0..n-1] (signed bam32 or um) with
+ * harmonics 0..h (2h < n): the least-squares fit on uniform samples, i.e. the truncated DFT.
+ * y must not overlap x. Returns 0, or -1 when n (2..GA_SMOOTH_MAX_N) or h
+ * (0..GA_SMOOTH_MAX_H, 2h < n) is out of range. */
+int ga_smooth_fourier(const int32_t *x, uint16_t n, uint16_t h, int32_t *y);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* GAIT_OPTIMIZER_H */

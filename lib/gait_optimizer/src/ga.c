@@ -1,0 +1,266 @@
+/* The per-instant genetic algorithm of spec section 3 (and the project's improvements behind
+ * flags). Every decision is integer, so host/marcha/optimizer.py makes exactly the same ones
+ * from the same seed and the same fitness values. */
+#include "gait_optimizer.h"
+
+#define Q16_ONE 65536u
+
+int ga_params_check(const ga_params_t *p)
+{
+    if (p->pop < 2u || p->pop > GA_POP_MAX) return 1;
+    if (p->gens < 1u || p->gens > GA_GEN_MAX) return 2;
+    if (p->pc_q16 > Q16_ONE) return 3;
+    if (p->pm_q16 > Q16_ONE) return 4;
+    if (p->lambda_q16 > Q16_ONE) return 5;
+    if (p->conv_q16 > Q16_ONE) return 6;
+    if (p->nonuniform_b > 16u) return 7;
+    if ((p->flags & ~(GA_FLAG_ELITISM | GA_FLAG_WARM_START | GA_FLAG_NONUNIFORM | GA_FLAG_FLAT_ANKLE)) != 0u)
+        return 8;
+    if (p->w_foot_q16 > (64u << 16)) return 9;
+    if (p->w_tilt_um > 10000000u) return 10;
+    if (p->gate_um < -1) return 11;
+    for (uint32_t g = 0; g < GA_GENES; ++g) {
+        if (p->band[g] < 0) return 12;
+    }
+    return 0;
+}
+
+static int32_t clamp32(int64_t v, int32_t lo, int32_t hi)
+{
+    return v < lo ? lo : (v > hi ? hi : (int32_t)v);
+}
+
+void ga_gene_ranges(const ga_instant_ref_t *ref, const ga_params_t *p, int32_t lo[GA_GENES],
+                    int32_t hi[GA_GENES])
+{
+    for (uint32_t side = 0; side < 2u; ++side) {
+        for (uint32_t j = 0; j < 4u; ++j) {
+            uint32_t g = side * 4u + j;
+            int32_t lim_lo = (int32_t)MODEL_JOINT_MIN_BAM[j];
+            int32_t lim_hi = (int32_t)MODEL_JOINT_MAX_BAM[j];
+            if (side == (uint32_t)MODEL_LEFT) {   /* mirrored range -max..-min */
+                int32_t t = lim_lo;
+                lim_lo = -lim_hi;
+                lim_hi = -t;
+            }
+            int64_t r = ref->q_bam[side][j];
+            int64_t a = r - p->band[g];
+            int64_t b = r + p->band[g];
+            if (a > lim_hi) {
+                lo[g] = hi[g] = lim_hi;
+            } else if (b < lim_lo) {
+                lo[g] = hi[g] = lim_lo;
+            } else {
+                lo[g] = clamp32(a, lim_lo, lim_hi);
+                hi[g] = clamp32(b, lim_lo, lim_hi);
+            }
+        }
+    }
+    const int32_t hip[3] = { ref->hip_um.x, ref->hip_um.y, ref->hip_um.z };
+    for (uint32_t k = 0; k < 3u; ++k) {
+        uint32_t g = GA_GENE_HIP_X + k;
+        lo[g] = clamp32((int64_t)hip[k] - p->band[g], INT32_MIN, INT32_MAX);
+        hi[g] = clamp32((int64_t)hip[k] + p->band[g], INT32_MIN, INT32_MAX);
+    }
+}
+
+void ga_reference_genes(const ga_instant_ref_t *ref, const int32_t lo[GA_GENES],
+                        const int32_t hi[GA_GENES], int32_t genes[GA_GENES])
+{
+    for (uint32_t side = 0; side < 2u; ++side) {
+        for (uint32_t j = 0; j < 4u; ++j) {
+            uint32_t g = side * 4u + j;
+            genes[g] = clamp32(ref->q_bam[side][j], lo[g], hi[g]);
+        }
+    }
+    genes[GA_GENE_HIP_X] = clamp32(ref->hip_um.x, lo[GA_GENE_HIP_X], hi[GA_GENE_HIP_X]);
+    genes[GA_GENE_HIP_Y] = clamp32(ref->hip_um.y, lo[GA_GENE_HIP_Y], hi[GA_GENE_HIP_Y]);
+    genes[GA_GENE_HIP_Z] = clamp32(ref->hip_um.z, lo[GA_GENE_HIP_Z], hi[GA_GENE_HIP_Z]);
+}
+
+/* true when std(F) < conv * mean(F) over the population (integer form, as the twin) */
+static int converged(const int32_t *fit, uint32_t pop, uint32_t conv_q16)
+{
+    int64_t sum = 0;
+    for (uint32_t i = 0; i < pop; ++i) sum += fit[i];
+    int64_t mean = sum / (int64_t)pop;
+    uint64_t var = 0;
+    for (uint32_t i = 0; i < pop; ++i) {
+        int64_t d = (int64_t)fit[i] - mean;
+        var += (uint64_t)(d * d);
+    }
+    var /= pop;
+    uint64_t sd = fx_isqrt64(var);
+    return (int64_t)(sd << 16) < mean * (int64_t)conv_q16;
+}
+
+static uint32_t tournament(uint32_t *rng, const int32_t *fit, uint32_t pop)
+{
+    uint32_t i = (uint32_t)ga_rng_range(rng, 0, (int32_t)pop - 1);
+    uint32_t j = (uint32_t)ga_rng_range(rng, 0, (int32_t)pop - 1);
+    return fit[j] < fit[i] ? j : i;
+}
+
+/* (1 - g/gmax)^b in Q16 */
+static uint32_t nonuniform_factor(uint32_t g, uint32_t gmax, uint32_t b)
+{
+    uint32_t t = Q16_ONE - (uint32_t)(((uint64_t)g << 16) / gmax);
+    uint32_t f = Q16_ONE;
+    for (uint32_t k = 0; k < b; ++k) f = (uint32_t)(((uint64_t)f * t) >> 16);
+    return f;
+}
+
+/* Mutation with probability pm: one random gene redrawn in its band (or the non-uniform step).
+ * Returns 1 when the child changed its draw. */
+static int mutate(uint32_t *rng, const ga_params_t *p, const int32_t *lo, const int32_t *hi,
+                  uint32_t gen, int32_t *c)
+{
+    if ((ga_rng_next(rng) >> 16) >= p->pm_q16) return 0;
+    uint32_t g = (uint32_t)ga_rng_range(rng, 0, (int32_t)GA_GENES - 1);
+    if ((p->flags & GA_FLAG_NONUNIFORM) == 0u) {
+        c[g] = ga_rng_range(rng, lo[g], hi[g]);
+    } else {
+        uint32_t up = ga_rng_next(rng) >> 31;
+        uint64_t r = ga_rng_next(rng) >> 16;   /* Q16 */
+        uint64_t f = nonuniform_factor(gen, p->gens, p->nonuniform_b);
+        int64_t span = up != 0u ? (int64_t)hi[g] - c[g] : (int64_t)c[g] - lo[g];
+        int64_t delta = (int64_t)(((uint64_t)span * r * f) >> 32);
+        c[g] = clamp32(up != 0u ? (int64_t)c[g] + delta : (int64_t)c[g] - delta, lo[g], hi[g]);
+    }
+    return 1;
+}
+
+static void keep_if_better(ga_result_t *out, const int32_t *genes, int32_t f, const ga_terms_t *t)
+{
+    if (f < out->fitness_um) {
+        for (uint32_t g = 0; g < GA_GENES; ++g) out->genes[g] = genes[g];
+        out->fitness_um = f;
+        out->terms = *t;
+    }
+}
+
+int ga_run_custom(ga_fitness_fn fit, const void *ctx, const ga_params_t *p, uint32_t seed,
+                  const int32_t lo[GA_GENES], const int32_t hi[GA_GENES],
+                  const int32_t start[GA_GENES], const int32_t *warm, ga_workspace_t *ws,
+                  ga_result_t *out)
+{
+    if (ga_params_check(p) != 0) return -1;
+    const uint32_t pop = p->pop;
+    ga_terms_t t;
+    for (uint32_t g = 0; g < GA_GENES; ++g) {
+        ws->lo[g] = lo[g];
+        ws->hi[g] = hi[g];
+        out->genes[g] = clamp32(start[g], lo[g], hi[g]);
+    }
+    out->fitness_um = fit(ctx, out->genes, &out->terms);
+    out->ref_fitness_um = out->fitness_um;
+    out->evals = 1u;
+    out->gens_run = 0u;
+    out->skipped = 0u;
+    if (p->gate_um >= 0 && out->terms.zmp_err_um <= p->gate_um) {
+        out->skipped = 1u;
+        return 0;
+    }
+    ws->rng = ga_rng_seed(seed);
+
+    /* initial population: uniform in the bands (already within the joint limits) */
+    uint32_t cur = 0u;
+    for (uint32_t i = 0; i < pop; ++i) {
+        int32_t *c = ws->genes[cur][i];
+        if (i == 0u && warm != 0 && (p->flags & GA_FLAG_WARM_START) != 0u) {
+            for (uint32_t g = 0; g < GA_GENES; ++g) c[g] = clamp32(warm[g], lo[g], hi[g]);
+        } else {
+            for (uint32_t g = 0; g < GA_GENES; ++g) c[g] = ga_rng_range(&ws->rng, lo[g], hi[g]);
+        }
+        ws->fit[cur][i] = fit(ctx, c, &t);
+        out->evals++;
+        keep_if_better(out, c, ws->fit[cur][i], &t);
+    }
+    out->gens_run = 1u;
+
+    for (uint32_t gen = 1; gen < p->gens; ++gen) {
+        if (p->conv_q16 != 0u && converged(ws->fit[cur], pop, p->conv_q16)) break;
+        uint32_t nxt = cur ^ 1u;
+        uint32_t n = 0u;
+        if ((p->flags & GA_FLAG_ELITISM) != 0u) {
+            uint32_t b = 0u;
+            for (uint32_t i = 1; i < pop; ++i) {
+                if (ws->fit[cur][i] < ws->fit[cur][b]) b = i;
+            }
+            for (uint32_t g = 0; g < GA_GENES; ++g) ws->genes[nxt][0][g] = ws->genes[cur][b][g];
+            ws->fit[nxt][0] = ws->fit[cur][b];
+            n = 1u;
+        }
+        while (n < pop) {
+            uint32_t a = tournament(&ws->rng, ws->fit[cur], pop);
+            uint32_t b = tournament(&ws->rng, ws->fit[cur], pop);
+            int32_t c[2][GA_GENES];
+            int32_t fc[2] = { ws->fit[cur][a], ws->fit[cur][b] };
+            int dirty[2] = { 0, 0 };
+            const int32_t *p1 = ws->genes[cur][a];
+            const int32_t *p2 = ws->genes[cur][b];
+            if ((ga_rng_next(&ws->rng) >> 16) < p->pc_q16) {
+                for (uint32_t g = 0; g < GA_GENES; ++g) {
+                    int64_t d = (int64_t)p1[g] - p2[g];
+                    int64_t w = (d * (int64_t)p->lambda_q16 + 32768) >> 16;
+                    c[0][g] = clamp32((int64_t)p2[g] + w, lo[g], hi[g]);   /* l p1 + (1-l) p2 */
+                    c[1][g] = clamp32((int64_t)p1[g] - w, lo[g], hi[g]);   /* (1-l) p1 + l p2 */
+                }
+                dirty[0] = dirty[1] = 1;
+            } else {
+                for (uint32_t g = 0; g < GA_GENES; ++g) {
+                    c[0][g] = p1[g];
+                    c[1][g] = p2[g];
+                }
+            }
+            for (uint32_t k = 0; k < 2u; ++k) dirty[k] |= mutate(&ws->rng, p, lo, hi, gen, c[k]);
+            for (uint32_t k = 0; k < 2u && n < pop; ++k, ++n) {
+                int32_t *dst = ws->genes[nxt][n];
+                for (uint32_t g = 0; g < GA_GENES; ++g) dst[g] = c[k][g];
+                if (dirty[k]) {
+                    fc[k] = fit(ctx, dst, &t);
+                    out->evals++;
+                    keep_if_better(out, dst, fc[k], &t);
+                }
+                ws->fit[nxt][n] = fc[k];
+            }
+        }
+        cur = nxt;
+        out->gens_run++;
+    }
+    return 0;
+}
+
+typedef struct {
+    const ga_instant_ref_t *ref;
+    const ga_params_t *p;
+} model_ctx_t;
+
+static int32_t model_fitness(const void *ctx, const int32_t genes[GA_GENES], ga_terms_t *terms)
+{
+    const model_ctx_t *m = (const model_ctx_t *)ctx;
+    return ga_fitness(m->ref, m->p, genes, terms);
+}
+
+int ga_run_instant(const ga_instant_ref_t *ref, const ga_params_t *p, uint32_t seed,
+                   const int32_t *warm, ga_workspace_t *ws, ga_result_t *out)
+{
+    if (ga_params_check(p) != 0) return -1;
+    int32_t lo[GA_GENES], hi[GA_GENES], start[GA_GENES];
+    ga_gene_ranges(ref, p, lo, hi);
+    ga_reference_genes(ref, lo, hi, start);
+    const model_ctx_t ctx = { ref, p };
+    return ga_run_custom(model_fitness, &ctx, p, seed, lo, hi, start, warm, ws, out);
+}
+
+int ga_replan(const ga_instant_ref_t *refs, uint16_t n, uint16_t first, uint16_t count,
+              const ga_params_t *p, uint32_t run_seed, ga_workspace_t *ws, ga_result_t *results)
+{
+    if (ga_params_check(p) != 0 || (uint32_t)first + count > n) return -1;
+    for (uint32_t i = first; i < (uint32_t)first + count; ++i) {
+        const int32_t *warm = i > 0u ? results[i - 1u].genes : 0;
+        if (ga_run_instant(&refs[i], p, ga_instant_seed(run_seed, i), warm, ws, &results[i]) != 0)
+            return -1;
+    }
+    return (int)count;
+}

@@ -1,0 +1,50 @@
+/* The fitness of spec section 3 on the fixed-point robot model. */
+#include "gait_optimizer.h"
+
+static int32_t sat32(int64_t v)
+{
+    return v > INT32_MAX ? INT32_MAX : (v < 0 ? 0 : (int32_t)v);
+}
+
+void ga_leg_angles(const int32_t genes4[4], uint8_t flags, uint32_t q_bam[MODEL_JOINTS])
+{
+    for (int j = 0; j < 4; ++j) {
+        q_bam[j] = (uint32_t)genes4[j];
+    }
+    /* q5: 0 as in the source, or -q1 so that hip roll does not roll the sole */
+    q_bam[4] = (flags & GA_FLAG_FLAT_ANKLE) != 0u ? (uint32_t)0u - (uint32_t)genes4[0] : 0u;
+}
+
+int32_t ga_fitness(const ga_instant_ref_t *ref, const ga_params_t *p, const int32_t genes[GA_GENES],
+                   ga_terms_t *terms)
+{
+    uint32_t qr[MODEL_JOINTS], ql[MODEL_JOINTS];
+    ga_leg_angles(&genes[0], p->flags, qr);
+    ga_leg_angles(&genes[4], p->flags, ql);
+    const vec3_um_t hip = { genes[GA_GENE_HIP_X], genes[GA_GENE_HIP_Y], genes[GA_GENE_HIP_Z] };
+    model_pose_t pose;
+    model_pose(qr, ql, &hip, &pose);
+    int32_t zmp[2];
+    model_zmp_apply(&ref->zmp_k, &pose.com, zmp);
+
+    uint32_t zerr = fx_norm2(ref->zmp_ref_um[0] - zmp[0], ref->zmp_ref_um[1] - zmp[1]);
+    uint32_t d[2], tilt[2];
+    for (int s = 0; s < 2; ++s) {
+        d[s] = fx_norm3(pose.sole[s].x - ref->foot_um[s].x, pose.sole[s].y - ref->foot_um[s].y,
+                        pose.sole[s].z - ref->foot_um[s].z);
+        /* |horizontal part| of the unit sole normal = sin(tilt from level), Q30 */
+        tilt[s] = fx_norm2(pose.sole_normal_q30[s][0], pose.sole_normal_q30[s][1]);
+    }
+    int64_t f = (int64_t)zerr + (int64_t)(((uint64_t)p->w_foot_q16 * ((uint64_t)d[0] + d[1])) >> 17) +
+                (int64_t)(((uint64_t)p->w_tilt_um * ((uint64_t)tilt[0] + tilt[1])) >> 31);
+    if (terms != 0) {
+        terms->zmp_um[0] = zmp[0];
+        terms->zmp_um[1] = zmp[1];
+        terms->zmp_err_um = sat32((int64_t)zerr);
+        for (int s = 0; s < 2; ++s) {
+            terms->foot_err_um[s] = sat32((int64_t)d[s]);
+            terms->tilt_q30[s] = (int32_t)tilt[s];
+        }
+    }
+    return sat32(f);
+}

@@ -1,0 +1,333 @@
+/* gait_optimizer: PRNG and GA decisions bit for bit against the Python twin (synthetic fitness),
+ * the model-fitness GA against the twin per instant (bounded), the GA's invariants, the gate,
+ * determinism, and the truncated-Fourier smoothing. Vectors: test/vectors/optimizer_vectors.h. */
+#include <stdint.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "gait_optimizer.h"
+#include "unity.h"
+#include "vectors/optimizer_vectors.h"
+
+/* C fitness vs the double model on the same genes: model_pose is within ~2 um of model.py */
+#define FIT_TOL_UM 30
+/* final per-instant ZMP error, C GA vs Python GA: spec'd agreement 0.1 mm */
+#define ZMP_AGREE_UM 100
+/* smoothing: the sine table's interpolation error (5e-6 of 30 deg) summed over 10 harmonics */
+#define SMOOTH_PURE_TOL_BAM 12000    /* ~0.001 deg */
+#define SMOOTH_FIT_TOL_BAM 24000     /* ~0.002 deg */
+
+static ga_workspace_t ws;
+
+void setUp(void) {}
+void tearDown(void) {}
+
+static void test_prng_sequences_match_python(void)
+{
+    for (int s = 0; s < OPT_PRNG_SEEDS; ++s) {
+        uint32_t st = ga_rng_seed(OPT_PRNG_SEED[s]);
+        for (int i = 0; i < OPT_PRNG_N; ++i) TEST_ASSERT_EQUAL_UINT32(OPT_PRNG_SEQ[s][i], ga_rng_next(&st));
+    }
+}
+
+static void test_prng_range_matches_python(void)
+{
+    for (int c = 0; c < OPT_RANGE_CASES; ++c) {
+        uint32_t st = ga_rng_seed(OPT_RANGE[c].seed);
+        for (int i = 0; i < OPT_RANGE_N; ++i) {
+            int32_t v = ga_rng_range(&st, (int32_t)OPT_RANGE[c].lo, (int32_t)OPT_RANGE[c].hi);
+            TEST_ASSERT_EQUAL_INT64(OPT_RANGE[c].v[i], (int64_t)v);
+        }
+    }
+}
+
+static int32_t syn_fitness(const void *ctx, const int32_t g[GA_GENES], ga_terms_t *t)
+{
+    (void)ctx;
+    int32_t f = 0;
+    for (uint32_t k = 0; k < GA_GENES; ++k) {
+        int64_t d = (int64_t)g[k] - OPT_SYN_TARGET[k];
+        f += (int32_t)((d < 0 ? -d : d) >> OPT_SYN_SHIFT[k]);
+    }
+    if (t != 0) {
+        memset(t, 0, sizeof(*t));
+        t->zmp_err_um = f;
+    }
+    return f;
+}
+
+static void syn_ranges(const ga_params_t *p, int32_t lo[GA_GENES], int32_t hi[GA_GENES])
+{
+    for (uint32_t k = 0; k < GA_GENES; ++k) {
+        lo[k] = OPT_SYN_START[k] - p->band[k];
+        hi[k] = OPT_SYN_START[k] + p->band[k];
+    }
+}
+
+static void test_ga_decisions_match_python_bit_for_bit(void)
+{
+    for (int c = 0; c < OPT_SYN_N; ++c) {
+        const opt_syn_vector_t *v = &OPT_SYN[c];
+        int32_t lo[GA_GENES], hi[GA_GENES];
+        syn_ranges(&v->p, lo, hi);
+        ga_result_t r;
+        TEST_ASSERT_EQUAL_INT(0, ga_run_custom(syn_fitness, 0, &v->p, v->seed, lo, hi, OPT_SYN_START,
+                                               v->warm, &ws, &r));
+        char msg[64];
+        snprintf(msg, sizeof msg, "case %d (%s, seed %u)", c, v->name, (unsigned)v->seed);
+        TEST_ASSERT_EQUAL_INT32_MESSAGE(v->fitness, r.fitness_um, msg);
+        TEST_ASSERT_EQUAL_INT32_MESSAGE(v->ref_fitness, r.ref_fitness_um, msg);
+        TEST_ASSERT_EQUAL_UINT32_MESSAGE(v->evals, r.evals, msg);
+        TEST_ASSERT_EQUAL_UINT32_MESSAGE(v->gens_run, r.gens_run, msg);
+        TEST_ASSERT_EQUAL_UINT32_MESSAGE(v->skipped, r.skipped, msg);
+        for (uint32_t k = 0; k < GA_GENES; ++k) TEST_ASSERT_EQUAL_INT32_MESSAGE(v->genes[k], r.genes[k], msg);
+    }
+}
+
+static void make_ref(const opt_ref_vector_t *v, ga_instant_ref_t *r)
+{
+    memcpy(r->q_bam, v->q_bam, sizeof r->q_bam);
+    r->hip_um = (vec3_um_t){ v->hip[0], v->hip[1], v->hip[2] };
+    const vec3_um_t acc = { v->acc[0], v->acc[1], v->acc[2] };
+    TEST_ASSERT_EQUAL_INT(0, model_zmp_coeffs(&acc, MODEL_ZMP_CORRECTED, &r->zmp_k));
+    for (int s = 0; s < 2; ++s) r->foot_um[s] = (vec3_um_t){ v->foot[s][0], v->foot[s][1], v->foot[s][2] };
+    r->zmp_ref_um[0] = v->zmp_ref[0];
+    r->zmp_ref_um[1] = v->zmp_ref[1];
+}
+
+static ga_instant_ref_t refs[OPT_MODEL_N];
+static ga_result_t res[OPT_MODEL_N];
+
+static void load_refs(void)
+{
+    for (int i = 0; i < OPT_MODEL_N; ++i) make_ref(&OPT_MODEL_REF[i], &refs[i]);
+}
+
+static void test_gene_ranges_match_python(void)
+{
+    load_refs();
+    for (int c = 0; c < OPT_MODEL_CASES; ++c) {
+        for (int i = 0; i < OPT_MODEL_N; ++i) {
+            int32_t lo[GA_GENES], hi[GA_GENES];
+            ga_gene_ranges(&refs[i], &OPT_MODEL[c].p, lo, hi);
+            for (uint32_t k = 0; k < GA_GENES; ++k) {
+                TEST_ASSERT_EQUAL_INT32(OPT_MODEL[c].lo[i][k], lo[k]);
+                TEST_ASSERT_EQUAL_INT32(OPT_MODEL[c].hi[i][k], hi[k]);
+            }
+        }
+    }
+}
+
+static void test_fitness_terms_match_python(void)
+{
+    load_refs();
+    const ga_params_t *p = &OPT_MODEL[OPT_FIT_CASE].p;
+    for (int i = 0; i < OPT_FIT_N; ++i) {
+        ga_terms_t t;
+        int32_t f = ga_fitness(&refs[OPT_FIT_REF], p, OPT_FIT[i].genes, &t);
+        TEST_ASSERT_INT32_WITHIN(FIT_TOL_UM, OPT_FIT[i].fitness, f);
+        TEST_ASSERT_INT32_WITHIN(FIT_TOL_UM, OPT_FIT[i].zmp[0], t.zmp_um[0]);
+        TEST_ASSERT_INT32_WITHIN(FIT_TOL_UM, OPT_FIT[i].zmp[1], t.zmp_um[1]);
+        for (int s = 0; s < 2; ++s) {
+            TEST_ASSERT_INT32_WITHIN(FIT_TOL_UM, OPT_FIT[i].foot_err[s], t.foot_err_um[s]);
+            TEST_ASSERT_INT32_WITHIN(20000, OPT_FIT[i].tilt_q30[s], t.tilt_q30[s]);   /* 2e-5 */
+        }
+    }
+}
+
+/* Same params and seed: final per-instant ZMP errors within 0.1 mm where both GAs made the same
+ * decisions; a 1-2 um fitness difference can flip a tournament, after which the runs are two
+ * different samples of the same search. The bound: all instants agree in gate decision and
+ * within ZMP_AGREE_UM on at least 3/4 of the instants, and the mean |difference| < 0.5 mm. */
+static void test_model_ga_matches_python_per_instant(void)
+{
+    load_refs();
+    for (int c = 0; c < OPT_MODEL_CASES; ++c) {
+        const opt_model_vector_t *v = &OPT_MODEL[c];
+        TEST_ASSERT_EQUAL_INT(OPT_MODEL_N, ga_replan(refs, OPT_MODEL_N, 0, OPT_MODEL_N, &v->p, OPT_MODEL_RUN_SEED, &ws, res));
+        int agree = 0;
+        int64_t sum = 0;
+        for (int i = 0; i < OPT_MODEL_N; ++i) {
+            TEST_ASSERT_EQUAL_UINT8(v->skipped[i], res[i].skipped);
+            TEST_ASSERT_INT32_WITHIN(FIT_TOL_UM, v->ref_fitness[i], res[i].ref_fitness_um);
+            int32_t d = res[i].terms.zmp_err_um - v->zmp_err[i];
+            d = d < 0 ? -d : d;
+            agree += d <= ZMP_AGREE_UM;
+            sum += d;
+            if (d > ZMP_AGREE_UM)
+                printf("  %s instant %2d: zmp err C %6d um, Python %6d um; fitness C %6d, Python %6d\n", v->name, i,
+                   (int)res[i].terms.zmp_err_um, (int)v->zmp_err[i], (int)res[i].fitness_um, (int)v->fitness[i]);
+        }
+        TEST_ASSERT_GREATER_OR_EQUAL_INT(3 * OPT_MODEL_N / 4, agree);
+        TEST_ASSERT_LESS_THAN_INT32(500 * OPT_MODEL_N, (int32_t)sum);
+    }
+}
+
+static void test_ga_stays_in_bands_limits_and_never_worsens(void)
+{
+    load_refs();
+    for (int c = 0; c < OPT_MODEL_CASES; ++c) {
+        ga_params_t p = OPT_MODEL[c].p;
+        p.gate_um = -1;   /* optimize every instant */
+        for (int i = 0; i < OPT_MODEL_N; ++i) {
+            int32_t lo[GA_GENES], hi[GA_GENES];
+            ga_gene_ranges(&refs[i], &p, lo, hi);
+            for (uint32_t seed = 1; seed <= 3; ++seed) {
+                ga_result_t r;
+                TEST_ASSERT_EQUAL_INT(0, ga_run_instant(&refs[i], &p, seed, 0, &ws, &r));
+                TEST_ASSERT_LESS_OR_EQUAL_INT32(r.ref_fitness_um, r.fitness_um);
+                TEST_ASSERT_EQUAL_UINT8(0, r.skipped);
+                for (uint32_t k = 0; k < GA_GENES; ++k) {
+                    int32_t band = p.band[k];
+                    int32_t ref = k < 8u ? refs[i].q_bam[k / 4u][k % 4u]
+                                         : (k == 8u ? refs[i].hip_um.x : (k == 9u ? refs[i].hip_um.y : refs[i].hip_um.z));
+                    TEST_ASSERT_GREATER_OR_EQUAL_INT32(lo[k], r.genes[k]);
+                    TEST_ASSERT_LESS_OR_EQUAL_INT32(hi[k], r.genes[k]);
+                    TEST_ASSERT_TRUE((int64_t)r.genes[k] >= (int64_t)ref - band);
+                    TEST_ASSERT_TRUE((int64_t)r.genes[k] <= (int64_t)ref + band);
+                    if (k < 8u) {
+                        uint32_t j = k % 4u;
+                        int32_t mn = (int32_t)MODEL_JOINT_MIN_BAM[j], mx = (int32_t)MODEL_JOINT_MAX_BAM[j];
+                        if (k >= 4u) {
+                            int32_t t = mn;
+                            mn = -mx;
+                            mx = -t;
+                        }
+                        TEST_ASSERT_GREATER_OR_EQUAL_INT32(mn, r.genes[k]);
+                        TEST_ASSERT_LESS_OR_EQUAL_INT32(mx, r.genes[k]);
+                    }
+                }
+                TEST_ASSERT_LESS_OR_EQUAL_INT32(0, r.genes[2]);   /* right knee never hyperextended */
+                TEST_ASSERT_GREATER_OR_EQUAL_INT32(0, r.genes[6]);  /* left knee: mirrored sign */
+                TEST_ASSERT_LESS_OR_EQUAL_UINT32(1u + (uint32_t)p.pop * p.gens, r.evals);
+            }
+        }
+    }
+}
+
+static void test_knee_never_hyperextended_with_a_straight_reference(void)
+{
+    load_refs();
+    ga_instant_ref_t r = refs[0];
+    r.q_bam[0][2] = 0;      /* straight knees: the band reaches into hyperextension */
+    r.q_bam[1][2] = 0;
+    ga_params_t p = OPT_MODEL[0].p;
+    p.gate_um = -1;
+    ga_result_t out;
+    TEST_ASSERT_EQUAL_INT(0, ga_run_instant(&r, &p, 5u, 0, &ws, &out));
+    TEST_ASSERT_LESS_OR_EQUAL_INT32(0, out.genes[2]);
+    TEST_ASSERT_GREATER_OR_EQUAL_INT32(0, out.genes[6]);
+    for (uint32_t i = 0; i < p.pop; ++i) {
+        TEST_ASSERT_LESS_OR_EQUAL_INT32(0, ws.genes[0][i][2]);
+        TEST_ASSERT_GREATER_OR_EQUAL_INT32(0, ws.genes[0][i][6]);
+    }
+}
+
+static void test_gate_skips_stable_instants(void)
+{
+    load_refs();
+    ga_params_t p = OPT_MODEL[0].p;
+    p.gate_um = 1000000;   /* 1 m: every instant is within the gate */
+    for (int i = 0; i < OPT_MODEL_N; ++i) {
+        ga_result_t r;
+        TEST_ASSERT_EQUAL_INT(0, ga_run_instant(&refs[i], &p, 9u, 0, &ws, &r));
+        TEST_ASSERT_EQUAL_UINT8(1, r.skipped);
+        TEST_ASSERT_EQUAL_UINT32(1u, r.evals);
+        TEST_ASSERT_EQUAL_INT32(r.ref_fitness_um, r.fitness_um);
+        for (uint32_t k = 0; k < 8u; ++k) TEST_ASSERT_EQUAL_INT32(refs[i].q_bam[k / 4u][k % 4u], r.genes[k]);
+        TEST_ASSERT_EQUAL_INT32(refs[i].hip_um.y, r.genes[GA_GENE_HIP_Y]);
+    }
+    /* the gate is inclusive: threshold = the reference's ZMP error skips, 1 um less optimizes */
+    int32_t lo[GA_GENES], hi[GA_GENES], g0[GA_GENES];
+    ga_gene_ranges(&refs[3], &p, lo, hi);
+    ga_reference_genes(&refs[3], lo, hi, g0);
+    ga_terms_t t;
+    (void)ga_fitness(&refs[3], &p, g0, &t);
+    TEST_ASSERT_GREATER_THAN_INT32(0, t.zmp_err_um);
+    ga_result_t r;
+    p.gate_um = t.zmp_err_um;
+    TEST_ASSERT_EQUAL_INT(0, ga_run_instant(&refs[3], &p, 9u, 0, &ws, &r));
+    TEST_ASSERT_EQUAL_UINT8(1, r.skipped);
+    p.gate_um = t.zmp_err_um - 1;
+    TEST_ASSERT_EQUAL_INT(0, ga_run_instant(&refs[3], &p, 9u, 0, &ws, &r));
+    TEST_ASSERT_EQUAL_UINT8(0, r.skipped);
+    TEST_ASSERT_GREATER_THAN_UINT32(1u, r.evals);
+}
+
+static void test_determinism_for_a_fixed_seed(void)
+{
+    load_refs();
+    static ga_result_t a[OPT_MODEL_N], b[OPT_MODEL_N];
+    const ga_params_t *p = &OPT_MODEL[1].p;
+    TEST_ASSERT_EQUAL_INT(OPT_MODEL_N, ga_replan(refs, OPT_MODEL_N, 0, OPT_MODEL_N, p, 77u, &ws, a));
+    /* the same run in two slices (as the firmware replans a step) */
+    TEST_ASSERT_EQUAL_INT(5, ga_replan(refs, OPT_MODEL_N, 0, 5, p, 77u, &ws, b));
+    TEST_ASSERT_EQUAL_INT(OPT_MODEL_N - 5, ga_replan(refs, OPT_MODEL_N, 5, OPT_MODEL_N - 5, p, 77u, &ws, b));
+    TEST_ASSERT_EQUAL_MEMORY(a, b, sizeof a);
+    /* another seed gives another run */
+    TEST_ASSERT_EQUAL_INT(OPT_MODEL_N, ga_replan(refs, OPT_MODEL_N, 0, OPT_MODEL_N, p, 78u, &ws, b));
+    int differ = 0;
+    for (int i = 0; i < OPT_MODEL_N; ++i) differ += memcmp(a[i].genes, b[i].genes, sizeof a[i].genes) != 0;
+    TEST_ASSERT_GREATER_THAN_INT(0, differ);
+}
+
+static void test_params_rejected_with_field_index(void)
+{
+    ga_params_t p = OPT_MODEL[0].p;
+    TEST_ASSERT_EQUAL_INT(0, ga_params_check(&p));
+    p.pop = GA_POP_MAX + 1u;
+    TEST_ASSERT_EQUAL_INT(1, ga_params_check(&p));
+    p = OPT_MODEL[0].p;
+    p.gens = 0u;
+    TEST_ASSERT_EQUAL_INT(2, ga_params_check(&p));
+    p = OPT_MODEL[0].p;
+    p.pc_q16 = 65537u;
+    TEST_ASSERT_EQUAL_INT(3, ga_params_check(&p));
+    p = OPT_MODEL[0].p;
+    p.band[10] = -1;
+    TEST_ASSERT_EQUAL_INT(12, ga_params_check(&p));
+    ga_result_t r;
+    TEST_ASSERT_EQUAL_INT(-1, ga_run_instant(&refs[0], &p, 1u, 0, &ws, &r));
+    TEST_ASSERT_EQUAL_INT(-1, ga_replan(refs, OPT_MODEL_N, 10, 3, &OPT_MODEL[0].p, 1u, &ws, res));
+}
+
+static void test_smoothing_preserves_a_pure_harmonic(void)
+{
+    static int32_t y[OPT_SMOOTH_N];
+    TEST_ASSERT_EQUAL_INT(0, ga_smooth_fourier(OPT_SMOOTH_PURE, OPT_SMOOTH_N, OPT_SMOOTH_H, y));
+    for (int i = 0; i < OPT_SMOOTH_N; ++i) TEST_ASSERT_INT32_WITHIN(SMOOTH_PURE_TOL_BAM, OPT_SMOOTH_PURE[i], y[i]);
+    /* with fewer harmonics than the signal's (3), only the mean is left */
+    TEST_ASSERT_EQUAL_INT(0, ga_smooth_fourier(OPT_SMOOTH_PURE, OPT_SMOOTH_N, 2, y));
+    int64_t mean = 0;
+    for (int i = 0; i < OPT_SMOOTH_N; ++i) mean += OPT_SMOOTH_PURE[i];
+    mean /= OPT_SMOOTH_N;
+    for (int i = 0; i < OPT_SMOOTH_N; ++i) TEST_ASSERT_INT64_WITHIN(SMOOTH_PURE_TOL_BAM, mean, (int64_t)y[i]);
+}
+
+static void test_smoothing_matches_python(void)
+{
+    static int32_t y[OPT_SMOOTH_N];
+    TEST_ASSERT_EQUAL_INT(0, ga_smooth_fourier(OPT_SMOOTH_ROUGH, OPT_SMOOTH_N, OPT_SMOOTH_H, y));
+    for (int i = 0; i < OPT_SMOOTH_N; ++i) TEST_ASSERT_INT32_WITHIN(SMOOTH_FIT_TOL_BAM, OPT_SMOOTH_ROUGH_FIT[i], y[i]);
+    TEST_ASSERT_EQUAL_INT(-1, ga_smooth_fourier(OPT_SMOOTH_ROUGH, OPT_SMOOTH_N, 50, y));   /* 2h = n */
+    TEST_ASSERT_EQUAL_INT(-1, ga_smooth_fourier(OPT_SMOOTH_ROUGH, 1, 0, y));
+}
+
+int main(void)
+{
+    UNITY_BEGIN();
+    RUN_TEST(test_prng_sequences_match_python);
+    RUN_TEST(test_prng_range_matches_python);
+    RUN_TEST(test_ga_decisions_match_python_bit_for_bit);
+    RUN_TEST(test_gene_ranges_match_python);
+    RUN_TEST(test_fitness_terms_match_python);
+    RUN_TEST(test_model_ga_matches_python_per_instant);
+    RUN_TEST(test_ga_stays_in_bands_limits_and_never_worsens);
+    RUN_TEST(test_knee_never_hyperextended_with_a_straight_reference);
+    RUN_TEST(test_gate_skips_stable_instants);
+    RUN_TEST(test_determinism_for_a_fixed_seed);
+    RUN_TEST(test_params_rejected_with_field_index);
+    RUN_TEST(test_smoothing_preserves_a_pure_harmonic);
+    RUN_TEST(test_smoothing_matches_python);
+    return UNITY_END();
+}
