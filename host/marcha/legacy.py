@@ -29,11 +29,13 @@ Angle conversion (joint -> legacy degrees), per servo::
 
     legacy_deg = round(centre_deg + sign * joint_deg)
 
-with the default map ``centre_deg = 90`` (joint zero is the middle of the legacy range) and
-``sign = +1`` for every servo: the legacy range then covers each joint from -90 to +90 degrees,
-which holds every limit of ``robot.toml`` except the deepest knee flexion (below -90 degrees is
-rejected, with the row and the range). The servos' real mounting offsets and directions are
-configuration: a map file (``--map FILE``, TOML) overrides any servo::
+By default ``centre_deg = 90 + zero_offset_deg`` and ``sign = dir`` from the servo calibration of
+``robot.toml`` (``[servos] right_zero_offset_deg``, ``right_dir``, ...: the servo angle from its
+centre at joint zero, and the direction), so legacy 90 is the servo's centre position and a joint
+moves its servo as on the marcha link. With the placeholder calibration (offsets 0, dirs +1)
+the legacy range covers each joint from -90 to +90 degrees, which holds every limit of
+``robot.toml`` except the deepest knee flexion (below -90 degrees is rejected, with the row and
+the range). A map file (``--map FILE``, TOML) overrides any servo::
 
     [servo.13]          # right knee
     centre_deg = 150
@@ -121,8 +123,14 @@ class ServoMap:
 
 
 def default_map(robot: Robot = ROBOT) -> ServoMap:
-    ids = servo_ids(robot)
-    return ServoMap({i: DEFAULT_CENTRE_DEG for i in ids}, {i: 1 for i in ids})
+    """Legacy 90 = the servo's centre; offset and direction from robot.toml's calibration."""
+    centre, sign = {}, {}
+    for ids, offs, dirs in ((robot.right_ids, getattr(robot, "right_zero_offset_deg", None), getattr(robot, "right_dir", None)),
+                            (robot.left_ids, getattr(robot, "left_zero_offset_deg", None), getattr(robot, "left_dir", None))):
+        for j, sid in enumerate(ids):
+            centre[sid] = DEFAULT_CENTRE_DEG + (float(offs[j]) if offs else 0.0)
+            sign[sid] = int(dirs[j]) if dirs else 1
+    return ServoMap(centre, sign)
 
 
 def load_map(path: str | Path | None, robot: Robot = ROBOT) -> ServoMap:
