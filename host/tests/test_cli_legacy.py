@@ -161,4 +161,5 @@ def test_default_map_follows_the_robot_calibration():
     assert m.centre_deg[13] == 120.0 and m.sign[13] == 1          # right knee: offset +30
     assert m.centre_deg[12] == 90.0 and m.sign[12] == -1          # left hip pitch: reversed
     tr = lg.parse_trajectory("time_s,13,12\n0,-100,20\n", servo_map=m, robot=r)
-    np.testing.assert_allclose(tr.legacy_deg, [[20, 70]])
+    assert tr.ids == (12, 13)
+    np.testing.assert_allclose(tr.legacy_deg, [[70, 20]])
