@@ -27,24 +27,30 @@ def gait_from_log(log: logplot.WalkLog):
 
 
 def polygons_for_log(log: logplot.WalkLog) -> list[np.ndarray] | None:
-    """Support polygon (vertices, mm) of every logged instant, from the gait reference of issue 3
-    for the walk's parameters; None when the reference module or the parameters are unavailable."""
+    """Support polygon (vertices, mm) of every logged instant, from the gait reference
+    (marcha.gait) for the walk's parameters; None when the reference or the parameters are
+    unavailable.
+
+    Record `index` i is the played sample i * log_every of the reference grid; a record whose
+    ZMP reference is not that sample's (more than 0.5 mm off) takes the polygon of the nearest
+    sample by ZMP reference instead, so a firmware with another instant numbering still plots.
+    """
     gp = gait_from_log(log)
-    if gp is None:
+    if gp is None or not len(log):
         return None
     try:
         from . import gait
-    except ImportError:
+        ref = gait.reference(gp)
+    except Exception:                    # the reference module is missing or cannot plan it
         return None
-    fn = getattr(gait, "support_polygons", None)
-    if fn is None:
-        return None
-    polys = fn(gp)                                   # one (m, 2) array per sample of the walk
-    n = gp.samples_per_step
+    every = int(log.meta.get("log_every", "1") or 1)
+    zr = np.stack([log.mm("zmp_ref_x_um"), log.mm("zmp_ref_y_um")], axis=1)
     out = []
-    for step, inst in zip(log.columns["step"], log.columns["instant"]):
-        i = int(step) * n + int(inst)
-        out.append(np.asarray(polys[i], dtype=float) if 0 <= i < len(polys) else None)
+    for i, z in zip(log.columns["index"], zr):
+        n = int(i) * every
+        if not (0 <= n < len(ref) and np.hypot(*(ref.zmp[n] - z)) <= 0.5):
+            n = int(np.argmin(np.hypot(*(ref.zmp - z).T)))
+        out.append(np.asarray(ref.poly[n], dtype=float))
     return out
 
 
