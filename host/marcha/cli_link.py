@@ -1,0 +1,451 @@
+"""The commands that talk to the firmware over the host link (docs/protocol.md):
+`marcha sitl`, `info`, `upload`, `walk`, `stop`, `estop`, `torque`.
+
+`--port PORT` is a serial device (`/dev/ttyACM0`, `COM3`, a pty of the SITL) or `sitl`, which
+starts a SITL firmware for the command and stops it afterwards. Every failure exits non-zero with
+a one-line reason on stderr (codes in cli_common).
+"""
+from __future__ import annotations
+
+import contextlib
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Iterator
+
+import click
+import serial
+
+from .cli_common import (EXIT_CODES_DOC, EXIT_FAILURE, EXIT_INTERRUPTED, EXIT_LINK_LOST, EXIT_NACK,
+                         EXIT_NO_HANDSHAKE, EXIT_NO_PORT, EXIT_TIMEOUT, CliError, open_serial)
+from .cli_params import GROUP_ORDER, ParamFile, field_names, load_param_file
+from .logplot import CsvLog
+
+DEFAULT_TIMEOUT_S = 2.0
+
+
+# ---------------------------------------------------------------- connection
+def _link():
+    from . import link
+    return link
+
+
+@contextlib.contextmanager
+def sitl_process(extra_args: tuple[str, ...] = ()) -> Iterator[object]:
+    """Start a SITL firmware (marcha.sitl, issue 6) for the duration of the block."""
+    try:
+        from . import sitl
+    except ImportError:
+        raise CliError("the SITL is not available in this build (marcha.sitl missing)", EXIT_NO_PORT) from None
+    try:
+        proc = sitl.start(*extra_args)
+    except (OSError, RuntimeError, sitl.SitlError if hasattr(sitl, "SitlError") else RuntimeError) as e:
+        raise CliError(f"cannot start the SITL: {e}", EXIT_NO_PORT) from None
+    try:
+        yield proc
+    finally:
+        proc.stop()
+
+
+class Session:
+    """An open port, a link client that has done the HELLO, and (for --port sitl) the SITL."""
+
+    def __init__(self, port_name: str, ser, client, hello: dict, sitl=None):
+        self.port_name, self.ser, self.client, self.hello, self.sitl = port_name, ser, client, hello, sitl
+
+    @property
+    def alive(self) -> bool:
+        t = getattr(self.client, "_thread", None)
+        return t is None or t.is_alive()
+
+    def request(self, name: str, what: str | None = None, **values):
+        return request(self.client, name, what, **values)
+
+
+def request(client, name: str, what: str | None = None, names: list[str] | None = None, **values):
+    link = _link()
+    try:
+        return client.request(name, names=names, **values)
+    except link.Nack as e:
+        raise CliError(f"{what or name}: NACK {e}", EXIT_NACK) from None
+    except link.LinkError as e:
+        raise CliError(f"{what or name}: {e} within {client.timeout:g} s", EXIT_TIMEOUT) from None
+    except (serial.SerialException, OSError) as e:
+        raise CliError(f"{what or name}: link lost: {e}", EXIT_LINK_LOST) from None
+
+
+@contextlib.contextmanager
+def session(port: str | None, timeout_s: float = DEFAULT_TIMEOUT_S, baud: int = 115200) -> Iterator[Session]:
+    if not port:
+        raise CliError("no port: give --port PORT (see `marcha ports`) or --port sitl", EXIT_NO_PORT)
+    with contextlib.ExitStack() as stack:
+        proc = None
+        name = port
+        if port == "sitl":
+            proc = stack.enter_context(sitl_process())
+            name = proc.port
+        ser = open_serial(name, baud)
+        stack.callback(ser.close)
+        link = _link()
+        client = link.Client(ser, timeout=timeout_s)
+        stack.callback(client.close)
+        try:
+            hello = client.hello()
+        except link.Nack as e:
+            raise CliError(f"no handshake on {port}: NACK {e}", EXIT_NO_HANDSHAKE) from None
+        except link.LinkError:
+            raise CliError(f"no handshake on {port}: no HELLO reply within {timeout_s:g} s "
+                           "(is it running the marcha firmware?)", EXIT_NO_HANDSHAKE) from None
+        except (serial.SerialException, OSError) as e:
+            raise CliError(f"no handshake on {port}: {e}", EXIT_NO_HANDSHAKE) from None
+        yield Session(port, ser, client, hello, proc)
+
+
+def port_options(f):
+    f = click.option("--timeout", "timeout_s", default=DEFAULT_TIMEOUT_S, show_default=True, type=float,
+                     help="seconds to wait for each reply")(f)
+    f = click.option("--port", "-p", envvar="MARCHA_PORT",
+                     help="serial port (see `marcha ports`), or `sitl` to start a SITL firmware; env MARCHA_PORT")(f)
+    return f
+
+
+def fw_version(v: int) -> str:
+    return f"{(v >> 16) & 0xFF}.{(v >> 8) & 0xFF}.{v & 0xFF}"
+
+
+def _store_text(code: int) -> str:
+    return {0: "ok", 1: "blank, defaults loaded", 2: "CORRUPT, defaults loaded"}.get(code, f"status {code}")
+
+
+# ---------------------------------------------------------------- values in user units
+def user_values(group: str, values: list[int]) -> list[tuple[str, str, str]]:
+    """(name, value in user units, unit) for a group's wire integers."""
+    from . import params as P
+    from .cli_params import app_specs
+    out = []
+    if group == "app":
+        specs = app_specs()
+        for i, v in enumerate(values):
+            a = specs[i] if i < len(specs) else {"name": f"#{i}", "unit": ""}
+            out.append((a["name"], str(v), a.get("unit", "")))
+        return out
+    specs = P.SPECS[group]
+    for i, v in enumerate(values):
+        if i < len(specs):
+            s = specs[i]
+            uv = s.from_c(v)
+            if isinstance(uv, float):          # as many decimals as the C unit resolves
+                uv_text = f"{round(uv, max(0, int(math.floor(math.log10(s.c_scale))))):g}"
+            else:
+                uv_text = str(uv)
+            out.append((s.name, uv_text, "" if s.unit == "1" else s.unit))
+        else:
+            out.append((f"#{i}", str(v), "?"))
+    return out
+
+
+def read_params(sess: Session) -> dict[str, list[int]]:
+    return {g: list(sess.request("GET_PARAMS", f"GET_PARAMS {g}", group=i)[1]["values"])
+            for i, g in enumerate(GROUP_ORDER)}
+
+
+# ---------------------------------------------------------------- sitl
+@click.command("sitl", epilog=EXIT_CODES_DOC)
+@click.option("--seconds", type=float, default=None, help="stop after this many seconds (default: until Ctrl-C)")
+def sitl_cmd(seconds: float | None) -> None:
+    """Start the SITL firmware and print the port to use with --port; Ctrl-C stops it."""
+    with sitl_process() as proc:
+        click.echo(proc.port)
+        click.echo(f"SITL running (pid {proc.pid}); use: marcha info --port {proc.port}  (Ctrl-C stops it)", err=True)
+        try:
+            deadline = None if seconds is None else time.monotonic() + seconds
+            while deadline is None or time.monotonic() < deadline:
+                if proc.poll() is not None:
+                    raise CliError(f"the SITL exited with code {proc.poll()}", EXIT_FAILURE)
+                time.sleep(0.1)
+        except KeyboardInterrupt:
+            click.echo("stopping the SITL", err=True)
+
+
+# ---------------------------------------------------------------- info
+@click.command("info", epilog=EXIT_CODES_DOC)
+@port_options
+def info(port: str | None, timeout_s: float) -> None:
+    """Handshake, firmware and protocol version, state, stored parameters, servo status."""
+    link = _link()
+    with session(port, timeout_s) as s:
+        h = s.hello
+        click.echo(f"port {s.port_name if not s.sitl else f'sitl ({s.sitl.port})'}: marcha firmware "
+                   f"{fw_version(h['firmware_version'])}, protocol {h['protocol_version']} "
+                   f"(host speaks {link.PROTOCOL.version}), servo tick {h['tick_hz']} Hz, "
+                   f"max payload {h['max_payload']} B")
+        click.echo(f"parameter store: {_store_text(h['store_status'])}")
+        st = s.request("GET_STATUS")[1]
+        click.echo(f"state {link.PROTOCOL.state_name(st['state'])}, torque {'on' if st['torque'] else 'off'}, "
+                   f"step {st['step']}, steps planned {st['steps_planned']}, plans late {st['plans_late']}, "
+                   f"ticks {st['ticks']}, worst tick lateness {st['tick_late_max_us']} us, "
+                   f"bad frames received {st['rx_errors']}, log records sent {st['log_seq']}")
+        for g, vals in read_params(s).items():
+            click.echo(f"[{g}] ({len(vals)} values)")
+            for name, v, unit in user_values(g, vals):
+                click.echo(f"  {name:<18} {v:>12} {unit}".rstrip())
+        _servo_table(s, st)
+
+
+def _servo_table(s: Session, st: dict) -> None:
+    link = _link()
+    from .robot import ROBOT
+    ids = sorted(ROBOT.right_ids + ROBOT.left_ids)
+    if "GET_SERVOS" in link.PROTOCOL.by_name:
+        rows = s.request("GET_SERVOS")[1]
+        click.echo(_format_servos(rows))
+        return
+    click.echo("servos: " + ", ".join(map(str, ids)) + "; last fault: "
+               + ("none" if not st["fault_id"] else f"servo {st['fault_id']} code 0x{st['fault_code']:02X}"))
+
+
+def _format_servos(rows: dict) -> str:
+    keys = [k for k in ("id", "position", "voltage_dv", "temperature_c", "error") if k in rows]
+    n = len(rows[keys[0]]) if keys else 0
+    lines = ["  ".join(f"{k:>13}" for k in keys)]
+    for i in range(n):
+        lines.append("  ".join(f"{rows[k][i]:>13}" for k in keys))
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------- upload
+def upload_file(s: Session, pf: ParamFile, persist: bool) -> list[str]:
+    """Send every group of a validated file, read each back and compare; returns report lines."""
+    wire = pf.wire_values()
+    lines = []
+    for i, g in enumerate(GROUP_ORDER):
+        vals = wire[g]
+        request(s.client, "SET_PARAMS", f"upload [{g}]", names=field_names(g), group=i, count=len(vals),
+                values=vals)
+        back = list(s.request("GET_PARAMS", f"read back [{g}]", group=i)[1]["values"])
+        if back != vals:
+            diff = [f"{n}: sent {a}, read {b}" for n, a, b in zip(field_names(g), vals, back) if a != b]
+            if len(back) != len(vals):
+                diff.append(f"sent {len(vals)} values, read {len(back)}")
+            raise CliError(f"verify [{g}] failed: " + "; ".join(diff[:3]), EXIT_FAILURE)
+        lines.append(f"[{g}] {len(vals)} values uploaded and verified")
+    if persist:
+        if "STORE_PARAMS" in _link().PROTOCOL.by_name:
+            s.request("STORE_PARAMS", "persist")
+            lines.append("stored in EEPROM")
+        else:
+            lines.append("stored in EEPROM (the firmware stores every accepted SET_PARAMS)")
+    return lines
+
+
+@click.command("upload", epilog=EXIT_CODES_DOC)
+@click.argument("params_file", metavar="PARAMS", type=click.Path(dir_okay=False))
+@port_options
+@click.option("--persist", is_flag=True, help="keep the parameters across a power cycle (EEPROM)")
+def upload(params_file: str, port: str | None, timeout_s: float, persist: bool) -> None:
+    """Validate PARAMS (TOML or JSON), upload it, read it back and verify.
+
+    Every field is checked before the port is opened; on any error nothing is sent.
+    """
+    pf = load_param_file(params_file)       # raises before anything is opened
+    with session(port, timeout_s) as s:
+        for line in upload_file(s, pf, persist):
+            click.echo(line)
+    click.echo(f"{params_file}: uploaded")
+
+
+# ---------------------------------------------------------------- simple commands
+def _simple(name: str, msg: str, doc: str):
+    @click.command(name, epilog=EXIT_CODES_DOC, help=doc)
+    @port_options
+    def cmd(port: str | None, timeout_s: float) -> None:
+        with session(port, timeout_s) as s:
+            s.request(msg)
+            st = s.request("GET_STATUS")[1]
+            click.echo(f"{msg} accepted; state {_link().PROTOCOL.state_name(st['state'])}, "
+                       f"torque {'on' if st['torque'] else 'off'}")
+    return cmd
+
+
+stop = _simple("stop", "STOP", "Stop the walk within one tick and ramp to the standing pose.")
+estop = _simple("estop", "ESTOP", "Emergency stop: torque off at the next tick, latched until `marcha clear`.")
+clear = _simple("clear", "CLEAR", "Leave ESTOP or FAULT (to IDLE, torque stays off).")
+
+
+@click.command("torque", epilog=EXIT_CODES_DOC)
+@click.argument("state", type=click.Choice(["on", "off"]))
+@port_options
+def torque(state: str, port: str | None, timeout_s: float) -> None:
+    """Torque on or off for every servo (only while idle, ready or after a fault)."""
+    with session(port, timeout_s) as s:
+        s.request("TORQUE", f"torque {state}", on=1 if state == "on" else 0)
+        click.echo(f"torque {state}")
+
+
+# ---------------------------------------------------------------- walk
+def _where(rec: dict | None) -> str:
+    if rec is None:
+        return "before the first record"
+    return f"after record {rec['index']} (step {rec['step']}, instant {rec['instant']}, t = {rec['time_us'] / 1e6:.3f} s)"
+
+
+def walk_session(s: Session, log_path: Path, steps: int | None, pf: ParamFile | None,
+                 progress: bool = True, max_s: float = 600.0) -> dict:
+    """Plan and walk on an open session, writing the log; returns a result dict (never raises on a
+    dropped link or Ctrl-C: the result says how the walk ended and the log is closed)."""
+    link = _link()
+    from . import params as P
+    P_STATE = link.PROTOCOL.state
+    if pf is not None:
+        upload_file(s, pf, persist=False)
+    gait_vals = list(s.request("GET_PARAMS", "GET_PARAMS gait", group=0)[1]["values"])
+    names = field_names("gait")
+    if steps is not None:
+        k_spec = next(sp for sp in P.SPECS["gait"] if sp.name == "k")
+        if not k_spec.min <= steps <= k_spec.max:
+            raise CliError(f"--steps {steps} is outside {k_spec.min}..{k_spec.max} (gait.k)")
+        gait_vals[names.index("k")] = k_spec.to_c(steps)
+        request(s.client, "SET_PARAMS", "set gait.k", names=names, group=0, count=len(gait_vals), values=gait_vals)
+    k = gait_vals[names.index("k")]
+    n_per_step = gait_vals[names.index("samples_per_step")]
+    app = dict(zip(field_names("app"), s.request("GET_PARAMS", "GET_PARAMS app", group=2)[1]["values"]))
+    every = max(1, int(app.get("log_every", 1)))
+    expected = (k * n_per_step + every - 1) // every
+    meta = {"port": s.port_name, "firmware": fw_version(s.hello["firmware_version"]),
+            "protocol": str(s.hello["protocol_version"]), "tick_hz": str(s.hello["tick_hz"]),
+            "steps": str(k), "samples_per_step": str(n_per_step), "log_every": str(every),
+            "params": pf.source if pf else "as stored on the device",
+            "gait_c_values": " ".join(map(str, gait_vals)),
+            "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
+    budget = _budget(s, gait_vals)
+    if budget:
+        meta["budget_cycles"] = str(budget)
+    log = CsvLog(log_path, meta)
+    client = s.client
+    consumed = 0
+    end, code = None, 0
+    bar = None
+    try:
+        s.request("PLAN")
+        _wait_state(s, {P_STATE["READY"]}, {P_STATE["IDLE"], P_STATE["ESTOP"], P_STATE["FAULT"]}, 30.0, "plan")
+        s.request("START")
+        from tqdm import tqdm
+        bar = tqdm(total=expected, unit="rec", desc="walk", disable=None if progress else True, file=sys.stderr, leave=False)
+        t_end = time.monotonic() + max_s
+        events_seen = 0
+        done_states = {P_STATE["IDLE"], P_STATE["ESTOP"], P_STATE["FAULT"]}
+        last_poll = 0.0
+        while True:
+            while consumed < len(client.logs):
+                log.add(client.logs[consumed])
+                consumed += 1
+                bar.update(1)
+            while events_seen < len(client.events):
+                ev = client.events[events_seen]
+                events_seen += 1
+                name = link.PROTOCOL.event_name(ev["code"])
+                if name in ("PLAN_LATE", "SERVO_FAULT", "LINK_LOST", "STORE_DEFAULTS", "TICK_LATE"):
+                    log.note("event", f"{name} detail {ev['detail']} value {ev['value']} t {ev['time_us']} us")
+            if not s.alive:
+                raise serial.SerialException("the port closed")
+            now = time.monotonic()
+            if now - last_poll > 0.1:
+                last_poll = now
+                st = client.status()
+                if st["state"] in done_states:
+                    time.sleep(0.05)          # the last records may still be in flight
+                    while consumed < len(client.logs):
+                        log.add(client.logs[consumed])
+                        consumed += 1
+                        bar.update(1)
+                    state = link.PROTOCOL.state_name(st["state"])
+                    if st["state"] == P_STATE["IDLE"]:
+                        end = f"walk done: {log.n} records, {st['plans_late']} plan(s) late"
+                    else:
+                        end = f"walk ended in state {state}" + (
+                            f" (servo {st['fault_id']} fault 0x{st['fault_code']:02X})" if st["fault_id"] else "")
+                        code = EXIT_FAILURE
+                    break
+                if now > t_end:
+                    client.request("STOP")
+                    end, code = f"timed out after {max_s:g} s; STOP sent", EXIT_TIMEOUT
+                    break
+            time.sleep(0.01)
+    except KeyboardInterrupt:
+        try:
+            client.request("STOP")
+            sent = "STOP sent"
+        except Exception:
+            sent = "STOP could not be sent"
+        end, code = f"interrupted {_where(log.last)}; {sent}", EXIT_INTERRUPTED
+    except link.Nack as e:
+        end, code = f"NACK {e} {_where(log.last)}", EXIT_NACK
+    except CliError as e:
+        end, code = f"{e.message} {_where(log.last)}", e.exit_code
+    except (link.LinkError, serial.SerialException, OSError) as e:
+        while consumed < len(client.logs):
+            log.add(client.logs[consumed])
+            consumed += 1
+        end, code = f"link lost {_where(log.last)}: {e}", EXIT_LINK_LOST
+    finally:
+        if bar is not None:
+            bar.close()
+        log.close(end or "aborted")
+    return {"records": log.n, "expected": expected, "end": end, "code": code, "path": log_path,
+            "budget_cycles": budget, "last": log.last}
+
+
+def _budget(s: Session, gait_vals: list[int]) -> int | None:
+    """The planner's work budget per instant as the firmware reports it (None when it does not)."""
+    h = s.hello
+    for key in ("budget_cycles", "cycle_budget"):
+        if key in h:
+            return int(h[key])
+    return None
+
+
+def _wait_state(s: Session, ok: set[int], bad: set[int], timeout_s: float, what: str) -> dict:
+    link = _link()
+    deadline = time.monotonic() + timeout_s
+    while True:
+        st = s.client.status()
+        if st["state"] in ok:
+            return st
+        if st["state"] in bad and st["state"] != link.PROTOCOL.state["IDLE"]:
+            raise CliError(f"{what}: device went to state {link.PROTOCOL.state_name(st['state'])}", EXIT_FAILURE)
+        if time.monotonic() > deadline:
+            raise CliError(f"{what}: still in state {link.PROTOCOL.state_name(st['state'])} after {timeout_s:g} s",
+                           EXIT_TIMEOUT)
+        time.sleep(0.02)
+
+
+@click.command("walk", epilog=EXIT_CODES_DOC)
+@port_options
+@click.option("--steps", type=int, default=None, help="number of steps k (default: the stored gait.k)")
+@click.option("--params", "params_file", type=click.Path(dir_okay=False),
+              help="upload this parameter file first (validated before anything is sent)")
+@click.option("--log", "log_file", type=click.Path(dir_okay=False), default="walk_log.csv", show_default=True,
+              help="CSV log of every record (written as it arrives)")
+@click.option("--max-seconds", default=600.0, show_default=True, help="give up (and send STOP) after this")
+def walk(port, timeout_s, steps, params_file, log_file, max_seconds) -> None:
+    """Plan and walk; stream the log records to CSV with a progress bar. Ctrl-C sends STOP.
+
+    A dropped link keeps every record received so far and says where it stopped.
+    """
+    pf = load_param_file(params_file) if params_file else None
+    with session(port, timeout_s) as s:
+        r = walk_session(s, Path(log_file), steps, pf, max_s=max_seconds)
+    _report_walk(r)
+
+
+def _report_walk(r: dict) -> None:
+    from . import logplot
+    click.echo(f"log: {r['path']} ({r['records']} of {r['expected']} records)")
+    if r["records"]:
+        for line in logplot.format_summary(logplot.summary(logplot.read_log(r["path"]),
+                                                           budget_cycles=r["budget_cycles"])):
+            click.echo(line)
+    if r["code"]:
+        raise CliError(r["end"], r["code"])
+    click.echo(r["end"])

@@ -1,0 +1,242 @@
+"""Host commands over the link against a scripted fake firmware on a pty.
+
+The fake (FakeFirmware below) speaks marcha.link's frames and exists only for the host-side
+paths that need exact control: a link that drops after record N, a device that never answers,
+a NACK on a chosen request. The happy paths and the firmware's own NACKs are tested against the
+real SITL firmware in test_cli_sitl.py.
+"""
+from __future__ import annotations
+
+import os
+import select
+import threading
+import time
+import tty
+
+from marcha import link, params as P
+
+PR = link.PROTOCOL
+ST = PR.state
+
+
+class FakeFirmware:
+    def __init__(self, drop_after: int | None = None, silent: bool = False, nack: dict | None = None,
+                 record_period_s: float = 0.002):
+        self.master, self.slave = os.openpty()
+        tty.setraw(self.slave)
+        self.name = os.ttyname(self.slave)    # the host opens it by name; we keep our slave fd open
+        self.drop_after, self.silent, self.nack = drop_after, silent, nack or {}
+        self.period = record_period_s
+        self.groups = {0: [s.to_c(s.default) for s in P.SPECS["gait"]],
+                       1: [s.to_c(s.default) for s in P.SPECS["ga"]],
+                       2: [a["default"] for a in PR.app_params]}
+        self.state, self.torque, self.sent = ST["IDLE"], 0, 0
+        self.received: list[str] = []
+        self._alive = True
+        self._walk: threading.Thread | None = None
+        self._wlock = threading.Lock()
+        self._t = threading.Thread(target=self._run, daemon=True)
+        self._t.start()
+
+    # -- wire
+    def _send(self, name: str, seq: int = 0, **fields):
+        if not self._alive:
+            return
+        with self._wlock:
+            try:
+                os.write(self.master, link.encode_frame(PR.by_name[name].id, seq, link.pack(name, **fields)))
+            except OSError:
+                pass
+
+    def close(self):
+        if self._alive:
+            self._alive = False
+            time.sleep(0.02)
+            for fd in (self.master, self.slave):
+                try:
+                    os.close(fd)
+                except OSError:
+                    pass
+
+    def _run(self):
+        dec = link.FrameDecoder()
+        while self._alive:
+            try:
+                r, _, _ = select.select([self.master], [], [], 0.02)
+                data = os.read(self.master, 4096) if r else b""
+            except OSError:
+                return
+            for fr in dec.feed(data):
+                if isinstance(fr, link.ProtocolError):
+                    continue
+                name, f = link.unpack(fr.type, fr.payload)
+                self.received.append(name)
+                if not self.silent:
+                    self._handle(name, fr.seq, f)
+
+    def _handle(self, name, seq, f):
+        if name in self.nack:
+            reason, field, value, lo, hi = self.nack[name]
+            self._send("NACK", seq, ref_type=PR.by_name[name].id, ref_seq=seq, reason=PR.nack[reason],
+                       field=field, value=value, min=lo, max=hi)
+            return
+        ack = dict(ref_type=PR.by_name[name].id, ref_seq=seq)
+        if name == "HELLO":
+            self._send("HELLO_REPLY", seq, protocol_version=PR.version, firmware_version=0x000901,
+                       max_payload=PR.max_payload, n_gait=len(self.groups[0]), n_ga=len(self.groups[1]),
+                       n_app=len(self.groups[2]), tick_hz=100, store_status=0)
+        elif name == "GET_PARAMS":
+            v = self.groups[f["group"]]
+            self._send("PARAMS", seq, group=f["group"], count=len(v), values=v)
+        elif name == "SET_PARAMS":
+            self.groups[f["group"]] = list(f["values"])
+            self._send("ACK", seq, **ack)
+        elif name == "GET_STATUS":
+            self._send("STATUS", seq, time_us=0, state=self.state, torque=self.torque, step=0, steps_planned=0,
+                       plans_late=0, ticks=0, tick_late_max_us=0, fault_id=0, fault_code=0, store_status=0,
+                       rx_errors=0, log_seq=self.sent)
+        elif name == "PLAN":
+            self.state = ST["READY"]
+            self._send("ACK", seq, **ack)
+        elif name == "START":
+            self.state = ST["WALKING"]
+            self._send("ACK", seq, **ack)
+            self._walk = threading.Thread(target=self._stream, daemon=True)
+            self._walk.start()
+        elif name in ("STOP", "ESTOP", "CLEAR"):
+            self.state = {"STOP": ST["IDLE"], "ESTOP": ST["ESTOP"], "CLEAR": ST["IDLE"]}[name]
+            self._send("ACK", seq, **ack)
+        elif name == "TORQUE":
+            self.torque = f["on"]
+            self._send("ACK", seq, **ack)
+        else:
+            self._send("ACK", seq, **ack)
+
+    def _stream(self):
+        names = [s.name for s in P.SPECS["gait"]]
+        g = self.groups[0]
+        n_total = g[names.index("k")] * g[names.index("samples_per_step")]
+        n_step = g[names.index("samples_per_step")]
+        for i in range(n_total):
+            if self.state != ST["WALKING"] or not self._alive:
+                return
+            if self.drop_after is not None and i == self.drop_after:
+                self.close()
+                return
+            self._send("LOG", 0, index=i, time_us=10_000 * i, step=i // n_step, instant=i % n_step, flags=1,
+                       zmp_ref_x_um=100 * i, zmp_ref_y_um=0, zmp_before_x_um=100 * i + 5000, zmp_before_y_um=0,
+                       zmp_after_x_um=100 * i + 500, zmp_after_y_um=0, com_x_um=0, com_y_um=0, com_z_um=170000,
+                       fitness=500, generations=3, cycles=1000 + i, servo_errors=0)
+            self.sent += 1
+            time.sleep(self.period)
+        self.state = ST["IDLE"]
+
+
+import csv as _csv
+
+import pytest
+from click.testing import CliRunner
+
+from marcha.cli import main
+from marcha.logplot import read_log
+
+
+@pytest.fixture
+def fake():
+    devs = []
+
+    def make(**kw):
+        d = FakeFirmware(**kw)
+        devs.append(d)
+        return d
+    yield make
+    for d in devs:
+        d.close()
+
+
+def run(*args):
+    return CliRunner().invoke(main, [str(a) for a in args])
+
+
+def test_walk_streams_every_record_to_csv(fake, tmp_path):
+    d = fake()
+    log = tmp_path / "walk.csv"
+    r = run("walk", "--port", d.name, "--steps", 2, "--log", log)
+    assert r.exit_code == 0, r.output
+    n = 2 * d.groups[0][[s.name for s in P.SPECS["gait"]].index("samples_per_step")]
+    wl = read_log(log)
+    assert len(wl) == n and wl.columns["index"].tolist() == list(range(n)) and wl.notes == []
+    assert wl.end.startswith(f"walk done: {n} records")
+    assert f"({n} of {n} records)" in r.output
+    assert "ZMP error before optimization: mean 5.00 mm" in r.output
+    assert d.received[:1] == ["HELLO"] and "PLAN" in d.received and "START" in d.received
+    assert d.groups[0][[s.name for s in P.SPECS["gait"]].index("k")] == 2      # --steps set gait.k
+
+
+def test_dropped_link_keeps_every_record_and_says_where(fake, tmp_path):
+    d = fake(drop_after=37)
+    log = tmp_path / "cut.csv"
+    r = run("walk", "--port", d.name, "--steps", 2, "--log", log)
+    assert r.exit_code == 7, r.output
+    err = r.stderr.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("Error: link lost after record 36 (step 0, instant 36")
+    wl = read_log(log)                                   # complete and parseable
+    assert len(wl) == 37 and wl.columns["index"].tolist() == list(range(37))
+    assert wl.end.startswith("link lost after record 36")
+    rows = list(_csv.reader(l for l in log.read_text().splitlines() if not l.startswith("#")))
+    assert all(len(row) == len(rows[0]) for row in rows)
+
+
+def test_no_handshake_from_a_silent_device(fake):
+    d = fake(silent=True)
+    r = run("info", "--port", d.name, "--timeout", 0.3)
+    assert r.exit_code == 4
+    assert r.stderr.strip() == f"Error: no handshake on {d.name}: no HELLO reply within 0.3 s (is it running the marcha firmware?)"
+
+
+def test_nack_names_the_field_value_and_range(fake, tmp_path):
+    d = fake(nack={"SET_PARAMS": ("PARAM", 0, 500000, 0, 120000)})
+    r = run("upload", _default(), "--port", d.name)
+    assert r.exit_code == 5, r.output
+    assert r.stderr.strip() == "Error: upload [gait]: NACK SET_PARAMS rejected: PARAM: Lp = 500000 outside 0..120000"
+
+
+def _default():
+    from pathlib import Path
+    return Path(__file__).resolve().parents[1] / "examples" / "default.toml"
+
+
+def test_upload_verifies_read_back_and_bad_file_sends_nothing(fake, tmp_path):
+    d = fake()
+    p = tmp_path / "p.toml"
+    p.write_text("[gait]\nLp = 50.0\n[ga]\npop = 16\n")
+    r = run("upload", p, "--port", d.name)
+    assert r.exit_code == 0, r.output
+    assert f"[gait] {len(P.SPECS['gait'])} values uploaded and verified" in r.output
+    assert d.groups[0][0] == 50000 and d.groups[1][0] == 16
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[gait]\nLp = 500.0\n")
+    before = list(d.received)
+    r = run("upload", bad, "--port", d.name)
+    assert r.exit_code == 1 and "gait.Lp = 500 mm is not allowed: allowed range 0..120 mm" in r.stderr
+    assert d.received == before                       # nothing sent, not even HELLO
+
+
+def test_port_that_does_not_exist():
+    r = run("info", "--port", "/dev/ttyMARCHA-none")
+    assert r.exit_code == 3 and r.stderr.startswith("Error: cannot open port /dev/ttyMARCHA-none")
+    r = run("info")
+    assert r.exit_code == 3 and "no port" in r.stderr
+
+
+def test_simple_commands(fake):
+    d = fake()
+    r = run("torque", "on", "--port", d.name)
+    assert r.exit_code == 0 and d.torque == 1 and "torque on" in r.output
+    r = run("estop", "--port", d.name)
+    assert r.exit_code == 0 and "state ESTOP" in r.output
+    r = run("stop", "--port", d.name)
+    assert r.exit_code == 0 and "state IDLE" in r.output
+    r = run("info", "--port", d.name)
+    assert r.exit_code == 0, r.output
+    assert "marcha firmware 0.9.1, protocol 1" in r.output and "[gait]" in r.output and "Lp" in r.output
