@@ -280,6 +280,10 @@ GENERATED.update(_link.GENERATED_FILES)
 from . import optimizer_vectors as _optimizer_vectors  # noqa: E402
 GENERATED.update(_optimizer_vectors.GENERATED)
 
+# host tool (issue 7): the example default parameter file is `marcha params --defaults`
+from . import cli_params as _cli_params  # noqa: E402
+GENERATED["host/examples/default.toml"] = _cli_params.defaults_toml
+
 
 def stale_files(root: Path = REPO) -> list[str]:
     """Generated files whose committed content differs from what the generators give now."""
