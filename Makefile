@@ -67,7 +67,7 @@ $(VENV)/.installed: host/pyproject.toml
 	@command -v $(PYTHON) >/dev/null || { echo "setup: $(PYTHON) not found" >&2; exit 1; }
 	@[ -x $(PY) ] || $(PYTHON) -m venv $(VENV)
 	@echo "setup: installing the marcha Python package into $(VENV)"
-	@$(PY) -m pip install -q --disable-pip-version-check -e 'host[test]'
+	@$(PY) -m pip install -q --disable-pip-version-check -e 'host[test,bench]'
 	@touch $@
 
 setup: $(BUILD)/.deb-deps $(VENV)/.installed
@@ -95,6 +95,40 @@ $(M4)/%.o: %.c $(wildcard lib/*/include/*.h) | $(BUILD)/.deb-deps
 
 m4: $(M4_OBJS)
 	@arm-none-eabi-size -t $(M4_OBJS) | tail -n 1
+
+# ---------------------------------------------------------------- bench-m4 / mem-m4 (issue 8)
+# The planner's on-target cost: lib/ + test/bench_m4/ cross-compiled with the M4 flags above,
+# linked for the MK20DX256 (newlib-nano, as the Teensy core), run in Unicorn by
+# host/marcha/bench_m4.py, which counts instructions, checks the native twin's outputs and
+# prints PASS/FAIL per budget line (fails only when the harness is broken).
+BENCH_M4 := $(BUILD)/bench_m4
+BENCH_M4_SRCS := $(filter-out test/bench_m4/bench_native.c,$(wildcard test/bench_m4/*.c)) $(LIB_SRCS)
+BENCH_M4_OBJS := $(patsubst %.c,$(BENCH_M4)/obj/%.o,$(BENCH_M4_SRCS))
+BENCH_M4_LDFLAGS := -mcpu=cortex-m4 -mthumb -mfloat-abi=soft -nostartfiles --specs=nano.specs \
+                    -Wl,--gc-sections -Wl,-T,test/bench_m4/mk20dx256.ld -Wl,-Map,$(BENCH_M4)/bench.map
+
+$(BENCH_M4)/obj/%.o: %.c $(wildcard lib/*/include/*.h) $(wildcard test/bench_m4/*.h) $(wildcard test/vectors/*.h) | $(BUILD)/.deb-deps
+	@mkdir -p $(dir $@)
+	@$(M4_CC) $(M4_CFLAGS) -Itest -Itest/bench_m4 -c $< -o $@
+
+$(BENCH_M4)/bench.elf: $(BENCH_M4_OBJS) test/bench_m4/mk20dx256.ld
+	@$(M4_CC) $(BENCH_M4_LDFLAGS) -o $@ $(BENCH_M4_OBJS)
+
+$(BENCH_M4)/bench_native: $(wildcard test/bench_m4/*.c test/bench_m4/*.h) $(LIB_SRCS) $(wildcard lib/*/include/*.h) $(wildcard test/vectors/*.h) | $(BUILD)/.deb-deps
+	@mkdir -p $(dir $@)
+	@$(CC) $(NATIVE_CFLAGS) -Itest/bench_m4 -o $@ $(filter-out test/bench_m4/startup.c,$(wildcard test/bench_m4/*.c)) $(LIB_SRCS)
+
+# (setup installs host[test,bench]: unicorn and pyelftools from PyPI)
+bench-m4: setup $(BENCH_M4)/bench.elf $(BENCH_M4)/bench_native
+	@$(PY) -m marcha.bench_m4 --elf $(BENCH_M4)/bench.elf --native $(BENCH_M4)/bench_native \
+	  --map $(BENCH_M4)/bench.map --obj-dir $(BENCH_M4)/obj
+
+mem-m4: setup $(BENCH_M4)/bench.elf
+	@arm-none-eabi-size -A $(BENCH_M4)/bench.elf
+	@arm-none-eabi-nm --size-sort -S -r $(BENCH_M4)/bench.elf | head -n 25
+	@sort -t$$'\t' -k2 -n -r $$(find $(BENCH_M4)/obj -name '*.su') | head -n 15
+
+.PHONY: bench-m4 mem-m4
 
 # ---------------------------------------------------------------- main job and generators
 demo: setup

@@ -73,6 +73,54 @@ static void test_norms(void)
     TEST_ASSERT_EQUAL_UINT32(1300000u, fx_norm3(300000, -400000, 1200000));
 }
 
+/* fx_sincos_q30 is the same table interpolation as fx_sin_q30 / fx_cos_q30, bit for bit */
+static void test_sincos_equals_sin_and_cos(void)
+{
+    for (uint32_t a = 7u; a < 0xFFF00000u; a += 0x0034F1C3u) {
+        int32_t s, c;
+        fx_sincos_q30(a, &s, &c);
+        TEST_ASSERT_EQUAL_INT32(fx_sin_q30(a), s);
+        TEST_ASSERT_EQUAL_INT32(fx_cos_q30(a), c);
+    }
+}
+
+/* r = floor(sqrt(x)) <=> r^2 <= x and x - r^2 <= 2r (no overflow at r = 2^32 - 1) */
+static int is_floor_sqrt(uint64_t x, uint32_t r)
+{
+    uint64_t r2 = (uint64_t)r * r;
+    return r2 <= x && x - r2 <= 2u * (uint64_t)r;
+}
+
+/* the Newton square roots (seed + 2 steps + correction) are exact floors: every x below 2^21,
+ * every 32-bit square and its neighbours, and a pseudo-random sweep of 64-bit values */
+static void test_isqrt_newton_is_exact(void)
+{
+    for (uint32_t x = 0u; x < (1u << 21); ++x) {
+        TEST_ASSERT_TRUE(is_floor_sqrt(x, fx_isqrt32(x)));
+    }
+    for (uint32_t r = 1u; r < 65536u; r += 3u) {
+        uint32_t sq = r * r;
+        TEST_ASSERT_EQUAL_UINT32(r, fx_isqrt32(sq));
+        TEST_ASSERT_EQUAL_UINT32(r - 1u, fx_isqrt32(sq - 1u));
+    }
+    uint64_t s = 0x9E3779B97F4A7C15ull;
+    for (int i = 0; i < 200000; ++i) {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        uint64_t x = s >> (i % 40); /* every magnitude from 2^24 to 2^64 */
+        TEST_ASSERT_TRUE(is_floor_sqrt(x, fx_isqrt64(x)));
+        uint32_t lo = (uint32_t)s;
+        TEST_ASSERT_TRUE(is_floor_sqrt(lo, fx_isqrt32(lo)));
+    }
+    for (uint32_t k = 32u; k < 64u; ++k) { /* powers of two and their neighbours */
+        uint64_t p = (uint64_t)1 << k;
+        TEST_ASSERT_TRUE(is_floor_sqrt(p, fx_isqrt64(p)));
+        TEST_ASSERT_TRUE(is_floor_sqrt(p - 1u, fx_isqrt64(p - 1u)));
+        TEST_ASSERT_TRUE(is_floor_sqrt(p + 1u, fx_isqrt64(p + 1u)));
+    }
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -82,5 +130,7 @@ int main(void)
     RUN_TEST(test_mul_q30_rounds_to_nearest);
     RUN_TEST(test_isqrt);
     RUN_TEST(test_norms);
+    RUN_TEST(test_sincos_equals_sin_and_cos);
+    RUN_TEST(test_isqrt_newton_is_exact);
     return UNITY_END();
 }

@@ -207,6 +207,117 @@ static void test_zmp_rejects_free_fall(void)
     TEST_ASSERT_EQUAL_INT32(77, z[0]);
 }
 
+/* ---- model_pose's speed tricks (lib/robot_model/src/robot_model.c, docs/performance.md) */
+
+/* pseudo-random joint angles within +-70 deg and a hip near standing height */
+static void random_pose(uint32_t *seed, uint32_t qr[MODEL_JOINTS], uint32_t ql[MODEL_JOINTS], vec3_um_t *hip)
+{
+    for (int j = 0; j < 2 * MODEL_JOINTS; ++j) {
+        *seed = *seed * 1664525u + 1013904223u;
+        uint32_t a = bam_mdeg((int64_t)(*seed >> 12) % 140000 - 70000);
+        if (j < MODEL_JOINTS) {
+            qr[j] = a;
+        } else {
+            ql[j - MODEL_JOINTS] = a;
+        }
+    }
+    *seed = *seed * 1664525u + 1013904223u;
+    hip->x = (int32_t)(*seed >> 12) - 500000;
+    hip->y = (int32_t)(*seed >> 20) - 2000;
+    hip->z = 200000 + (int32_t)(*seed >> 26);
+}
+
+/* the planar-run / quarter-turn / unrolled model_pose agrees with the literal row-by-row frames
+ * (model_leg_frames: one DH product per row) on soles, normals and every link centre */
+static void test_fast_pose_matches_row_by_row_frames(void)
+{
+    uint32_t seed = 777u;
+    for (int n = 0; n < 300; ++n) {
+        uint32_t qr[MODEL_JOINTS], ql[MODEL_JOINTS];
+        vec3_um_t hip;
+        random_pose(&seed, qr, ql, &hip);
+        model_pose_t p;
+        model_pose(qr, ql, &hip, &p);
+        for (int side = 0; side < 2; ++side) {
+            model_frame_t f[MODEL_FRAMES];
+            model_leg_frames((model_side_t)side, side == 0 ? qr : ql, &hip, f);
+            const model_frame_t *sole = &f[MODEL_FRAMES - 1];
+            /* each path is within ~4 um of the double model (rounding in different places) */
+            assert_vec_within(8, sole->o.x, sole->o.y, sole->o.z, p.sole[side]);
+            for (int i = 0; i < 3; ++i) {
+                /* both paths carry the table sine's 5e-6 per lookup, on different angles */
+                TEST_ASSERT_INT32_WITHIN(2 * UNIT_TOL_Q30, -sole->r[i][0], p.sole_normal_q30[side][i]);
+            }
+            for (int k = 0; k < MODEL_LEG_LINKS; ++k) {
+                const model_frame_t *fr = &f[MODEL_LINKS[k].after_row];
+                const int32_t *off = MODEL_LINKS[k].offset_um;
+                int32_t oy = side == 0 ? off[1] : -off[1];
+                int32_t e[3];
+                for (int i = 0; i < 3; ++i) {
+                    e[i] = (&fr->o.x)[i] + fx_mul_q30(off[0], fr->r[i][0]) + fx_mul_q30(oy, fr->r[i][1]) +
+                           fx_mul_q30(off[2], fr->r[i][2]);
+                }
+                assert_vec_within(8, e[0], e[1], e[2], p.centre[1 + side * MODEL_LEG_LINKS + k]);
+            }
+        }
+    }
+}
+
+static void assert_pose_equal(const model_pose_t *a, const model_pose_t *b)
+{
+    for (int s = 0; s < 2; ++s) {
+        assert_vec_within(0, a->sole[s].x, a->sole[s].y, a->sole[s].z, b->sole[s]);
+        for (int i = 0; i < 3; ++i) {
+            TEST_ASSERT_EQUAL_INT32(a->sole_normal_q30[s][i], b->sole_normal_q30[s][i]);
+        }
+    }
+    for (int k = 0; k < MODEL_CENTRES; ++k) {
+        assert_vec_within(0, a->centre[k].x, a->centre[k].y, a->centre[k].z, b->centre[k]);
+    }
+    assert_vec_within(0, a->com.x, a->com.y, a->com.z, b->com);
+}
+
+/* recomputing only the mutated leg gives exactly the full recomputation */
+static void test_pose_leg_update_equals_full_pose(void)
+{
+    uint32_t seed = 4242u;
+    for (int n = 0; n < 100; ++n) {
+        uint32_t qr[MODEL_JOINTS], ql[MODEL_JOINTS], q2r[MODEL_JOINTS], q2l[MODEL_JOINTS];
+        vec3_um_t hip, hip2;
+        random_pose(&seed, qr, ql, &hip);
+        random_pose(&seed, q2r, q2l, &hip2);
+        model_pose_t inc, full;
+        model_pose(qr, ql, &hip, &inc);
+        model_side_t side = (n & 1) ? MODEL_LEFT : MODEL_RIGHT;
+        model_pose_leg(side, side == MODEL_RIGHT ? q2r : q2l, &hip, &inc);
+        if (side == MODEL_RIGHT) {
+            model_pose(q2r, ql, &hip, &full);
+        } else {
+            model_pose(qr, q2l, &hip, &full);
+        }
+        assert_pose_equal(&full, &inc);
+    }
+}
+
+/* moving the hip translates every point and the CoM exactly (hip genes as a translation) */
+static void test_pose_translate_equals_pose_at_moved_hip(void)
+{
+    uint32_t seed = 99u;
+    for (int n = 0; n < 100; ++n) {
+        uint32_t qr[MODEL_JOINTS], ql[MODEL_JOINTS];
+        vec3_um_t hip, hip2;
+        random_pose(&seed, qr, ql, &hip);
+        random_pose(&seed, qr, ql, &hip2);  /* only hip2 is used from this draw */
+        random_pose(&seed, qr, ql, &hip);
+        model_pose_t moved, direct;
+        model_pose(qr, ql, &hip, &moved);
+        vec3_um_t d = { hip2.x - hip.x, hip2.y - hip.y, hip2.z - hip.z };
+        model_pose_translate(&moved, &d);
+        model_pose(qr, ql, &hip2, &direct);
+        assert_pose_equal(&direct, &moved);
+    }
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -219,5 +330,8 @@ int main(void)
     RUN_TEST(test_zmp_matches_python_reference_both_forms);
     RUN_TEST(test_zmp_sign_with_known_acceleration);
     RUN_TEST(test_zmp_rejects_free_fall);
+    RUN_TEST(test_fast_pose_matches_row_by_row_frames);
+    RUN_TEST(test_pose_leg_update_equals_full_pose);
+    RUN_TEST(test_pose_translate_equals_pose_at_moved_hip);
     return UNITY_END();
 }

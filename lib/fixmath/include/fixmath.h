@@ -30,6 +30,8 @@ extern const int32_t fx_sin_table_q30[FX_SIN_TABLE_SIZE + 1];
 /* sin and cos of a bam32 angle, Q30, table with linear interpolation (|error| < 5e-6) */
 int32_t fx_sin_q30(uint32_t angle_bam);
 static inline int32_t fx_cos_q30(uint32_t angle_bam) { return fx_sin_q30(angle_bam + FX_BAM_90); }
+/* both at once, bit-identical to fx_sin_q30 / fx_cos_q30 */
+void fx_sincos_q30(uint32_t angle_bam, int32_t *sin_q30, int32_t *cos_q30);
 
 /* a * b / 2^30 rounded to nearest; b is Q30, a any scale */
 static inline int32_t fx_mul_q30(int32_t a, int32_t b)

@@ -1,34 +1,63 @@
 #include "fixmath.h"
 
-int32_t fx_sin_q30(uint32_t angle_bam)
+/* Table index and interpolation weight of a bam32 angle: the top FX_SIN_TABLE_BITS bits index
+ * the table, all remaining bits interpolate (using every bit keeps sin(-x) = -sin(x) to one
+ * LSB, which the leg mirror test needs). */
+#define FX_FRAC_BITS (32u - FX_SIN_TABLE_BITS)
+
+static int32_t sin_interp(uint32_t angle_bam)
 {
-    /* the top FX_SIN_TABLE_BITS bits index the table, all remaining bits interpolate
-     * (using every bit keeps sin(-x) = -sin(x) to one LSB, which the leg mirror test needs) */
-    const uint32_t frac_bits = 32u - FX_SIN_TABLE_BITS;
-    uint32_t i = angle_bam >> frac_bits;
-    int64_t frac = (int64_t)(angle_bam & ((1u << frac_bits) - 1u));
+    uint32_t i = angle_bam >> FX_FRAC_BITS;
+    int64_t frac = (int64_t)(angle_bam & ((1u << FX_FRAC_BITS) - 1u));
     int32_t a = fx_sin_table_q30[i];
     int32_t b = fx_sin_table_q30[i + 1u];
-    return a + (int32_t)(((int64_t)(b - a) * frac + ((int64_t)1 << (frac_bits - 1u))) >> frac_bits);
+    return a + (int32_t)(((int64_t)(b - a) * frac + ((int64_t)1 << (FX_FRAC_BITS - 1u))) >> FX_FRAC_BITS);
+}
+
+int32_t fx_sin_q30(uint32_t angle_bam) { return sin_interp(angle_bam); }
+
+void fx_sincos_q30(uint32_t angle_bam, int32_t *sin_q30, int32_t *cos_q30)
+{
+    /* the same two interpolations as fx_sin_q30 and fx_cos_q30, in one call (the kinematics
+     * needs both of every angle; one call saves the second call's overhead) */
+    *sin_q30 = sin_interp(angle_bam);
+    *cos_q30 = sin_interp(angle_bam + FX_BAM_90);
+}
+
+/* Exact floor square roots by Newton's method instead of bit by bit: the M4 divides in one
+ * instruction (UDIV, 2-12 cycles), so a normalised linear seed and two Newton steps (relative
+ * error 3 % -> 5e-4 -> 1e-7) plus a +-1 correction cost ~25 instructions instead of ~130. */
+
+/* floor(sqrt(m)) within +-1 for m in [2^30, 2^32): result in [2^15, 2^16) */
+static uint32_t sqrt_norm32(uint32_t m)
+{
+    /* chord of sqrt on [1/4, 1) shifted to halve the worst error: sqrt(t) ~ (2t + 1.0625)/3 */
+    uint32_t s = (uint32_t)(((uint64_t)m * 43691u) >> 32) + 23211u; /* 2^16 (2t/3 + 0.354), t = m/2^32 */
+    s = (s + m / s) >> 1;
+    s = (s + m / s) >> 1;
+    return s;
+}
+
+/* exact floor from an estimate within a few units */
+static uint32_t sqrt_fix(uint64_t x, uint32_t r)
+{
+    while ((uint64_t)r * r > x) {
+        --r;
+    }
+    while (r != 0xFFFFFFFFu && (uint64_t)(r + 1u) * (r + 1u) <= x) {
+        ++r;
+    }
+    return r;
 }
 
 uint32_t fx_isqrt32(uint32_t x)
 {
-    uint32_t res = 0u;
-    uint32_t bit = 1u << 30;
-    while (bit > x) {
-        bit >>= 2;
+    if (x == 0u) {
+        return 0u;
     }
-    while (bit != 0u) {
-        if (x >= res + bit) {
-            x -= res + bit;
-            res = (res >> 1) + bit;
-        } else {
-            res >>= 1;
-        }
-        bit >>= 2;
-    }
-    return res;
+    uint32_t k = (uint32_t)__builtin_clz(x) & ~1u; /* even shift: m = x * 4^(k/2) in [2^30, 2^32) */
+    uint32_t r = sqrt_norm32(x << k) >> (k >> 1);
+    return sqrt_fix(x, r);
 }
 
 uint32_t fx_isqrt64(uint64_t x)
@@ -36,21 +65,17 @@ uint32_t fx_isqrt64(uint64_t x)
     if (x <= 0xFFFFFFFFull) {
         return fx_isqrt32((uint32_t)x);
     }
-    uint64_t res = 0u;
-    uint64_t bit = (uint64_t)1 << 62;
-    while (bit > x) {
-        bit >>= 2;
-    }
-    while (bit != 0u) {
-        if (x >= res + bit) {
-            x -= res + bit;
-            res = (res >> 1) + bit;
-        } else {
-            res >>= 1;
-        }
-        bit >>= 2;
-    }
-    return (uint32_t)res;
+    /* x = y * 4^k + rest with y in [2^30, 2^32): s = isqrt(y), r0 = s * 2^k <= sqrt(x) within
+     * 2^k; one Newton step from r0, r0 + (x - r0^2) / (2 r0), needs only a 32-bit division
+     * because (x - r0^2) / 2^(k+1) < 2^32 and r0 / 2^k = s */
+    uint32_t k = (33u - (uint32_t)__builtin_clzll(x)) >> 1;   /* x >> 2k has 31 or 32 bits */
+    uint32_t y = (uint32_t)(x >> (2u * k));
+    uint32_t s = sqrt_fix(y, sqrt_norm32(y));
+    uint64_t r0 = (uint64_t)s << k;
+    uint64_t d = x - r0 * r0;
+    uint32_t q = (uint32_t)(d >> (k + 1u)) / s;                 /* 32-bit UDIV, q < 2^17 */
+    uint64_t r = r0 + q;
+    return sqrt_fix(x, r > 0xFFFFFFFFull ? 0xFFFFFFFFu : (uint32_t)r);
 }
 
 uint32_t fx_norm2(int32_t x, int32_t y)

@@ -62,6 +62,15 @@ void model_leg_frames(model_side_t side, const uint32_t q_bam[MODEL_JOINTS], con
 void model_pose(const uint32_t q_right_bam[MODEL_JOINTS], const uint32_t q_left_bam[MODEL_JOINTS],
                 const vec3_um_t *hip, model_pose_t *out);
 
+/* Recompute only one leg's sole, normal and centres, then the CoM, in a pose computed before
+ * (for a GA mutation that touched one leg's genes): the result equals model_pose's, bit for bit. */
+void model_pose_leg(model_side_t side, const uint32_t q_bam[MODEL_JOINTS], const vec3_um_t *hip,
+                    model_pose_t *pose);
+
+/* Move a pose with its hip by delta (for hip-only gene changes): equals model_pose at the moved
+ * hip bit for bit, for the cost of 14 vector additions. */
+void model_pose_translate(model_pose_t *pose, const vec3_um_t *delta_um);
+
 /* ZMP coefficients for a CoM acceleration (um/s^2). Returns 0, or -1 when az + g <= 0
  * (free fall: no ZMP exists) and leaves *out unchanged. */
 int model_zmp_coeffs(const vec3_um_t *acc_um_s2, model_zmp_form_t form, model_zmp_coeffs_t *out);

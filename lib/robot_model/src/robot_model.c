@@ -59,47 +59,185 @@ void model_leg_frames(model_side_t side, const uint32_t q_bam[MODEL_JOINTS], con
     }
 }
 
-/* p = o + R * offset */
-static vec3_um_t frame_point(const model_frame_t *f, const int32_t off_um[3], int32_t y_sign)
+/* ---- model_pose: the same chain, folded (measured with `make bench-m4`, docs/performance.md).
+ *
+ * A run of DH rows with zero twist turns about one fixed axis (the z axis of the frame where the
+ * run starts), so model_pose keeps the chain as a base frame B plus an angle phi and a planar
+ * offset (u, v): frame = (B.R Rot_z(phi), B.o + B.R (u, v, 0)). Angles add exactly in bam32, each
+ * row costs one sin/cos lookup and two multiply-accumulates, and the 3x3 rotation is formed only
+ * where a twist ends a run (the leg has three: rows 1, 3 and 8; rows 4..8 are the knee plane).
+ * model_leg_frames above stays the literal row-by-row reference that the tests compare with. */
+typedef struct {
+    model_frame_t base;     /* B */
+    uint32_t phi_bam;       /* angle turned about B's z axis since B */
+    int32_t c_q30, s_q30;   /* cos, sin of phi */
+    int64_t u, v;           /* offset in B's xy-plane, um * 2^30 (rounded once, where used) */
+} chain_t;
+
+static int32_t round_q30(int64_t x) { return (int32_t)((x + ((int64_t)1 << 29)) >> 30); }
+
+/* The row loop below is unrolled and specialised per side at compile time (always_inline plus
+ * GCC unroll): every row's joint, length, twist and link is then a constant, so zero lengths,
+ * untwisted rows and the identity start cost nothing (measured: see docs/performance.md). */
+#define CHAIN_INLINE static inline __attribute__((always_inline))
+
+/* End the planar run: B <- B Rot_z(phi) Trans(u, v) Rot_x(twist). From the identity (the hip
+ * frame: first run of every leg) the new rotation is Rot_z(phi) itself: no multiply. */
+CHAIN_INLINE void chain_rebase(chain_t *ch, int8_t twist, int base_is_identity)
 {
-    int32_t oy = y_sign * off_um[1];
+    const int32_t c = ch->c_q30, s = ch->s_q30;
+    const int32_t u = round_q30(ch->u), v = round_q30(ch->v);
+    model_frame_t *b = &ch->base;
+    for (int i = 0; i < 3; ++i) {
+        int32_t x, y, z;
+        if (base_is_identity) {
+            x = i == 0 ? c : i == 1 ? s : 0;
+            y = i == 0 ? -s : i == 1 ? c : 0;
+            z = i == 2 ? FX_Q30_ONE : 0;
+        } else {
+            int32_t a = b->r[i][0], bb = b->r[i][1];
+            x = round_q30((int64_t)c * a + (int64_t)s * bb);
+            y = round_q30((int64_t)c * bb - (int64_t)s * a);
+            z = b->r[i][2];
+        }
+        if (base_is_identity) {
+            (&b->o.x)[i] += i == 0 ? u : i == 1 ? v : 0;
+        } else {
+            (&b->o.x)[i] += round_q30((int64_t)b->r[i][0] * u + (int64_t)b->r[i][1] * v);
+        }
+        /* alpha = +90: y' = z, z' = -y;  alpha = -90: y' = -z, z' = y;  0: unchanged */
+        b->r[i][0] = x;
+        b->r[i][1] = twist == 0 ? y : twist > 0 ? z : -z;
+        b->r[i][2] = twist == 0 ? z : twist > 0 ? -y : y;
+    }
+    ch->phi_bam = 0u;
+    ch->c_q30 = FX_Q30_ONE;
+    ch->s_q30 = 0;
+    ch->u = ch->v = 0;
+}
+
+/* World position of a point given in the current frame (after the last row processed). */
+CHAIN_INLINE vec3_um_t chain_point(const chain_t *ch, int32_t ox, int32_t oy, int32_t oz)
+{
+    const int32_t c = ch->c_q30, s = ch->s_q30;
+    const int32_t pu = round_q30(ch->u + (int64_t)c * ox - (int64_t)s * oy);
+    const int32_t pv = round_q30(ch->v + (int64_t)s * ox + (int64_t)c * oy);
+    const model_frame_t *b = &ch->base;
     vec3_um_t p;
-    p.x = f->o.x + MUL_Q30(off_um[0], f->r[0][0]) + MUL_Q30(oy, f->r[0][1]) + MUL_Q30(off_um[2], f->r[0][2]);
-    p.y = f->o.y + MUL_Q30(off_um[0], f->r[1][0]) + MUL_Q30(oy, f->r[1][1]) + MUL_Q30(off_um[2], f->r[1][2]);
-    p.z = f->o.z + MUL_Q30(off_um[0], f->r[2][0]) + MUL_Q30(oy, f->r[2][1]) + MUL_Q30(off_um[2], f->r[2][2]);
+    p.x = b->o.x + round_q30((int64_t)b->r[0][0] * pu + (int64_t)b->r[0][1] * pv + (int64_t)b->r[0][2] * oz);
+    p.y = b->o.y + round_q30((int64_t)b->r[1][0] * pu + (int64_t)b->r[1][1] * pv + (int64_t)b->r[1][2] * oz);
+    p.z = b->o.z + round_q30((int64_t)b->r[2][0] * pu + (int64_t)b->r[2][1] * pv + (int64_t)b->r[2][2] * oz);
     return p;
 }
 
-void model_pose(const uint32_t q_right_bam[MODEL_JOINTS], const uint32_t q_left_bam[MODEL_JOINTS],
-                const vec3_um_t *hip, model_pose_t *out)
+/* One leg's sole point, sole normal and link centres into out (the CoM is not touched). */
+CHAIN_INLINE void pose_leg_impl(model_side_t side, const uint32_t q[MODEL_JOINTS], const vec3_um_t *hip,
+                                model_pose_t *out)
 {
-    model_frame_t frames[MODEL_FRAMES];
-    model_frame_t hip_frame = { { { FX_Q30_ONE, 0, 0 }, { 0, FX_Q30_ONE, 0 }, { 0, 0, FX_Q30_ONE } }, *hip };
-    out->centre[0] = frame_point(&hip_frame, MODEL_TORSO_OFFSET_UM, 1);
-    for (int side = 0; side < 2; ++side) {
-        model_leg_frames((model_side_t)side, side == MODEL_RIGHT ? q_right_bam : q_left_bam, hip, frames);
-        const model_frame_t *sole = &frames[MODEL_FRAMES - 1];
-        out->sole[side] = sole->o;
-        for (int i = 0; i < 3; ++i) {
-            out->sole_normal_q30[side][i] = -sole->r[i][0];
+    chain_t ch = { { { { FX_Q30_ONE, 0, 0 }, { 0, FX_Q30_ONE, 0 }, { 0, 0, FX_Q30_ONE } }, *hip },
+                   0u, FX_Q30_ONE, 0, 0, 0 };
+    const int32_t y_sign = side == MODEL_RIGHT ? 1 : -1;
+    int identity = 1;
+    vec3_um_t *centre = &out->centre[1 + (int)side * MODEL_LEG_LINKS];
+#pragma GCC unroll 16
+    for (int k = 0; k < MODEL_DH_ROWS; ++k) {
+        const model_dh_row_t *row = &MODEL_DH[k];
+        uint32_t theta = side == MODEL_RIGHT ? row->theta_bam : (uint32_t)0u - row->theta_bam;
+        if (row->joint != 0u) {
+            theta += q[row->joint - 1u];
         }
-        for (int k = 0; k < MODEL_LEG_LINKS; ++k) {
-            out->centre[1 + side * MODEL_LEG_LINKS + k] =
-                frame_point(&frames[MODEL_LINKS[k].after_row], MODEL_LINKS[k].offset_um,
-                            side == MODEL_RIGHT ? 1 : -1);
+        ch.phi_bam += theta;
+        if (row->joint == 0u && (row->theta_bam & (FX_BAM_90 - 1u)) == 0u) {
+            /* a constant quarter-turn row (the leg has three): rotate (cos, sin) by 90 deg
+             * steps, exact and without a table lookup */
+            for (uint32_t t = theta; t != 0u; t -= FX_BAM_90) {
+                int32_t c = ch.c_q30;
+                ch.c_q30 = -ch.s_q30;
+                ch.s_q30 = c;
+            }
+        } else {
+            fx_sincos_q30(ch.phi_bam, &ch.s_q30, &ch.c_q30);
+        }
+        ch.u += (int64_t)row->l_um * ch.c_q30;
+        ch.v += (int64_t)row->l_um * ch.s_q30;
+        if (row->twist != 0) {
+            chain_rebase(&ch, (int8_t)(y_sign * row->twist), identity);
+            identity = 0;
+        }
+        /* link centres are fixed offsets in the frame after their row */
+#pragma GCC unroll 16
+        for (int j = 0; j < MODEL_LEG_LINKS; ++j) {
+            if (MODEL_LINKS[j].after_row == k + 1) {
+                const int32_t *off = MODEL_LINKS[j].offset_um;
+                centre[j] = chain_point(&ch, off[0], y_sign * off[1], off[2]);
+            }
         }
     }
-    /* CoM = sum of Q30 mass fractions times centres; the fractions sum to exactly 2^30 */
+    out->sole[side] = chain_point(&ch, 0, 0, 0);
+    /* sole normal = -x axis of the last frame = -(c B.x + s B.y) */
+    for (int i = 0; i < 3; ++i) {
+        out->sole_normal_q30[side][i] =
+            -round_q30((int64_t)ch.c_q30 * ch.base.r[i][0] + (int64_t)ch.s_q30 * ch.base.r[i][1]);
+    }
+}
+
+static void pose_leg(model_side_t side, const uint32_t q[MODEL_JOINTS], const vec3_um_t *hip,
+                     model_pose_t *out)
+{
+    if (side == MODEL_RIGHT) {
+        pose_leg_impl(MODEL_RIGHT, q, hip, out);
+    } else {
+        pose_leg_impl(MODEL_LEFT, q, hip, out);
+    }
+}
+
+/* CoM = sum of Q30 mass fractions times centres; the fractions sum to exactly 2^30 */
+static void pose_com(model_pose_t *out)
+{
     int64_t sx = 0, sy = 0, sz = 0;
     for (int i = 0; i < MODEL_CENTRES; ++i) {
         sx += (int64_t)MODEL_MASS_W_Q30[i] * out->centre[i].x;
         sy += (int64_t)MODEL_MASS_W_Q30[i] * out->centre[i].y;
         sz += (int64_t)MODEL_MASS_W_Q30[i] * out->centre[i].z;
     }
-    const int64_t half = (int64_t)1 << 29;
-    out->com.x = (int32_t)((sx + half) >> 30);
-    out->com.y = (int32_t)((sy + half) >> 30);
-    out->com.z = (int32_t)((sz + half) >> 30);
+    out->com.x = round_q30(sx);
+    out->com.y = round_q30(sy);
+    out->com.z = round_q30(sz);
+}
+
+void model_pose(const uint32_t q_right_bam[MODEL_JOINTS], const uint32_t q_left_bam[MODEL_JOINTS],
+                const vec3_um_t *hip, model_pose_t *out)
+{
+    out->centre[0].x = hip->x + MODEL_TORSO_OFFSET_UM[0];
+    out->centre[0].y = hip->y + MODEL_TORSO_OFFSET_UM[1];
+    out->centre[0].z = hip->z + MODEL_TORSO_OFFSET_UM[2];
+    pose_leg(MODEL_RIGHT, q_right_bam, hip, out);
+    pose_leg(MODEL_LEFT, q_left_bam, hip, out);
+    pose_com(out);
+}
+
+void model_pose_leg(model_side_t side, const uint32_t q_bam[MODEL_JOINTS], const vec3_um_t *hip,
+                    model_pose_t *pose)
+{
+    pose_leg(side, q_bam, hip, pose);
+    pose_com(pose);
+}
+
+void model_pose_translate(model_pose_t *pose, const vec3_um_t *delta_um)
+{
+    /* every position is the hip plus hip-independent rounded terms, and the mass fractions sum
+     * to exactly 2^30, so moving the hip moves every point and the CoM by exactly delta */
+    vec3_um_t *pts[] = { &pose->sole[0], &pose->sole[1], &pose->com };
+    for (int i = 0; i < 3; ++i) {
+        pts[i]->x += delta_um->x;
+        pts[i]->y += delta_um->y;
+        pts[i]->z += delta_um->z;
+    }
+    for (int i = 0; i < MODEL_CENTRES; ++i) {
+        pose->centre[i].x += delta_um->x;
+        pose->centre[i].y += delta_um->y;
+        pose->centre[i].z += delta_um->z;
+    }
 }
 
 /* num / den in Q30, den > 0, rounded to nearest (64-bit division: once per instant) */

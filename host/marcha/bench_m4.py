@@ -1,0 +1,510 @@
+"""On-target cost of the planner: the Cortex-M4 build of lib/ run in an instruction-set emulator.
+
+``make bench-m4`` cross-compiles lib/ and the harness in ``test/bench_m4/`` exactly as the
+firmware is built (arm-none-eabi-gcc, -mcpu=cortex-m4 -mthumb -mfloat-abi=soft -O2, newlib-nano),
+links it for the MK20DX256 memory map and calls this module, which
+
+- loads the ELF into Unicorn (Cortex-M4 CPU model, thumb, M-class), runs the reset handler
+  (``.data`` copy, ``.bss`` clear), then calls each benchmark case by its symbol and counts the
+  instructions executed until it returns (block hooks; each translated block's instructions are
+  counted once by decoding its Thumb-2 encodings, so the count is exact and cheap);
+  (an instruction inside an IT block whose condition fails is counted too: the M4 still spends
+  its cycle on it, although Unicorn's per-instruction hook skips it);
+- attributes the counts to functions through the ELF symbol table (the profile);
+- paints the stack before each call and reads the high-water mark after it;
+- compares every case's integer outputs with the native build of the same harness;
+- checks the on-target arithmetic against the double-precision model (``marcha.model``);
+- prints the figures and PASS/FAIL against each budget line of issue 8.
+
+The exit status is non-zero only when the harness itself is broken (emulator fault, outputs that
+differ from the native build); a budget line that is not met prints FAIL but does not fail CI
+(the lead's rule: "the benchmark reports pass/fail against each; do not put these in timed tests").
+"""
+from __future__ import annotations
+
+import argparse
+import bisect
+import math
+import re
+import subprocess
+import sys
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+F_CPU_HZ = 72_000_000
+# Cycles per instruction assumed to turn counts into time. The Cortex-M4 issues most data
+# processing instructions (including the 32x32->64 SMULL/SMLAL and UMULL) in one cycle; loads
+# take 2 cycles (1 when pipelined back to back), taken branches 2-4 (pipeline refill), UDIV/SDIV
+# 2-12. The MK20DX256 runs its flash at 24 MHz (3 wait states at 72 MHz) behind the flash memory
+# controller's prefetch buffer and cache, which hide them on loop code like this. 1.25 is the
+# usual planning figure for such integer code; the printout also gives the time at CPI 1.5 so
+# the margin is visible.
+CPI = 1.25
+CPI_PESSIMISTIC = 1.5
+
+FLASH_BASE, FLASH_SIZE = 0x0000_0000, 256 * 1024
+RAM_BASE, RAM_SIZE = 0x1FFF_8000, 64 * 1024
+PAINT = 0xA5
+
+BUDGET_FITNESS_INSTR = 3000
+BUDGET_STEP_S = 0.5            # within 50 % of a 1 s step
+BUDGET_RAM_BYTES = 32 * 1024   # static RAM + worst-case stack
+BUDGET_ACCURACY_UM = 100       # 0.1 mm on sole points, CoM and ZMP
+
+MAX_INSTRUCTIONS = 200_000_000  # a case running longer than this is a broken harness
+
+
+class HarnessError(RuntimeError):
+    """The benchmark could not produce a trustworthy figure."""
+
+
+def thumb_instruction_count(code: bytes) -> int:
+    """Instructions in a run of Thumb-2 code: a halfword whose top five bits are 0b11101,
+    0b11110 or 0b11111 starts a 32-bit encoding, any other one is a 16-bit instruction."""
+    n = i = 0
+    while i + 1 < len(code):
+        hw = code[i] | (code[i + 1] << 8)
+        i += 4 if (hw >> 11) in (0b11101, 0b11110, 0b11111) else 2
+        n += 1
+    return n
+
+
+@dataclass
+class Run:
+    name: str
+    instructions: int
+    by_function: Counter = field(default_factory=Counter)
+    stack_bytes: int = 0
+    out: list[int] = field(default_factory=list)
+    ret: int = 0          # r0 on return
+
+    def seconds(self, cpi: float = CPI) -> float:
+        return self.instructions * cpi / F_CPU_HZ
+
+
+class Target:
+    """The linked bench ELF inside Unicorn, callable by symbol."""
+
+    def __init__(self, elf_path: Path):
+        from elftools.elf.elffile import ELFFile
+        from unicorn import Uc, UC_ARCH_ARM, UC_MODE_MCLASS, UC_MODE_THUMB, UC_HOOK_BLOCK
+        from unicorn.arm_const import UC_CPU_ARM_CORTEX_M4
+
+        self.elf_path = Path(elf_path)
+        self.uc = Uc(UC_ARCH_ARM, UC_MODE_THUMB | UC_MODE_MCLASS)
+        self.uc.ctl_set_cpu_model(UC_CPU_ARM_CORTEX_M4)
+        self.uc.mem_map(FLASH_BASE, FLASH_SIZE)
+        self.uc.mem_map(RAM_BASE, RAM_SIZE)
+        self.symbols: dict[str, tuple[int, int]] = {}
+        funcs = []
+        with open(self.elf_path, "rb") as fh:
+            elf = ELFFile(fh)
+            for seg in elf.iter_segments():
+                if seg["p_type"] == "PT_LOAD" and seg["p_filesz"]:
+                    self.uc.mem_write(seg["p_paddr"], seg.data())
+            for sym in elf.get_section_by_name(".symtab").iter_symbols():
+                if sym.name and sym["st_info"]["type"] in ("STT_FUNC", "STT_OBJECT", "STT_NOTYPE"):
+                    self.symbols.setdefault(sym.name, (sym["st_value"], sym["st_size"]))
+                if sym.name and sym["st_info"]["type"] == "STT_FUNC":
+                    funcs.append((sym["st_value"] & ~1, sym["st_size"], sym.name))
+        funcs.sort()
+        self._func_addr = [f[0] for f in funcs]
+        self._funcs = funcs
+        self._block_instr: dict[tuple[int, int], int] = {}
+        self._blocks: Counter = Counter()
+        self.uc.hook_add(UC_HOOK_BLOCK, self._on_block)
+        self.halt = self.addr("bench_halt") & ~1
+        self.stack_top = self.addr("_estack")
+        self.stack_floor = self.addr("_ebss")
+        # start-up exactly as on the chip: SP from the vector table, then the reset handler
+        sp, reset = (int.from_bytes(self.uc.mem_read(FLASH_BASE + 4 * i, 4), "little") for i in (0, 1))
+        if sp != self.stack_top:
+            raise HarnessError(f"vector table SP {sp:#x} is not _estack {self.stack_top:#x}")
+        self._run("Reset_Handler", reset, ())
+
+    def addr(self, name: str) -> int:
+        if name not in self.symbols:
+            raise HarnessError(f"symbol {name!r} not in {self.elf_path}")
+        return self.symbols[name][0]
+
+    def has(self, name: str) -> bool:
+        return name in self.symbols
+
+    def _on_block(self, uc, address, size, _user):
+        self._blocks[(address, size)] += 1
+
+    def function_of(self, address: int) -> str:
+        i = bisect.bisect_right(self._func_addr, address) - 1
+        if i >= 0:
+            start, size, name = self._funcs[i]
+            if start <= address < start + max(size, 2):
+                return name
+        return f"?{address:#x}"
+
+    def _run(self, name: str, entry: int, args) -> Run:
+        from unicorn import UcError
+        from unicorn.arm_const import UC_ARM_REG_LR, UC_ARM_REG_PC, UC_ARM_REG_R0, UC_ARM_REG_SP
+
+        for i, a in enumerate(args):
+            self.uc.reg_write(UC_ARM_REG_R0 + i, int(a) & 0xFFFFFFFF)
+        floor = self.stack_floor
+        self.uc.mem_write(floor, bytes([PAINT]) * (self.stack_top - floor))
+        self.uc.reg_write(UC_ARM_REG_SP, self.stack_top)
+        self.uc.reg_write(UC_ARM_REG_LR, self.halt | 1)
+        self._blocks.clear()
+        try:
+            self.uc.emu_start(entry | 1, self.halt, count=MAX_INSTRUCTIONS)
+        except UcError as e:
+            pc = self.uc.reg_read(UC_ARM_REG_PC)
+            raise HarnessError(f"{name}: emulator fault {e} at pc {pc:#x} ({self.function_of(pc)})") from e
+        pc = self.uc.reg_read(UC_ARM_REG_PC)
+        if pc & ~1 != self.halt:
+            raise HarnessError(f"{name}: stopped at pc {pc:#x} ({self.function_of(pc)}), not at its return")
+        by_fn: Counter = Counter()
+        total = 0
+        for (address, size), times in self._blocks.items():
+            if address == self.halt:
+                continue
+            key = (address, size)
+            n = self._block_instr.get(key)
+            if n is None:
+                n = self._block_instr[key] = thumb_instruction_count(bytes(self.uc.mem_read(address, size)))
+            total += n * times
+            by_fn[self.function_of(address)] += n * times
+        stack = bytes(self.uc.mem_read(floor, self.stack_top - floor))
+        used = len(stack) - (len(stack) - len(stack.lstrip(bytes([PAINT]))))
+        return Run(name, total, by_fn, used)
+
+    def call(self, name: str, *args) -> Run:
+        from unicorn.arm_const import UC_ARM_REG_R0
+
+        run = self._run(name, self.addr(name), args)
+        run.ret = self.uc.reg_read(UC_ARM_REG_R0)
+        run.out = self.out()
+        return run
+
+    def out(self) -> list[int]:
+        n = int.from_bytes(self.uc.mem_read(self.addr("bench_out_n"), 4), "little")
+        raw = self.uc.mem_read(self.addr("bench_out"), 4 * n)
+        return [int.from_bytes(raw[4 * i:4 * i + 4], "little", signed=True) for i in range(n)]
+
+
+# ---------------------------------------------------------------- native twin
+def native_outputs(native: Path) -> dict[tuple[str, int], list[int]]:
+    """`case idx v0 v1 ...` lines of the native harness, keyed by (case, idx)."""
+    proc = subprocess.run([str(native)], capture_output=True, text=True, timeout=120)
+    if proc.returncode != 0:
+        raise HarnessError(f"native harness {native} exited with {proc.returncode}: {proc.stderr.strip()}")
+    res = {}
+    for line in proc.stdout.splitlines():
+        parts = line.split()
+        res[(parts[0], int(parts[1]))] = [int(v) for v in parts[2:]]
+    return res
+
+
+# ---------------------------------------------------------------- accuracy against the double model
+def _signed_rad(bam: int) -> float:
+    b = bam & 0xFFFFFFFF
+    if b >= 1 << 31:
+        b -= 1 << 32
+    return b * 2.0 * math.pi / 2 ** 32
+
+
+def accuracy_errors(out: list[int]) -> dict[str, float]:
+    """Max abs error (um) of one bench_accuracy output against marcha.model in double precision.
+
+    Layout (bench.c): q_right[5], q_left[5] (bam32), hip[3] um, acc[3] um/s^2, then the target's
+    sole right[3], sole left[3], CoM[3], ZMP[2] (um)."""
+    from . import model
+
+    q_r = [_signed_rad(b) for b in out[0:5]]
+    q_l = [_signed_rad(b) for b in out[5:10]]
+    hip = np.array(out[10:13], dtype=float) / 1000.0
+    acc = np.array(out[13:16], dtype=float) / 1000.0
+    got = np.array(out[16:27], dtype=float) / 1000.0
+    sole_r = model.sole_point(model.RIGHT, q_r, hip)
+    sole_l = model.sole_point(model.LEFT, q_l, hip)
+    com = model.com(q_r, q_l, hip)
+    zmp = model.zmp_cart_table(com, acc)
+    return {
+        "sole": 1000.0 * max(np.abs(got[0:3] - sole_r).max(), np.abs(got[3:6] - sole_l).max()),
+        "com": 1000.0 * np.abs(got[6:9] - com).max(),
+        "zmp": 1000.0 * np.abs(got[9:11] - zmp).max(),
+    }
+
+
+# ---------------------------------------------------------------- memory
+SIZE_LINE = re.compile(r"^\s+(0x[0-9a-f]+)\s+(0x[0-9a-f]+)\s+(\S+\.(?:o|a\(.*\)))\s*$")
+MAP_SECTION = re.compile(r"^ (\.\S+)\s*$|^ (\.\S+)\s+(0x[0-9a-f]+)\s+(0x[0-9a-f]+)\s+(\S+)\s*$")
+
+
+def _group(obj: str) -> str:
+    if "libgcc" in obj:
+        return "libgcc"
+    if "libc_nano" in obj or "libg_nano" in obj or "newlib" in obj:
+        return "newlib-nano"
+    if "/lib/" in obj or obj.startswith("lib/"):
+        m = re.search(r"lib/([^/]+)/", obj)
+        return f"lib/{m.group(1)}" if m else obj
+    if "bench_m4" in obj:
+        return "harness (test/bench_m4)"
+    return Path(obj).name
+
+
+def map_groups(map_path: Path) -> dict[str, dict[str, int]]:
+    """Bytes per (symbol group, flash|ram) from the linker map's input sections."""
+    groups: dict[str, dict[str, int]] = {}
+    pending = None
+    out_section = None
+    for line in map_path.read_text().splitlines():
+        if line.startswith("."):
+            out_section = line.split()[0]
+        if out_section not in (".text", ".data", ".bss", ".ARM.exidx"):
+            continue
+        m = MAP_SECTION.match(line)
+        if m and m.group(1):
+            pending = m.group(1)
+            continue
+        if m and m.group(2):
+            pending = None
+            size, obj = int(m.group(4), 16), m.group(5)
+        elif pending and (m2 := re.match(r"^\s+(0x[0-9a-f]+)\s+(0x[0-9a-f]+)\s+(\S+)\s*$", line)):
+            size, obj = int(m2.group(2), 16), m2.group(3)
+            pending = None
+        else:
+            continue
+        if size == 0:
+            continue
+        g = groups.setdefault(_group(obj), {"flash": 0, "ram": 0})
+        if out_section == ".data":
+            g["flash"] += size
+            g["ram"] += size
+        elif out_section == ".bss":
+            g["ram"] += size
+        else:
+            g["flash"] += size
+    return groups
+
+
+def section_sizes(elf: Path) -> dict[str, int]:
+    out = subprocess.run(["arm-none-eabi-size", "-A", str(elf)], capture_output=True, text=True,
+                         check=True).stdout
+    sizes = {}
+    for line in out.splitlines():
+        parts = line.split()
+        if len(parts) == 3 and parts[0].startswith(".") and parts[1].isdigit():
+            sizes[parts[0]] = int(parts[1])
+    return sizes
+
+
+def largest_symbols(elf: Path, n: int = 12) -> list[tuple[int, str, str]]:
+    out = subprocess.run(["arm-none-eabi-nm", "--size-sort", "-S", "-r", str(elf)], capture_output=True,
+                         text=True, check=True).stdout
+    rows = []
+    for line in out.splitlines():
+        parts = line.split()
+        if len(parts) == 4:
+            rows.append((int(parts[1], 16), parts[2], parts[3]))
+    return rows[:n]
+
+
+def stack_usage_files(obj_dir: Path) -> dict[str, int]:
+    """Per-function frame sizes from gcc -fstack-usage (.su files)."""
+    frames = {}
+    for su in obj_dir.rglob("*.su"):
+        for line in su.read_text().splitlines():
+            parts = line.split("\t")
+            if len(parts) >= 2 and parts[1].strip().isdigit():
+                frames[parts[0].rsplit(":", 1)[-1]] = int(parts[1])
+    return frames
+
+
+# ---------------------------------------------------------------- report
+def fmt_n(n: int) -> str:
+    return f"{n:,}"
+
+
+def fmt_t(instr: float) -> str:
+    s = instr * CPI / F_CPU_HZ
+    s2 = instr * CPI_PESSIMISTIC / F_CPU_HZ
+    if s < 1e-3:
+        return f"{s * 1e6:9.1f} us (CPI 1.5: {s2 * 1e6:.1f} us)"
+    return f"{s * 1e3:9.2f} ms (CPI 1.5: {s2 * 1e3:.2f} ms)"
+
+
+def verdict(ok: bool) -> str:
+    return "PASS" if ok else "FAIL"
+
+
+def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir: Path | None,
+                  n_inputs: int | None = None, profile_top: int = 10, out=sys.stdout) -> dict:
+    """Run every case, print the report, return the figures (also used by host/tests)."""
+    def p(*a):
+        print(*a, file=out, flush=True)
+
+    tgt = Target(elf)
+    nat = native_outputs(native) if native else {}
+    n_pose = tgt.call("bench_pose_count").ret
+    if n_inputs is not None:
+        n_pose = min(n_pose, n_inputs)
+    figures: dict = {"mismatches": [], "stack": {}}
+
+    def check(case: str, idx: int, got: list[int]):
+        if nat:
+            want = nat.get((case, idx))
+            if want != got:
+                figures["mismatches"].append((case, idx, want, got))
+
+    p(f"bench-m4: Cortex-M4 (Unicorn {__import__('unicorn').__version__}, thumb, M-class, CPU model "
+      f"cortex-m4) running {elf}")
+    p(f"  time = instructions x CPI {CPI} / {F_CPU_HZ / 1e6:.0f} MHz (CPI {CPI}: single-cycle ALU and "
+      f"SMULL/UMULL, 2-cycle loads, 2-4 cycle taken branches, flash wait states hidden by the FMC cache; "
+      f"CPI {CPI_PESSIMISTIC} also shown)")
+
+    # model_pose and fitness over all inputs
+    def over_inputs(case: str, setup: str | None = None):
+        runs = []
+        for i in range(n_pose):
+            if setup:
+                tgt.call(setup, i)
+            r = tgt.call(case, i)
+            check(case.removeprefix("bench_"), i, r.out)
+            runs.append(r)
+        return runs
+
+    pose_runs = over_inputs("bench_pose")
+    fit_runs = over_inputs("bench_fitness", "bench_fitness_setup")
+    acc_runs = over_inputs("bench_accuracy")
+    # model_pose alone: the harness's own copying of the 48 outputs is not part of it
+    pose_counts = [r.instructions - r.by_function["bench_pose"] for r in pose_runs]
+    figures["pose"] = max(pose_counts)
+    figures["pose_mean"] = sum(pose_counts) / len(pose_counts)
+    figures["fitness"] = max(r.instructions for r in fit_runs)
+    figures["fitness_mean"] = sum(r.instructions for r in fit_runs) / len(fit_runs)
+    figures["stack"]["fitness"] = max(r.stack_bytes for r in fit_runs)
+    figures["stack"]["pose"] = max(r.stack_bytes for r in pose_runs)
+    fitness_label = ("fitness (GA's own)" if tgt.has("bench_fitness_is_ga") else
+                     "fitness STAND-IN (model_pose + zmp_apply + 2 sole dist + ZMP dist; GA's not there yet)")
+    p("")
+    p(f"  {'case':<44} {'mean':>10} {'worst':>10}   time (worst)")
+    p(f"  {'model_pose (both legs, 11 centres, CoM)':<44} {figures['pose_mean']:>10,.0f} {figures['pose']:>10,}   "
+      f"{fmt_t(figures['pose'])}")
+    p(f"  {fitness_label[:44]:<44} {figures['fitness_mean']:>10,.0f} {figures['fitness']:>10,}   "
+      f"{fmt_t(figures['fitness'])}")
+    if len(fitness_label) > 44:
+        p(f"    ({fitness_label[44:].strip()})")
+
+    # later cases (GA instant, whole step, smoothing, servo tick) when their code exists
+    budget_step_instr = BUDGET_STEP_S * F_CPU_HZ / CPI
+    for sym, label in (("bench_ga_instant", "GA instant (pop 12, 12 gen, no early stop)"),
+                       ("bench_replan_step", "replan one step (50 instants, all unstable)"),
+                       ("bench_fourier", "Fourier smoothing"),
+                       ("bench_servo_tick", "servo tick encoding (SYNC_WRITE 10 goals)")):
+        if not tgt.has(sym):
+            p(f"  {label:<44} {'not measured: its library is not in lib/ yet':>40}")
+            continue
+        r = tgt.call(sym, 0)
+        check(sym.removeprefix("bench_"), 0, r.out)
+        figures[sym.removeprefix("bench_")] = r.instructions
+        figures["stack"][sym.removeprefix("bench_")] = r.stack_bytes
+        p(f"  {label:<44} {'':>10} {r.instructions:>10,}   {fmt_t(r.instructions)}")
+
+    # native check
+    p("")
+    if nat:
+        n_checked = 2 * n_pose + n_pose + sum(1 for k in ("ga_instant", "replan_step", "fourier", "servo_tick")
+                                              if k in figures)
+        if figures["mismatches"]:
+            for case, idx, want, got in figures["mismatches"][:5]:
+                p(f"  MISMATCH {case}[{idx}]: native {want} vs Cortex-M4 {got}")
+            p(f"  native check: {len(figures['mismatches'])} of {n_checked} cases DIFFER: harness broken")
+        else:
+            p(f"  native check: {n_checked} cases, Cortex-M4 outputs identical to the native build's")
+    else:
+        p("  native check: skipped (no native binary given)")
+
+    # profile
+    worst = max(fit_runs, key=lambda r: r.instructions)
+    p("")
+    p(f"  profile of the worst fitness evaluation (input {fit_runs.index(worst)}), instructions by function:")
+    for fn, n in worst.by_function.most_common(profile_top):
+        p(f"    {fn:<32} {n:>8,}  {100.0 * n / worst.instructions:5.1f} %")
+
+    # memory
+    p("")
+    sizes = section_sizes(elf)
+    static_ram = sizes.get(".data", 0) + sizes.get(".bss", 0)
+    flash = sizes.get(".text", 0) + sizes.get(".ARM.exidx", 0) + sizes.get(".data", 0)
+    worst_stack = max(figures["stack"].values())
+    figures.update(flash=flash, static_ram=static_ram, worst_stack=worst_stack)
+    p(f"  memory (bench image = lib/ + harness, newlib-nano): flash {flash:,} B of {FLASH_SIZE // 1024} KB, "
+      f"static RAM {static_ram:,} B (.data {sizes.get('.data', 0):,} + .bss {sizes.get('.bss', 0):,})")
+    if map_path and map_path.exists():
+        for g, v in sorted(map_groups(map_path).items(), key=lambda kv: -kv[1]["flash"]):
+            p(f"    {g:<32} flash {v['flash']:>7,} B   RAM {v['ram']:>6,} B")
+    p("    largest symbols (nm --size-sort):")
+    for size, kind, name in largest_symbols(elf, 8):
+        p(f"      {size:>7,} B  {kind}  {name}")
+    p(f"  stack high-water (painted stack, emulator): " +
+      ", ".join(f"{k} {v:,} B" for k, v in figures["stack"].items()))
+    if obj_dir:
+        frames = stack_usage_files(obj_dir)
+        hot = [fn for fn, _ in worst.by_function.most_common(8) if fn in frames]
+        if hot:
+            p("    gcc -fstack-usage frames of the fitness path: " +
+              ", ".join(f"{fn} {frames[fn]} B" for fn in hot))
+
+    # accuracy
+    errs = [accuracy_errors(r.out) for r in acc_runs]
+    acc = {k: max(e[k] for e in errs) for k in ("sole", "com", "zmp")}
+    figures["accuracy_um"] = acc
+    source = "the default gait" if tgt.has("bench_accuracy_is_gait") else f"the {n_pose} model cross-check poses"
+    p(f"  accuracy vs the double-precision model over {source}: max |error| sole {acc['sole']:.1f} um, "
+      f"CoM {acc['com']:.1f} um, ZMP {acc['zmp']:.1f} um")
+
+    # budgets
+    p("")
+    p("  budget lines (issue 8):")
+    p(f"    fitness evaluation <= {BUDGET_FITNESS_INSTR:,} instructions: worst {figures['fitness']:,}"
+      f"{' (stand-in)' if 'STAND-IN' in fitness_label else ''}  {verdict(figures['fitness'] <= BUDGET_FITNESS_INSTR)}")
+    if "replan_step" in figures:
+        s = figures["replan_step"] * CPI / F_CPU_HZ
+        p(f"    replan one step <= {BUDGET_STEP_S:.2f} s at 72 MHz: {s:.3f} s  {verdict(s <= BUDGET_STEP_S)}")
+    else:
+        est = 50 * 12 * 13 * figures["fitness"]
+        p(f"    replan one step <= {BUDGET_STEP_S:.2f} s at 72 MHz: NOT MEASURED (no GA yet); fitness-only estimate "
+          f"50 x 12 x 13 evaluations = {est:,} instr = {est * CPI / F_CPU_HZ:.3f} s "
+          f"(budget {budget_step_instr:,.0f} instr)")
+    total_ram = static_ram + worst_stack
+    p(f"    static RAM + worst stack <= {BUDGET_RAM_BYTES:,} B: {static_ram:,} + {worst_stack:,} = {total_ram:,} B  "
+      f"{verdict(total_ram <= BUDGET_RAM_BYTES)}")
+    worst_acc = max(acc.values())
+    p(f"    accuracy <= {BUDGET_ACCURACY_UM} um on soles, CoM, ZMP: {worst_acc:.1f} um  "
+      f"{verdict(worst_acc <= BUDGET_ACCURACY_UM)}")
+    return figures
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--elf", type=Path, required=True)
+    ap.add_argument("--native", type=Path)
+    ap.add_argument("--map", type=Path)
+    ap.add_argument("--obj-dir", type=Path)
+    ap.add_argument("--inputs", type=int, help="use only the first N inputs")
+    a = ap.parse_args(argv)
+    try:
+        figures = run_benchmark(a.elf, a.native, a.map, a.obj_dir, a.inputs)
+    except HarnessError as e:
+        print(f"bench-m4: HARNESS BROKEN: {e}", file=sys.stderr)
+        return 2
+    if figures["mismatches"]:
+        print("bench-m4: HARNESS BROKEN: Cortex-M4 and native outputs differ", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

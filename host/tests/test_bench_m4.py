@@ -1,0 +1,65 @@
+"""The Cortex-M4 benchmark harness (make bench-m4) runs and agrees with the native build.
+
+Builds the bench ELF and its native twin with the Makefile's rules into a temporary build
+directory, runs a few inputs in the emulator and checks: the instruction count is real (the
+same call twice gives the same count, a pose costs more than a few hundred and less than a
+million instructions), the outputs equal the native build's, the painted-stack high-water mark is
+non-zero and below the RAM, and the Thumb-2 length decoder counts a known sequence right.
+No timing is asserted (speed figures come from `make bench-m4`, never from tests).
+"""
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from marcha import bench_m4
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    build = tmp_path_factory.mktemp("bench")
+    targets = [f"{build}/bench_m4/bench.elf", f"{build}/bench_m4/bench_native"]
+    subprocess.run(["make", "-s", "-C", str(REPO), f"BUILD={build}", *targets], check=True,
+                   capture_output=True, text=True)
+    return Path(targets[0]), Path(targets[1])
+
+
+def test_thumb2_length_decoder():
+    # movs r0,#1 (16-bit); smull r0,r1,r2,r3 (32-bit: 0xfb82 0x0103); bx lr (16-bit)
+    code = bytes([0x01, 0x20, 0x82, 0xFB, 0x03, 0x01, 0x70, 0x47])
+    assert bench_m4.thumb_instruction_count(code) == 3
+
+
+def test_emulated_pose_matches_native_and_counts_instructions(built):
+    elf, native = built
+    tgt = bench_m4.Target(elf)
+    nat = bench_m4.native_outputs(native)
+    for idx in (0, 1, 5):
+        run = tgt.call("bench_pose", idx)
+        assert run.out == nat[("pose", idx)], f"pose {idx}: Cortex-M4 and native outputs differ"
+        assert len(run.out) == 48
+        assert 300 < run.instructions < 1_000_000
+        assert 0 < run.stack_bytes < bench_m4.RAM_SIZE
+        assert run.by_function["model_pose"] > 0
+        again = tgt.call("bench_pose", idx)
+        assert again.instructions == run.instructions and again.out == run.out
+
+
+def test_emulated_fitness_matches_native(built):
+    elf, native = built
+    tgt = bench_m4.Target(elf)
+    nat = bench_m4.native_outputs(native)
+    for idx in (0, 7):
+        tgt.call("bench_fitness_setup", idx)
+        run = tgt.call("bench_fitness", idx)
+        assert run.out == nat[("fitness", idx)]
+        assert run.out[0] > 0  # the stand-in's reference is off the pose by a few mm
+
+
+def test_accuracy_case_is_within_budget_on_the_zero_pose(built):
+    elf, _ = built
+    tgt = bench_m4.Target(elf)
+    errs = bench_m4.accuracy_errors(tgt.call("bench_accuracy", 0).out)
+    assert max(errs.values()) < bench_m4.BUDGET_ACCURACY_UM

@@ -1,0 +1,29 @@
+/* Benchmark cases of the planner path, built twice: for the Cortex-M4 (run in an instruction-set
+ * emulator by host/marcha/bench_m4.py, which counts instructions between the call and its
+ * return) and natively (bench_native.c prints the same outputs, the runner checks both agree).
+ * Each case writes its integer results to bench_out[0..bench_out_n). */
+#ifndef BENCH_H
+#define BENCH_H
+
+#include <stdint.h>
+
+#define BENCH_OUT_MAX 256
+
+extern int32_t bench_out[BENCH_OUT_MAX];
+extern uint32_t bench_out_n;
+
+/* number of pose inputs (the model cross-check vectors) */
+uint32_t bench_pose_count(void);
+
+/* one model_pose of input idx: soles, normals, 11 centres, CoM (48 values) */
+void bench_pose(uint32_t idx);
+
+/* prepare (not counted) the per-instant data of a fitness evaluation for input idx */
+void bench_fitness_setup(uint32_t idx);
+/* one fitness evaluation of input idx (the stand-in until lib/gait_optimizer exists) */
+void bench_fitness(uint32_t idx);
+
+/* inputs and on-target sole points, CoM and ZMP of input idx, for the accuracy check */
+void bench_accuracy(uint32_t idx);
+
+#endif /* BENCH_H */

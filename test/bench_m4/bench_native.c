@@ -1,0 +1,32 @@
+/* Native twin of the emulated benchmark: runs every case on every input and prints
+ * `case idx v0 v1 ...` lines, which host/marcha/bench_m4.py compares with the emulator's. */
+#include <stdio.h>
+
+#include "bench.h"
+
+static void dump(const char *name, uint32_t idx)
+{
+    printf("%s %u", name, (unsigned)idx);
+    for (uint32_t i = 0; i < bench_out_n; ++i) {
+        printf(" %d", (int)bench_out[i]);
+    }
+    printf("\n");
+}
+
+int main(void)
+{
+    for (uint32_t i = 0; i < bench_pose_count(); ++i) {
+        bench_pose(i);
+        dump("pose", i);
+    }
+    for (uint32_t i = 0; i < bench_pose_count(); ++i) {
+        bench_fitness_setup(i);
+        bench_fitness(i);
+        dump("fitness", i);
+    }
+    for (uint32_t i = 0; i < bench_pose_count(); ++i) {
+        bench_accuracy(i);
+        dump("accuracy", i);
+    }
+    return 0;
+}

@@ -1,0 +1,46 @@
+/* Bench-only linker script for the Teensy 3.1's MK20DX256 (Cortex-M4): 256 KB flash at 0x0,
+ * 64 KB SRAM at 0x1FFF8000 (SRAM_L 0x1FFF8000..0x1FFFFFFF + SRAM_U 0x20000000..0x20007FFF).
+ * Same layout as the Teensy core's mk20dx256.ld: vectors at 0, the Kinetis flash configuration
+ * field at 0x400, code and constants in flash, .data copied to RAM by the reset handler, the
+ * stack growing down from the top of RAM. */
+MEMORY
+{
+    FLASH (rx) : ORIGIN = 0x00000000, LENGTH = 256K
+    RAM (rwx)  : ORIGIN = 0x1FFF8000, LENGTH = 64K
+}
+
+ENTRY(Reset_Handler)
+_estack = ORIGIN(RAM) + LENGTH(RAM);
+
+SECTIONS
+{
+    .text : {
+        KEEP(*(.vectors))
+        . = 0x400;
+        KEEP(*(.flashconfig))
+        KEEP(*(.text.bench_*))   /* the cases the emulator calls by symbol */
+        *(.text*)
+        *(.rodata*)
+        . = ALIGN(4);
+    } > FLASH
+
+    .ARM.exidx : { *(.ARM.exidx* .gnu.linkonce.armexidx.*) } > FLASH
+
+    _sidata = LOADADDR(.data);
+    .data : {
+        . = ALIGN(4);
+        _sdata = .;
+        *(.data*)
+        . = ALIGN(4);
+        _edata = .;
+    } > RAM AT > FLASH
+
+    .bss (NOLOAD) : {
+        . = ALIGN(4);
+        _sbss = .;
+        *(.bss*)
+        *(COMMON)
+        . = ALIGN(4);
+        _ebss = .;
+    } > RAM
+}
