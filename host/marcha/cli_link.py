@@ -326,6 +326,15 @@ def walk_session(s: Session, log_path: Path, steps: int | None, pf: ParamFile | 
     consumed = 0
     end, code = None, 0
     bar = None
+
+    def drain() -> None:
+        nonlocal consumed
+        while consumed < len(client.logs):
+            log.add(client.logs[consumed])
+            consumed += 1
+            if bar is not None:
+                bar.update(1)
+
     try:
         s.request("PLAN")
         _wait_state(s, {P_STATE["READY"]}, {P_STATE["IDLE"], P_STATE["ESTOP"], P_STATE["FAULT"]}, 30.0, "plan")
@@ -337,10 +346,7 @@ def walk_session(s: Session, log_path: Path, steps: int | None, pf: ParamFile | 
         done_states = {P_STATE["IDLE"], P_STATE["ESTOP"], P_STATE["FAULT"]}
         last_poll = 0.0
         while True:
-            while consumed < len(client.logs):
-                log.add(client.logs[consumed])
-                consumed += 1
-                bar.update(1)
+            drain()
             while events_seen < len(client.events):
                 ev = client.events[events_seen]
                 events_seen += 1
@@ -355,10 +361,7 @@ def walk_session(s: Session, log_path: Path, steps: int | None, pf: ParamFile | 
                 st = client.status()
                 if st["state"] in done_states:
                     time.sleep(0.05)          # the last records may still be in flight
-                    while consumed < len(client.logs):
-                        log.add(client.logs[consumed])
-                        consumed += 1
-                        bar.update(1)
+                    drain()
                     state = link.PROTOCOL.state_name(st["state"])
                     if st["state"] == P_STATE["IDLE"]:
                         end = f"walk done: {log.n} records, {st['plans_late']} plan(s) late"
@@ -373,20 +376,22 @@ def walk_session(s: Session, log_path: Path, steps: int | None, pf: ParamFile | 
                     break
             time.sleep(0.01)
     except KeyboardInterrupt:
+        drain()
+        where = _where(log.last)
         try:
             client.request("STOP")
             sent = "STOP sent"
         except Exception:
             sent = "STOP could not be sent"
-        end, code = f"interrupted {_where(log.last)}; {sent}", EXIT_INTERRUPTED
+        time.sleep(0.05)
+        drain()                               # records already in flight when STOP arrived
+        end, code = f"interrupted {where}; {sent}", EXIT_INTERRUPTED
     except link.Nack as e:
         end, code = f"NACK {e} {_where(log.last)}", EXIT_NACK
     except CliError as e:
         end, code = f"{e.message} {_where(log.last)}", e.exit_code
     except (link.LinkError, serial.SerialException, OSError) as e:
-        while consumed < len(client.logs):
-            log.add(client.logs[consumed])
-            consumed += 1
+        drain()
         end, code = f"link lost {_where(log.last)}: {e}", EXIT_LINK_LOST
     finally:
         if bar is not None:

@@ -240,3 +240,24 @@ def test_simple_commands(fake):
     r = run("info", "--port", d.name)
     assert r.exit_code == 0, r.output
     assert "marcha firmware 0.9.1, protocol 1" in r.output and "[gait]" in r.output and "Lp" in r.output
+
+
+def test_ctrl_c_sends_stop_and_keeps_the_log(fake, tmp_path):
+    import signal
+    import subprocess
+    import sys
+    d = fake(record_period_s=0.01)
+    log = tmp_path / "int.csv"
+    p = subprocess.Popen([sys.executable, "-m", "marcha.cli", "walk", "--port", d.name, "--steps", "4",
+                          "--log", str(log)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 20
+    while d.sent < 20 and time.monotonic() < deadline and p.poll() is None:
+        time.sleep(0.01)
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=20)
+    assert p.returncode == 130, err
+    assert "STOP" in d.received and d.state == ST["IDLE"]
+    wl = read_log(log)
+    assert 20 <= len(wl) < 200 and wl.columns["index"].tolist() == list(range(len(wl)))
+    assert wl.end.startswith("interrupted after record ") and wl.end.endswith("STOP sent")
+    assert err.strip().splitlines()[-1].startswith("Error: interrupted after record")
