@@ -121,6 +121,7 @@ class FakeFirmware:
             if self.state != ST["WALKING"] or not self._alive:
                 return
             if self.drop_after is not None and i == self.drop_after:
+                time.sleep(0.3)           # let the host read what was sent (a hang-up discards unread bytes)
                 self.close()
                 return
             self._send("LOG", 0, index=i, time_us=10_000 * i, step=i // n_step, instant=i % n_step, flags=1,
