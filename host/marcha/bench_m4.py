@@ -348,6 +348,7 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
     tgt = Target(elf)
     nat = native_outputs(native) if native else {}
     n_pose = tgt.call("bench_pose_count").ret
+    n_fit = 0
     if n_inputs is not None:
         n_pose = min(n_pose, n_inputs)
     figures: dict = {"mismatches": [], "stack": {}}
@@ -382,41 +383,69 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
     pose_counts = [r.instructions - r.by_function["bench_pose"] for r in pose_runs]
     figures["pose"] = max(pose_counts)
     figures["pose_mean"] = sum(pose_counts) / len(pose_counts)
-    figures["fitness"] = max(r.instructions for r in fit_runs)
-    figures["fitness_mean"] = sum(r.instructions for r in fit_runs) / len(fit_runs)
-    figures["stack"]["fitness"] = max(r.stack_bytes for r in fit_runs)
+    figures["standin"] = max(r.instructions for r in fit_runs)
+    figures["standin_mean"] = sum(r.instructions for r in fit_runs) / len(fit_runs)
     figures["stack"]["pose"] = max(r.stack_bytes for r in pose_runs)
-    fitness_label = ("fitness (GA's own)" if tgt.has("bench_fitness_is_ga") else
-                     "fitness STAND-IN (model_pose + zmp_apply + 2 sole dist + ZMP dist; GA's not there yet)")
+    figures["stack"]["fitness stand-in"] = max(r.stack_bytes for r in fit_runs)
+    ga = tgt.has("bench_ga_fitness")
+    if ga:
+        tgt.call("bench_ga_setup")
+        n_fit = tgt.call("bench_ga_fitness_count").ret
+        ga_runs = []
+        for i in range(n_fit):
+            r = tgt.call("bench_ga_fitness", i)
+            check("ga_fitness", i, r.out)
+            ga_runs.append(r)
+        # ga_fitness alone: the harness's copying of the terms is not part of it
+        ga_counts = [r.instructions - r.by_function["bench_ga_fitness"] for r in ga_runs]
+        figures["fitness"] = max(ga_counts)
+        figures["fitness_mean"] = sum(ga_counts) / len(ga_counts)
+        figures["stack"]["ga_fitness"] = max(r.stack_bytes for r in ga_runs)
+        profiled = max(ga_runs, key=lambda r: r.instructions)
+        profiled_label = f"ga_fitness (OPT_FIT[{ga_runs.index(profiled)}])"
+    else:
+        figures["fitness"], figures["fitness_mean"] = figures["standin"], figures["standin_mean"]
+        profiled = max(fit_runs, key=lambda r: r.instructions)
+        profiled_label = f"fitness stand-in (input {fit_runs.index(profiled)})"
+    fitness_label = "fitness (lib/gait_optimizer ga_fitness)" if ga else "fitness STAND-IN"
     p("")
-    p(f"  {'case':<44} {'mean':>10} {'worst':>10}   time (worst)")
-    p(f"  {'model_pose (both legs, 11 centres, CoM)':<44} {figures['pose_mean']:>10,.0f} {figures['pose']:>10,}   "
+    p(f"  {'case':<52} {'mean':>10} {'worst':>12}   time (worst)")
+    p(f"  {'model_pose (both legs, 11 centres, CoM)':<52} {figures['pose_mean']:>10,.0f} {figures['pose']:>12,}   "
       f"{fmt_t(figures['pose'])}")
-    p(f"  {fitness_label[:44]:<44} {figures['fitness_mean']:>10,.0f} {figures['fitness']:>10,}   "
-      f"{fmt_t(figures['fitness'])}")
-    if len(fitness_label) > 44:
-        p(f"    ({fitness_label[44:].strip()})")
+    p(f"  {'fitness stand-in (pose + ZMP + 2 sole + ZMP dist)':<52} {figures['standin_mean']:>10,.0f} "
+      f"{figures['standin']:>12,}   {fmt_t(figures['standin'])}")
+    if ga:
+        p(f"  {'fitness: ga_fitness (+ sole tilt terms)':<52} {figures['fitness_mean']:>10,.0f} "
+          f"{figures['fitness']:>12,}   {fmt_t(figures['fitness'])}")
+    else:
+        p(f"  {'fitness: ga_fitness':<52} {'not measured: lib/gait_optimizer missing':>40}")
 
     # later cases (GA instant, whole step, smoothing, servo tick) when their code exists
     budget_step_instr = BUDGET_STEP_S * F_CPU_HZ / CPI
     for sym, label in (("bench_ga_instant", "GA instant (pop 12, 12 gen, no early stop)"),
                        ("bench_replan_step", "replan one step (50 instants, all unstable)"),
-                       ("bench_fourier", "Fourier smoothing"),
-                       ("bench_servo_tick", "servo tick encoding (SYNC_WRITE 10 goals)")):
+                       ("bench_fourier", "Fourier smoothing (8 joints x 100 samples, 10 harm.)"),
+                       ("bench_servo_tick", "servo tick encoding (SYNC_WRITE of 10 goals)")):
         if not tgt.has(sym):
-            p(f"  {label:<44} {'not measured: its library is not in lib/ yet':>40}")
+            p(f"  {label:<52} {'not measured: its library is not in lib/ yet':>40}")
             continue
         r = tgt.call(sym, 0)
         check(sym.removeprefix("bench_"), 0, r.out)
         figures[sym.removeprefix("bench_")] = r.instructions
         figures["stack"][sym.removeprefix("bench_")] = r.stack_bytes
-        p(f"  {label:<44} {'':>10} {r.instructions:>10,}   {fmt_t(r.instructions)}")
+        extra = ""
+        if sym == "bench_ga_instant":
+            extra = f"  ({r.out[-2]} evaluations)"
+        if sym == "bench_replan_step":
+            extra = f"  ({r.out[-15]} evaluations)"
+            figures["replan_evals"] = r.out[-15]
+        p(f"  {label:<52} {'':>10} {r.instructions:>12,}   {fmt_t(r.instructions)}{extra}")
 
     # native check
     p("")
     if nat:
-        n_checked = 2 * n_pose + n_pose + sum(1 for k in ("ga_instant", "replan_step", "fourier", "servo_tick")
-                                              if k in figures)
+        n_checked = 3 * n_pose + (n_fit if ga else 0) + sum(
+            1 for k in ("ga_instant", "replan_step", "fourier", "servo_tick") if k in figures)
         if figures["mismatches"]:
             for case, idx, want, got in figures["mismatches"][:5]:
                 p(f"  MISMATCH {case}[{idx}]: native {want} vs Cortex-M4 {got}")
@@ -427,9 +456,9 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
         p("  native check: skipped (no native binary given)")
 
     # profile
-    worst = max(fit_runs, key=lambda r: r.instructions)
+    worst = profiled
     p("")
-    p(f"  profile of the worst fitness evaluation (input {fit_runs.index(worst)}), instructions by function:")
+    p(f"  profile of the worst {profiled_label}, instructions by function:")
     for fn, n in worst.by_function.most_common(profile_top):
         p(f"    {fn:<32} {n:>8,}  {100.0 * n / worst.instructions:5.1f} %")
 
@@ -469,10 +498,11 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
     p("")
     p("  budget lines (issue 8):")
     p(f"    fitness evaluation <= {BUDGET_FITNESS_INSTR:,} instructions: worst {figures['fitness']:,}"
-      f"{' (stand-in)' if 'STAND-IN' in fitness_label else ''}  {verdict(figures['fitness'] <= BUDGET_FITNESS_INSTR)}")
+      f"{'' if ga else ' (STAND-IN: no GA yet)'}  {verdict(figures['fitness'] <= BUDGET_FITNESS_INSTR)}")
     if "replan_step" in figures:
         s = figures["replan_step"] * CPI / F_CPU_HZ
-        p(f"    replan one step <= {BUDGET_STEP_S:.2f} s at 72 MHz: {s:.3f} s  {verdict(s <= BUDGET_STEP_S)}")
+        p(f"    replan one step <= {BUDGET_STEP_S:.2f} s at 72 MHz (CPI {CPI}): {figures['replan_step']:,} instr = "
+          f"{s:.3f} s  {verdict(s <= BUDGET_STEP_S)}")
     else:
         est = 50 * 12 * 13 * figures["fitness"]
         p(f"    replan one step <= {BUDGET_STEP_S:.2f} s at 72 MHz: NOT MEASURED (no GA yet); fitness-only estimate "

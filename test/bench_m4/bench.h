@@ -26,4 +26,12 @@ void bench_fitness(uint32_t idx);
 /* inputs and on-target sole points, CoM and ZMP of input idx, for the accuracy check */
 void bench_accuracy(uint32_t idx);
 
+/* bench_ga.c: the GA's cases; bench_ga_setup prepares (not counted) the references */
+void bench_ga_setup(void);
+uint32_t bench_ga_fitness_count(void);
+void bench_ga_fitness(uint32_t idx);   /* ga_fitness of OPT_FIT[idx] */
+void bench_ga_instant(uint32_t idx);   /* one instant, pop 12, 12 generations, no early stop */
+void bench_replan_step(uint32_t idx);  /* 50 instants, all optimized */
+void bench_fourier(uint32_t idx);      /* smoothing of the 8 joint trajectories (100 samples, 10 harmonics) */
+
 #endif /* BENCH_H */

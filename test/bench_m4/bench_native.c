@@ -28,5 +28,16 @@ int main(void)
         bench_accuracy(i);
         dump("accuracy", i);
     }
+    bench_ga_setup();
+    for (uint32_t i = 0; i < bench_ga_fitness_count(); ++i) {
+        bench_ga_fitness(i);
+        dump("ga_fitness", i);
+    }
+    bench_ga_instant(0u);
+    dump("ga_instant", 0u);
+    bench_replan_step(0u);
+    dump("replan_step", 0u);
+    bench_fourier(0u);
+    dump("fourier", 0u);
     return 0;
 }

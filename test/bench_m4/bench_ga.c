@@ -1,0 +1,123 @@
+/* Benchmark cases of the GA (lib/gait_optimizer): its fitness, one instant, the replanning of one
+ * step and the Fourier smoothing, on the optimizer's cross-check references
+ * (test/vectors/optimizer_vectors.h), worst case: every instant optimized (gate off), no early
+ * stop (conv 0), pop 12, 12 generations. */
+#include "bench.h"
+
+#include "gait_optimizer.h"
+#include "vectors/optimizer_vectors.h"
+
+#define BENCH_STEP_INSTANTS 50u
+#define BENCH_SMOOTH_TRAJ GA_JOINT_GENES   /* the 8 optimized joint trajectories */
+
+static ga_instant_ref_t refs[OPT_MODEL_N];
+static ga_instant_ref_t step_refs[BENCH_STEP_INSTANTS];
+static ga_result_t step_results[BENCH_STEP_INSTANTS];
+static ga_workspace_t ws;
+static ga_params_t worst;
+static int32_t smooth_out[OPT_SMOOTH_N];
+
+/* ga_fitness is the GA's own fitness: the runner reports it as the budgeted evaluation */
+const uint8_t bench_fitness_is_ga = 1u;
+
+void bench_ga_setup(void)
+{
+    for (int i = 0; i < OPT_MODEL_N; ++i) {
+        const opt_ref_vector_t *v = &OPT_MODEL_REF[i];
+        ga_instant_ref_t *r = &refs[i];
+        for (int s = 0; s < 2; ++s) {
+            for (int j = 0; j < 4; ++j) {
+                r->q_bam[s][j] = v->q_bam[s][j];
+            }
+            r->foot_um[s].x = v->foot[s][0];
+            r->foot_um[s].y = v->foot[s][1];
+            r->foot_um[s].z = v->foot[s][2];
+        }
+        r->hip_um.x = v->hip[0];
+        r->hip_um.y = v->hip[1];
+        r->hip_um.z = v->hip[2];
+        vec3_um_t acc = { v->acc[0], v->acc[1], v->acc[2] };
+        (void)model_zmp_coeffs(&acc, MODEL_ZMP_CORRECTED, &r->zmp_k);
+        r->zmp_ref_um[0] = v->zmp_ref[0];
+        r->zmp_ref_um[1] = v->zmp_ref[1];
+    }
+    for (uint32_t i = 0; i < BENCH_STEP_INSTANTS; ++i) {
+        step_refs[i] = refs[i % OPT_MODEL_N];
+    }
+    worst = OPT_MODEL[0].p;
+    worst.pop = 12u;
+    worst.gens = 12u;
+    worst.conv_q16 = 0u;   /* no early stop */
+    worst.gate_um = -1;    /* every instant unstable: optimize all */
+}
+
+uint32_t bench_ga_fitness_count(void) { return OPT_FIT_N; }
+
+void bench_ga_fitness(uint32_t idx)
+{
+    ga_terms_t t;
+    int32_t f = ga_fitness(&refs[OPT_FIT_REF], &OPT_MODEL[OPT_FIT_CASE].p, OPT_FIT[idx % OPT_FIT_N].genes, &t);
+    bench_out_n = 0u;
+    bench_out[bench_out_n++] = f;
+    bench_out[bench_out_n++] = t.zmp_um[0];
+    bench_out[bench_out_n++] = t.zmp_um[1];
+    bench_out[bench_out_n++] = t.foot_err_um[0];
+    bench_out[bench_out_n++] = t.foot_err_um[1];
+    bench_out[bench_out_n++] = t.tilt_q30[0];
+    bench_out[bench_out_n++] = t.tilt_q30[1];
+}
+
+static void out_result(const ga_result_t *r)
+{
+    for (uint32_t k = 0; k < GA_GENES && bench_out_n < BENCH_OUT_MAX; ++k) {
+        bench_out[bench_out_n++] = r->genes[k];
+    }
+    if (bench_out_n + 3u <= BENCH_OUT_MAX) {
+        bench_out[bench_out_n++] = r->fitness_um;
+        bench_out[bench_out_n++] = (int32_t)r->evals;
+        bench_out[bench_out_n++] = (int32_t)r->gens_run;
+    }
+}
+
+void bench_ga_instant(uint32_t idx)
+{
+    ga_result_t r;
+    int rc = ga_run_instant(&refs[idx % OPT_MODEL_N], &worst, 1234u + idx, 0, &ws, &r);
+    bench_out_n = 0u;
+    bench_out[bench_out_n++] = rc;
+    out_result(&r);
+}
+
+void bench_replan_step(uint32_t idx)
+{
+    int rc = ga_replan(step_refs, (uint16_t)BENCH_STEP_INSTANTS, 0u, (uint16_t)BENCH_STEP_INSTANTS, &worst,
+                       4242u + idx, &ws, step_results);
+    bench_out_n = 0u;
+    bench_out[bench_out_n++] = rc;
+    int32_t evals = 0;
+    for (uint32_t i = 0; i < BENCH_STEP_INSTANTS; ++i) {
+        evals += step_results[i].evals;
+        if (bench_out_n < BENCH_OUT_MAX) {
+            bench_out[bench_out_n++] = step_results[i].fitness_um;
+        }
+    }
+    bench_out[bench_out_n++] = evals;
+    out_result(&step_results[BENCH_STEP_INSTANTS - 1u]);
+}
+
+void bench_fourier(uint32_t idx)
+{
+    (void)idx;
+    int rc = 0;
+    int64_t sum = 0;
+    for (uint32_t j = 0; j < BENCH_SMOOTH_TRAJ; ++j) {
+        rc |= ga_smooth_fourier(OPT_SMOOTH_ROUGH, OPT_SMOOTH_N, OPT_SMOOTH_H, smooth_out);
+        sum += smooth_out[j * 7u % OPT_SMOOTH_N];
+    }
+    bench_out_n = 0u;
+    bench_out[bench_out_n++] = rc;
+    bench_out[bench_out_n++] = (int32_t)sum;
+    for (uint32_t i = 0; i < OPT_SMOOTH_N && bench_out_n < BENCH_OUT_MAX; i += 9u) {
+        bench_out[bench_out_n++] = smooth_out[i];
+    }
+}
