@@ -262,3 +262,15 @@ def test_ctrl_c_sends_stop_and_keeps_the_log(fake, tmp_path):
     assert 20 <= len(wl) < 200 and wl.columns["index"].tolist() == list(range(len(wl)))
     assert wl.end.startswith("interrupted after record ") and wl.end.endswith("STOP sent")
     assert err.strip().splitlines()[-1].startswith("Error: interrupted after record")
+
+
+def test_demo_chain_on_a_port_leaves_log_plots_and_summary(fake, tmp_path):
+    d = fake()
+    out = tmp_path / "demo"
+    r = run("demo", "--port", d.name, "--out", out, "--steps", 2)
+    assert r.exit_code == 0, r.output
+    assert sorted(p.name for p in (out / "plots").iterdir()) == [
+        "cycles.png", "fitness_generations.png", "zmp_error.png", "zmp_floor.png"]
+    assert len(read_log(out / "walk_log.csv")) == 100
+    assert (out / "params.toml").exists()
+    assert "summary:" in r.output and "ZMP error after optimization:  mean 0.50 mm" in r.output
