@@ -1,6 +1,8 @@
 """`marcha legacy`: stream a joint trajectory CSV in the source's serial format (spec section 4)."""
 from __future__ import annotations
 
+import time
+
 import click
 import serial
 from tqdm import tqdm
@@ -22,7 +24,12 @@ from .cli_common import EXIT_CODES_DOC, EXIT_LINK_LOST, EXIT_INTERRUPTED, CliErr
 @click.option("--repeat", default=1, show_default=True, type=click.IntRange(1, 10000),
               help="play the trajectory this many times")
 @click.option("--dry-run", is_flag=True, help="print the commands (one update per line) instead of sending")
-def legacy(trajectory, port, baud, rate_hz, units, map_path, repeat, dry_run) -> None:
+@click.option("--switch/--no-switch", default=True, show_default=True,
+              help="marcha firmware: handshake and switch it to legacy mode first, back to frames after "
+                   "(a zero byte); --no-switch for a firmware that speaks only the legacy lines")
+@click.option("--timeout", "timeout_s", default=2.0, show_default=True, type=float,
+              help="seconds to wait for each reply (with --switch)")
+def legacy(trajectory, port, baud, rate_hz, units, map_path, repeat, dry_run, switch, timeout_s) -> None:
     """Stream TRAJECTORY.csv as legacy commands: byte ID+64, angle digits 0..180, '\\n'.
 
     The CSV has a time column (time_s) and one column per servo ID (9..18) or joint name
@@ -43,6 +50,8 @@ def legacy(trajectory, port, baud, rate_hz, units, map_path, repeat, dry_run) ->
     if not port:
         raise CliError("--port is required (or use --dry-run)")
     ser = open_serial(port, baud)
+    if switch:
+        _enter_legacy(ser, port, timeout_s)
     bar = tqdm(total=len(t) * repeat, unit="upd", desc="legacy", leave=False, disable=None)
     sent = {"n": 0}
 
@@ -64,6 +73,52 @@ def legacy(trajectory, port, baud, rate_hz, units, map_path, repeat, dry_run) ->
                        EXIT_LINK_LOST) from None
     finally:
         bar.close()
+    try:
+        click.echo(f"sent {s['updates']} updates x {s['servos']} servos ({s['bytes']} bytes) in "
+                   f"{s['wall_s']:.2f} s at {rate_hz:g} Hz; worst lateness {s['worst_late_s'] * 1e3:.1f} ms")
+        if switch:
+            _leave_legacy(ser, port, timeout_s)
+    finally:
         ser.close()
-    click.echo(f"sent {s['updates']} updates x {s['servos']} servos ({s['bytes']} bytes) in "
-               f"{s['wall_s']:.2f} s at {rate_hz:g} Hz; worst lateness {s['worst_late_s'] * 1e3:.1f} ms")
+
+
+def _enter_legacy(ser, port: str, timeout_s: float) -> None:
+    """HELLO, then LEGACY: the firmware reads legacy lines until a zero byte."""
+    from . import link
+    from .cli_common import EXIT_NACK, EXIT_NO_HANDSHAKE
+    client = link.Client(ser, timeout=timeout_s)
+    try:
+        try:
+            client.hello()
+        except link.LinkError as e:
+            ser.close()
+            raise CliError(f"no handshake on {port}: {e} (for a firmware that speaks only legacy lines "
+                           "use --no-switch)", EXIT_NO_HANDSHAKE) from None
+        try:
+            client.request("LEGACY")
+        except link.Nack as e:
+            ser.close()
+            raise CliError(f"legacy mode: NACK {e}", EXIT_NACK) from None
+        except link.LinkError as e:
+            ser.close()
+            raise CliError(f"legacy mode: {e}", EXIT_NO_HANDSHAKE) from None
+    finally:
+        client.close()
+
+
+def _leave_legacy(ser, port: str, timeout_s: float) -> None:
+    """A zero byte back to frames; then the firmware's own count of accepted/rejected lines."""
+    from . import link
+    ser.write(b"\x00")
+    ser.flush()
+    time.sleep(0.05)
+    client = link.Client(ser, timeout=timeout_s)
+    try:
+        st = client.status()
+    except link.LinkError as e:
+        raise CliError(f"{port}: no STATUS after leaving legacy mode: {e}", EXIT_LINK_LOST) from None
+    finally:
+        client.close()
+    if "legacy_lines" in st:
+        click.echo(f"firmware: {st['legacy_lines']} legacy lines accepted, {st.get('legacy_rejected', 0)} rejected; "
+                   f"state {link.PROTOCOL.state_name(st['state'])}")

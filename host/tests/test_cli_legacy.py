@@ -119,7 +119,7 @@ def test_legacy_streams_exact_bytes_over_a_pty(tmp_path):
     p = _write(tmp_path, "time_s,9,10,right_knee\n0,0,0,0\n0.02,10,-10,-45\n0.04,25,-25,-90\n")
     pty = PtyReader()
     try:
-        r = CliRunner().invoke(main, ["legacy", "--port", pty.name, "--rate", "50", str(p)])
+        r = CliRunner().invoke(main, ["legacy", "--port", pty.name, "--no-switch", "--rate", "50", str(p)])
     finally:
         pty.close()
     assert r.exit_code == 0, r.output
@@ -131,7 +131,7 @@ def test_legacy_bad_value_sends_nothing(tmp_path):
     p = _write(tmp_path, "time_s,9\n0,0\n0.02,40\n")
     pty = PtyReader()
     try:
-        r = CliRunner().invoke(main, ["legacy", "--port", pty.name, str(p)])
+        r = CliRunner().invoke(main, ["legacy", "--port", pty.name, "--no-switch", str(p)])
     finally:
         pty.close()
     assert r.exit_code == 1
@@ -163,3 +163,14 @@ def test_default_map_follows_the_robot_calibration():
     tr = lg.parse_trajectory("time_s,13,12\n0,-100,20\n", servo_map=m, robot=r)
     assert tr.ids == (12, 13)
     np.testing.assert_allclose(tr.legacy_deg, [[70, 20]])
+
+
+def test_legacy_switch_needs_the_marcha_handshake(tmp_path):
+    p = _write(tmp_path, "time_s,9\n0,0\n")
+    pty = PtyReader()
+    try:
+        r = CliRunner().invoke(main, ["legacy", "--port", pty.name, "--timeout", "0.2", str(p)])
+    finally:
+        pty.close()
+    assert r.exit_code == 4 and "use --no-switch" in r.stderr
+    assert bytes(pty.data).endswith(b"\x00") and b"I90\n" not in bytes(pty.data)   # a HELLO frame, no legacy line
