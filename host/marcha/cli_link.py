@@ -401,13 +401,25 @@ def walk_session(s: Session, log_path: Path, steps: int | None, pf: ParamFile | 
             "budget_cycles": budget, "last": log.last}
 
 
+TEENSY_CPU_MHZ = 72        # Teensy 3.1 core clock; LOG.cycles = planner slice time (us) x this
+
+
 def _budget(s: Session, gait_vals: list[int]) -> int | None:
-    """The planner's work budget per instant as the firmware reports it (None when it does not)."""
+    """The planner's work budget per instant, in LOG.cycles units.
+
+    Step k+1 is planned while step k plays, so on average each instant of the next step has one
+    instant period of CPU time: budget = T_us / samples_per_step x the CPU clock in MHz. A
+    firmware that reports its own budget (HELLO_REPLY.budget_cycles) wins."""
     h = s.hello
-    for key in ("budget_cycles", "cycle_budget"):
-        if key in h:
-            return int(h[key])
-    return None
+    if "budget_cycles" in h:
+        return int(h["budget_cycles"])
+    names = field_names("gait")
+    try:
+        t_us, n = gait_vals[names.index("T")], gait_vals[names.index("samples_per_step")]
+    except (ValueError, IndexError):
+        return None
+    mhz = int(getattr(_link().PROTOCOL, "cpu_mhz", 0) or TEENSY_CPU_MHZ)
+    return (t_us // max(n, 1)) * mhz if t_us > 0 else None
 
 
 def _wait_state(s: Session, ok: set[int], bad: set[int], timeout_s: float, what: str) -> dict:
