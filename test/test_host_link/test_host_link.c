@@ -32,7 +32,9 @@ static void test_pack_matches_python_payload(void)
         uint8_t payload[HL_MAX_PAYLOAD];
         int16_t n = hl_msg_pack(v->type, &v->msg, payload);
         TEST_ASSERT_EQUAL_INT_MESSAGE(v->payload_len, n, v->name);
-        TEST_ASSERT_EQUAL_MEMORY(v->payload, payload, (size_t)n);
+        if (n > 0) { /* Unity fails a zero-length memory compare as pointless */
+            TEST_ASSERT_EQUAL_MEMORY(v->payload, payload, (size_t)n);
+        }
     }
 }
 
@@ -53,14 +55,18 @@ static void test_decode_then_unpack_round_trips(void)
         TEST_ASSERT_EQUAL_HEX8(v->type, f.type);
         TEST_ASSERT_EQUAL_UINT8(v->seq, f.seq);
         TEST_ASSERT_EQUAL_UINT_MESSAGE(v->payload_len, f.len, v->name);
-        TEST_ASSERT_EQUAL_MEMORY(v->payload, f.payload, f.len);
+        if (f.len > 0) {
+            TEST_ASSERT_EQUAL_MEMORY(v->payload, f.payload, f.len);
+        }
         hl_msg_t m;
         hl_field_error_t err;
         TEST_ASSERT_EQUAL_UINT8_MESSAGE(0, hl_msg_unpack(f.type, f.payload, f.len, &m, &err), v->name);
         uint8_t again[HL_MAX_PAYLOAD];
         int16_t n = hl_msg_pack(f.type, &m, again);
         TEST_ASSERT_EQUAL_INT(v->payload_len, n);
-        TEST_ASSERT_EQUAL_MEMORY(v->payload, again, (size_t)n);
+        if (n > 0) {
+            TEST_ASSERT_EQUAL_MEMORY(v->payload, again, (size_t)n);
+        }
     }
 }
 

@@ -1,4 +1,5 @@
-/* OFFLINE FALLBACK for ThrowTheSwitch Unity: see unity.h. */
+/* OFFLINE FALLBACK for ThrowTheSwitch Unity: see unity.h. Output and semantics follow Unity's
+ * unity.c (UnityConcludeTest, UnityTestResultsFailBegin, UnityAddMsgIfSpecified, UnityEnd). */
 #include "unity.h"
 
 #include <inttypes.h>
@@ -14,21 +15,39 @@ static struct {
     jmp_buf abort_frame;
 } U;
 
+/* Unity: RETURN_IF_FAIL_OR_IGNORE (a second failure in the same test, e.g. in tearDown, is not reported) */
+#define RETURN_IF_FAIL_OR_IGNORE \
+    if (U.failed || U.was_ignored) return
+
+static void bail(void)
+{
+    fflush(stdout);
+    longjmp(U.abort_frame, 1);
+}
+
 void UnityBegin(const char *filename)
 {
     memset(&U, 0, sizeof U);
     U.file = filename;
 }
 
-static void finish_test(void)
+static void results_begin(int line)
+{
+    printf("%s:%d:%s:", U.file, line, U.test ? U.test : "");
+}
+
+static void conclude_test(void)
 {
     if (U.was_ignored) {
         U.ignored++;
-    } else if (U.failed) {
-        U.failures++;
+    } else if (!U.failed) {
+        results_begin(U.line);
+        printf("PASS");
     } else {
-        printf("%s:%d:%s:PASS\n", U.file, U.line, U.test);
+        U.failures++;
     }
+    printf("\n");
+    fflush(stdout);
 }
 
 void UnityDefaultTestRun(UnityTestFunction func, const char *name, int line)
@@ -45,8 +64,7 @@ void UnityDefaultTestRun(UnityTestFunction func, const char *name, int line)
     if (setjmp(U.abort_frame) == 0) {
         tearDown();
     }
-    finish_test();
-    fflush(stdout);
+    conclude_test();
 }
 
 int UnityEnd(void)
@@ -59,98 +77,245 @@ int UnityEnd(void)
 
 void UnityMessage(const char *msg, int line)
 {
-    printf("%s:%d:%s:INFO: %s\n", U.file, line, U.test ? U.test : "", msg ? msg : "");
+    results_begin(line);
+    printf("INFO");
+    if (msg != NULL) {
+        printf(": %s", msg);
+    }
+    printf("\n");
 }
 
-static void fail_line(int line, const char *what, const char *msg)
+/* "file:line:test:FAIL:" as Unity's UnityTestResultsFailBegin; the caller prints " Expected ..." */
+static void fail_begin(int line)
 {
-    printf("%s:%d:%s:FAIL: %s%s%s\n", U.file, line, U.test, what, msg ? ". " : "", msg ? msg : "");
+    results_begin(line);
+    printf("FAIL:");
+}
+
+static void fail_end(const char *msg)
+{
+    if (msg != NULL) {
+        printf(". %s", msg);
+    }
     U.failed = 1;
-    longjmp(U.abort_frame, 1);
+    bail();
 }
 
 void UnityFail(const char *msg, int line)
 {
-    fail_line(line, msg ? msg : "", NULL);
+    RETURN_IF_FAIL_OR_IGNORE;
+    results_begin(line);
+    printf("FAIL");
+    if (msg != NULL) {
+        printf(":%s%s", msg[0] != ' ' ? " " : "", msg);
+    }
+    U.failed = 1;
+    bail();
 }
 
 void UnityIgnore(const char *msg, int line)
 {
-    printf("%s:%d:%s:IGNORE%s%s\n", U.file, line, U.test, msg ? ": " : "", msg ? msg : "");
+    RETURN_IF_FAIL_OR_IGNORE;
+    results_begin(line);
+    printf("IGNORE");
+    if (msg != NULL) {
+        printf(": %s", msg);
+    }
     U.was_ignored = 1;
-    longjmp(U.abort_frame, 1);
+    bail();
 }
 
-static int compare(int cmp, int64_t t, int64_t a, int is_unsigned)
+static void print_by_style(UNITY_INT v, UNITY_DISPLAY_STYLE_T style)
 {
-    if (is_unsigned) {
-        uint64_t ut = (uint64_t)t, ua = (uint64_t)a;
-        switch (cmp) {
-        case UNITY_CMP_EQ: return ua == ut;
-        case UNITY_CMP_NE: return ua != ut;
-        case UNITY_CMP_GT: return ua > ut;
-        case UNITY_CMP_LT: return ua < ut;
-        case UNITY_CMP_GE: return ua >= ut;
-        default: return ua <= ut;
-        }
-    }
-    switch (cmp) {
-    case UNITY_CMP_EQ: return a == t;
-    case UNITY_CMP_NE: return a != t;
-    case UNITY_CMP_GT: return a > t;
-    case UNITY_CMP_LT: return a < t;
-    case UNITY_CMP_GE: return a >= t;
-    default: return a <= t;
+    if ((style & UNITY_DISPLAY_RANGE_INT) == UNITY_DISPLAY_RANGE_INT) {
+        printf("%" PRId64, v);
+    } else if ((style & UNITY_DISPLAY_RANGE_UINT) == UNITY_DISPLAY_RANGE_UINT) {
+        printf("%" PRIu64, (UNITY_UINT)v);
+    } else {
+        int nibbles = (int)(style & 0xF) * 2;
+        UNITY_UINT mask = nibbles >= 16 ? ~(UNITY_UINT)0 : (((UNITY_UINT)1 << (4 * nibbles)) - 1u);
+        printf("0x%0*" PRIX64, nibbles, (UNITY_UINT)v & mask);
     }
 }
 
-void UnityAssertIntCompare(int cmp, int64_t threshold, int64_t actual, const char *msg, int line, int is_unsigned)
+static int is_signed_style(UNITY_DISPLAY_STYLE_T style)
 {
-    static const char *const words[] = { "", "Not ", "greater than ", "less than ", "greater or equal to ",
-                                         "less or equal to " };
-    if (compare(cmp, threshold, actual, is_unsigned)) {
+    return (style & UNITY_DISPLAY_RANGE_INT) == UNITY_DISPLAY_RANGE_INT;
+}
+
+void UnityAssertEqualNumber(UNITY_INT expected, UNITY_INT actual, const char *msg, int line,
+                            UNITY_DISPLAY_STYLE_T style)
+{
+    RETURN_IF_FAIL_OR_IGNORE;
+    if (expected == actual) {
         return;
     }
-    char buf[160];
-    if (cmp == UNITY_CMP_EQ) {
-        snprintf(buf, sizeof buf, "Expected %" PRId64 " Was %" PRId64, threshold, actual);
-    } else {
-        snprintf(buf, sizeof buf, "Expected %s%" PRId64 " Was %" PRId64, words[cmp], threshold, actual);
-    }
-    fail_line(line, buf, msg);
+    fail_begin(line);
+    printf(" Expected ");
+    print_by_style(expected, style);
+    printf(" Was ");
+    print_by_style(actual, style);
+    fail_end(msg);
 }
 
-void UnityAssertIntWithin(uint64_t delta, int64_t expected, int64_t actual, const char *msg, int line, int is_unsigned)
+void UnityAssertGreaterOrLessOrEqualNumber(UNITY_INT threshold, UNITY_INT actual, UNITY_COMPARISON_T compare,
+                                           const char *msg, int line, UNITY_DISPLAY_STYLE_T style)
 {
-    uint64_t diff = actual > expected ? (uint64_t)(actual - expected) : (uint64_t)(expected - actual);
-    (void)is_unsigned;
+    RETURN_IF_FAIL_OR_IGNORE;
+    int failed = 0;
+    if (compare == UNITY_NOT_EQUAL) {
+        failed = threshold == actual;
+    } else {
+        if (threshold == actual && (compare & UNITY_EQUAL_TO)) {
+            return;
+        }
+        if (threshold == actual) {
+            failed = 1;
+        }
+        int above = is_signed_style(style) ? actual > threshold : (UNITY_UINT)actual > (UNITY_UINT)threshold;
+        int below = is_signed_style(style) ? actual < threshold : (UNITY_UINT)actual < (UNITY_UINT)threshold;
+        if (above && (compare & UNITY_SMALLER_THAN)) {
+            failed = 1;
+        }
+        if (below && (compare & UNITY_GREATER_THAN)) {
+            failed = 1;
+        }
+    }
+    if (!failed) {
+        return;
+    }
+    fail_begin(line);
+    printf(" Expected ");
+    print_by_style(actual, style);
+    if (compare & UNITY_GREATER_THAN) {
+        printf(" to be greater than ");
+    }
+    if (compare & UNITY_SMALLER_THAN) {
+        printf(" to be less than ");
+    }
+    if (compare & UNITY_EQUAL_TO) {
+        printf("or equal to ");
+    }
+    if (compare == UNITY_NOT_EQUAL) {
+        printf(" to be not equal to ");
+    }
+    print_by_style(threshold, style);
+    fail_end(msg);
+}
+
+void UnityAssertNumbersWithin(UNITY_UINT delta, UNITY_INT expected, UNITY_INT actual, const char *msg, int line,
+                              UNITY_DISPLAY_STYLE_T style)
+{
+    RETURN_IF_FAIL_OR_IGNORE;
+    int greater = is_signed_style(style) ? actual > expected : (UNITY_UINT)actual > (UNITY_UINT)expected;
+    UNITY_UINT diff = greater ? (UNITY_UINT)actual - (UNITY_UINT)expected : (UNITY_UINT)expected - (UNITY_UINT)actual;
     if (diff <= delta) {
         return;
     }
-    char buf[160];
-    snprintf(buf, sizeof buf, "Values Not Within Delta %" PRIu64 " Expected %" PRId64 " Was %" PRId64, delta,
-             expected, actual);
-    fail_line(line, buf, msg);
+    fail_begin(line);
+    printf(" Values Not Within Delta ");
+    print_by_style((UNITY_INT)delta, style);
+    printf(" Expected ");
+    print_by_style(expected, style);
+    printf(" Was ");
+    print_by_style(actual, style);
+    fail_end(msg);
 }
 
-void UnityAssertMemory(const void *expected, const void *actual, size_t len, size_t count, const char *msg, int line)
+static void pointless(int line, const char *msg)
 {
+    fail_begin(line);
+    printf(" You Asked Me To Compare Nothing, Which Was Pointless.");
+    fail_end(msg);
+}
+
+/* Unity: UnityIsOneArrayNull; returns 1 when both are the same pointer (the caller passes) */
+static int check_pointers(const void *expected, const void *actual, int line, const char *msg)
+{
+    if (expected == actual) {
+        return 1;
+    }
+    if (expected == NULL || actual == NULL) {
+        fail_begin(line);
+        printf(expected == NULL ? " Expected pointer to be NULL" : " Actual pointer was NULL");
+        fail_end(msg);
+    }
+    return 0;
+}
+
+/* 8-bit element arrays only (the fallback's TEST_ASSERT_EQUAL_UINT8_ARRAY / HEX8_ARRAY) */
+void UnityAssertEqualIntArray(const void *expected, const void *actual, uint32_t num_elements, const char *msg,
+                              int line, UNITY_DISPLAY_STYLE_T style)
+{
+    RETURN_IF_FAIL_OR_IGNORE;
+    if (num_elements == 0) {
+        pointless(line, msg);
+    }
+    if (check_pointers(expected, actual, line, msg)) {
+        return;
+    }
     const uint8_t *e = expected, *a = actual;
-    for (size_t i = 0; i < len * count; ++i) {
+    for (uint32_t i = 0; i < num_elements; ++i) {
         if (e[i] != a[i]) {
-            char buf[120];
-            snprintf(buf, sizeof buf, "Memory Mismatch. Byte %zu Expected 0x%02X Was 0x%02X", i, e[i], a[i]);
-            fail_line(line, buf, msg);
+            fail_begin(line);
+            printf(" Element %" PRIu32 " Expected ", i);
+            print_by_style(e[i], style);
+            printf(" Was ");
+            print_by_style(a[i], style);
+            fail_end(msg);
         }
     }
 }
 
-void UnityAssertString(const char *expected, const char *actual, const char *msg, int line)
+void UnityAssertEqualMemory(const void *expected, const void *actual, uint32_t length, uint32_t num_elements,
+                            const char *msg, int line)
 {
-    if (expected && actual && strcmp(expected, actual) == 0) {
+    RETURN_IF_FAIL_OR_IGNORE;
+    if (num_elements == 0 || length == 0) {
+        pointless(line, msg);
+    }
+    if (check_pointers(expected, actual, line, msg)) {
         return;
     }
-    char buf[200];
-    snprintf(buf, sizeof buf, "Expected '%s' Was '%s'", expected ? expected : "NULL", actual ? actual : "NULL");
-    fail_line(line, buf, msg);
+    const uint8_t *e = expected, *a = actual;
+    for (uint32_t el = 0; el < num_elements; ++el) {
+        for (uint32_t b = 0; b < length; ++b) {
+            uint8_t ve = e[(size_t)el * length + b], va = a[(size_t)el * length + b];
+            if (ve != va) {
+                fail_begin(line);
+                printf(" Memory Mismatch.");
+                if (num_elements > 1) {
+                    printf(" Element %" PRIu32, el);
+                }
+                printf(" Byte %" PRIu32 " Expected ", b);
+                print_by_style(ve, UNITY_DISPLAY_STYLE_HEX8);
+                printf(" Was ");
+                print_by_style(va, UNITY_DISPLAY_STYLE_HEX8);
+                fail_end(msg);
+            }
+        }
+    }
+}
+
+static void print_string(const char *str)
+{
+    if (str != NULL) {
+        printf("'%s'", str);
+    } else {
+        printf("NULL");
+    }
+}
+
+void UnityAssertEqualString(const char *expected, const char *actual, const char *msg, int line)
+{
+    RETURN_IF_FAIL_OR_IGNORE;
+    if (expected == actual || (expected && actual && strcmp(expected, actual) == 0)) {
+        return;
+    }
+    fail_begin(line);
+    printf(" Expected ");
+    print_string(expected);
+    printf(" Was ");
+    print_string(actual);
+    fail_end(msg);
 }
