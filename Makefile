@@ -109,7 +109,7 @@ BENCH_M4_LDFLAGS := -mcpu=cortex-m4 -mthumb -mfloat-abi=soft -nostartfiles --spe
 
 $(BENCH_M4)/obj/%.o: %.c $(wildcard lib/*/include/*.h) $(wildcard test/bench_m4/*.h) $(wildcard test/vectors/*.h) | $(BUILD)/.deb-deps
 	@mkdir -p $(dir $@)
-	@$(M4_CC) $(M4_CFLAGS) -Itest -Itest/bench_m4 -c $< -o $@
+	@$(M4_CC) $(M4_CFLAGS) -fcallgraph-info=su -Itest -Itest/bench_m4 -c $< -o $@
 
 $(BENCH_M4)/bench.elf: $(BENCH_M4_OBJS) test/bench_m4/mk20dx256.ld
 	@$(M4_CC) $(BENCH_M4_LDFLAGS) -o $@ $(BENCH_M4_OBJS)

@@ -322,6 +322,67 @@ def stack_usage_files(obj_dir: Path) -> dict[str, int]:
     return frames
 
 
+# Indirect calls in the planner path and the functions they can reach (the GA calls its fitness
+# through a pointer: ga_run_instant passes the model fitness). A static bound needs them named.
+INDIRECT_TARGETS = ("model_fitness",)
+CI_NODE = re.compile(r'node: \{ title: "([^"]+)" label: "([^"]*)"')
+CI_EDGE = re.compile(r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"')
+CI_FRAME = re.compile(r"\\n(\d+) bytes \((static|dynamic[^)]*)\)")
+
+
+def static_stack_bounds(obj_dir: Path, entries) -> dict[str, tuple[int, list[str], list[str]]]:
+    """Worst-case stack of each entry from gcc -fcallgraph-info=su (.ci files): its frame plus the
+    deepest callee chain. Returns entry -> (bytes, deepest chain, functions without a frame size
+    (libgcc helpers: not compiled with -fstack-usage, counted as 0))."""
+    frames: dict[str, int] = {}
+    edges: dict[str, set] = {}
+    for ci in obj_dir.rglob("*.ci"):
+        text = ci.read_text()
+        for m in CI_NODE.finditer(text):
+            f = CI_FRAME.search(m.group(2))
+            if f:
+                frames[m.group(1)] = int(f.group(1))
+        for m in CI_EDGE.finditer(text):
+            edges.setdefault(m.group(1), set()).add(m.group(2))
+    by_short = {}
+    for t in frames:
+        by_short.setdefault(t.rsplit(":", 1)[-1], t)
+    indirect = {t for t in frames if t.rsplit(":", 1)[-1] in INDIRECT_TARGETS}
+
+    def resolve(name):
+        if name == "__indirect_call":
+            return indirect
+        return {name if name in frames else by_short.get(name, name)}
+
+    memo: dict[str, tuple[int, list[str]]] = {}
+    unknown: set = set()
+
+    def worst(fn, path):
+        if fn in memo:
+            return memo[fn]
+        if fn in path:
+            raise HarnessError(f"recursion in the planner's call graph: {' -> '.join(path + [fn])}")
+        if fn not in frames:
+            unknown.add(fn)
+            return 0, [fn]
+        best, chain = 0, []
+        for callee in edges.get(fn, ()):
+            for c in resolve(callee):
+                n, ch = worst(c, path + [fn])
+                if n > best or not chain:
+                    best, chain = n, ch
+        memo[fn] = (frames[fn] + best, [fn] + chain)
+        return memo[fn]
+
+    out = {}
+    for e in entries:
+        name = by_short.get(e, e)
+        unknown.clear()
+        n, chain = worst(name, [])
+        out[e] = (n, [c.rsplit(":", 1)[-1] for c in chain], sorted(u.rsplit(":", 1)[-1] for u in unknown))
+    return out
+
+
 # ---------------------------------------------------------------- report
 def fmt_n(n: int) -> str:
     return f"{n:,}"
@@ -467,8 +528,7 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
     sizes = section_sizes(elf)
     static_ram = sizes.get(".data", 0) + sizes.get(".bss", 0)
     flash = sizes.get(".text", 0) + sizes.get(".ARM.exidx", 0) + sizes.get(".data", 0)
-    worst_stack = max(figures["stack"].values())
-    figures.update(flash=flash, static_ram=static_ram, worst_stack=worst_stack)
+    figures.update(flash=flash, static_ram=static_ram)
     p(f"  memory (bench image = lib/ + harness, newlib-nano): flash {flash:,} B of {FLASH_SIZE // 1024} KB, "
       f"static RAM {static_ram:,} B (.data {sizes.get('.data', 0):,} + .bss {sizes.get('.bss', 0):,})")
     if map_path and map_path.exists():
@@ -479,6 +539,22 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
         p(f"      {size:>7,} B  {kind}  {name}")
     p(f"  stack high-water (painted stack, emulator): " +
       ", ".join(f"{k} {v:,} B" for k, v in figures["stack"].items()))
+    bounds = {}
+    if obj_dir and any(obj_dir.rglob("*.ci")):
+        entry_of = {"pose": "bench_pose", "fitness stand-in": "bench_fitness", "ga_fitness": "bench_ga_fitness",
+                    "ga_instant": "bench_ga_instant", "replan_step": "bench_replan_step", "fourier": "bench_fourier",
+                    "servo_tick": "bench_servo_tick"}
+        entries = [entry_of[k] for k in figures["stack"] if k in entry_of]
+        bounds = static_stack_bounds(obj_dir, entries)
+        worst_entry = max(bounds, key=lambda e: bounds[e][0])
+        n, chain, unknown = bounds[worst_entry]
+        p(f"  static worst-case stack (gcc -fcallgraph-info=su call-graph walk, indirect fitness call -> "
+          f"{', '.join(INDIRECT_TARGETS)}): " + ", ".join(f"{e.removeprefix('bench_')} {b[0]:,} B"
+                                                          for e, b in bounds.items()))
+        p(f"    deepest: {' -> '.join(chain)} = {n:,} B" +
+          (f" (+ {', '.join(unknown)}: libgcc, no frame size, counted 0; the painted figure includes them)"
+           if unknown else ""))
+        figures["static_stack"] = max(b[0] for b in bounds.values())
     if obj_dir:
         frames = stack_usage_files(obj_dir)
         hot = [fn for fn, _ in worst.by_function.most_common(8) if fn in frames]
@@ -508,6 +584,8 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
         p(f"    replan one step <= {BUDGET_STEP_S:.2f} s at 72 MHz: NOT MEASURED (no GA yet); fitness-only estimate "
           f"50 x 12 x 13 evaluations = {est:,} instr = {est * CPI / F_CPU_HZ:.3f} s "
           f"(budget {budget_step_instr:,.0f} instr)")
+    worst_stack = max(max(figures["stack"].values()), figures.get("static_stack", 0))
+    figures["worst_stack"] = worst_stack
     total_ram = static_ram + worst_stack
     p(f"    static RAM + worst stack <= {BUDGET_RAM_BYTES:,} B: {static_ram:,} + {worst_stack:,} = {total_ram:,} B  "
       f"{verdict(total_ram <= BUDGET_RAM_BYTES)}")
