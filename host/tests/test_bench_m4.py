@@ -63,3 +63,19 @@ def test_accuracy_case_is_within_budget_on_the_zero_pose(built):
     tgt = bench_m4.Target(elf)
     errs = bench_m4.accuracy_errors(tgt.call("bench_accuracy", 0).out)
     assert max(errs.values()) < bench_m4.BUDGET_ACCURACY_UM
+
+
+def test_ga_fitness_case_matches_native_and_static_stack_bounds_the_painted_one(built):
+    elf, native = built
+    tgt = bench_m4.Target(elf)
+    nat = bench_m4.native_outputs(native)
+    tgt.call("bench_ga_setup")
+    run = tgt.call("bench_ga_fitness", 0)
+    assert run.out == nat[("ga_fitness", 0)]
+    assert run.by_function["ga_fitness"] > 0
+    # the call-graph walk (gcc -fcallgraph-info=su) is an upper bound of what the code really used
+    obj_dir = elf.parent / "obj"
+    bounds = bench_m4.static_stack_bounds(obj_dir, ["bench_ga_fitness", "bench_pose"])
+    for entry, painted in (("bench_ga_fitness", run.stack_bytes), ("bench_pose", tgt.call("bench_pose", 2).stack_bytes)):
+        n, chain, _unknown = bounds[entry]
+        assert chain[0] == entry and n >= painted > 0, (entry, n, painted, chain)
