@@ -463,7 +463,7 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
         figures["fitness_mean"] = sum(ga_counts) / len(ga_counts)
         figures["stack"]["ga_fitness"] = max(r.stack_bytes for r in ga_runs)
         profiled = max(ga_runs, key=lambda r: r.instructions)
-        profiled_label = f"ga_fitness (OPT_FIT[{ga_runs.index(profiled)}])"
+        profiled_label = f"ga_fitness (input {ga_runs.index(profiled)} of {len(ga_runs)})"
     else:
         figures["fitness"], figures["fitness_mean"] = figures["standin"], figures["standin_mean"]
         profiled = max(fit_runs, key=lambda r: r.instructions)

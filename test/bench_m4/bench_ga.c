@@ -51,12 +51,16 @@ void bench_ga_setup(void)
     worst.gate_um = -1;    /* every instant unstable: optimize all */
 }
 
-uint32_t bench_ga_fitness_count(void) { return OPT_FIT_N; }
+/* inputs 0..5: the optimizer's fitness vectors (genes near reference 3); 6..17: the same genes
+ * against each of the 12 references, far from most of them, so every distance takes the 64-bit
+ * square-root path (the data-dependent worst case) */
+uint32_t bench_ga_fitness_count(void) { return OPT_FIT_N + OPT_MODEL_N; }
 
 void bench_ga_fitness(uint32_t idx)
 {
     ga_terms_t t;
-    int32_t f = ga_fitness(&refs[OPT_FIT_REF], &OPT_MODEL[OPT_FIT_CASE].p, OPT_FIT[idx % OPT_FIT_N].genes, &t);
+    const ga_instant_ref_t *ref = idx < OPT_FIT_N ? &refs[OPT_FIT_REF] : &refs[(idx - OPT_FIT_N) % OPT_MODEL_N];
+    int32_t f = ga_fitness(ref, &OPT_MODEL[OPT_FIT_CASE].p, OPT_FIT[idx % OPT_FIT_N].genes, &t);
     bench_out_n = 0u;
     bench_out[bench_out_n++] = f;
     bench_out[bench_out_n++] = t.zmp_um[0];
