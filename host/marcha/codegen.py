@@ -271,6 +271,8 @@ GENERATED: dict[str, Callable[[], str]] = {
 # gait and optimizer parameters (issue 3): C header, descriptor table and validator vectors
 from . import params as _params  # noqa: E402
 GENERATED.update(_params.GENERATED)
+from . import gait as _gait  # noqa: E402
+GENERATED.update(_gait.GENERATED)
 
 # host link protocol (issue 6): C message layouts and shared vectors from data/protocol.toml
 from . import link as _link  # noqa: E402

@@ -38,7 +38,7 @@ def test_out_of_range_is_rejected_with_field_value_range(field, value, lo, hi):
 
 def test_period_rule():
     with pytest.raises(P.ParamError) as e:
-        P.make("gait", {"Tsd": 0.4})
+        P.make("gait", {"Tsd": 0.5})
     assert e.value.rule == "PERIOD" and e.value.field == "Tsd"
     assert e.value.lo == pytest.approx(0.3) and e.value.hi == pytest.approx(0.3)
     P.make("gait", {"T": 1.2, "Tss": 0.84, "Tsd": 0.36})
@@ -49,7 +49,7 @@ def test_grid_rules():
         P.make("gait", {"samples_per_step": 7})
     assert e.value.rule == "SAMPLE_PERIOD"
     with pytest.raises(P.ParamError) as e:
-        P.make("gait", {"Tss": 0.69, "Tsd": 0.31})
+        P.make("gait", {"Tss": 0.69, "Tsd": 0.31})  # dt = 20 ms
     assert e.value.rule == "PHASE_GRID" and (e.value.lo, e.value.hi) == (0.3, 0.32)
 
 
@@ -63,15 +63,16 @@ def test_feet_rules():
 
 
 def test_reach_rules():
-    # straight legs hang 222.76 mm; with the 30 mm forward and 25 mm sideways offsets the hip must be lower
+    # straight legs hang 222.76 mm; with the forward (Lp/2 + Dcp) and sideways (Fc) offsets the
+    # support leg cannot reach the floor from a hip at 222 mm
     with pytest.raises(P.ParamError) as e:
-        P.make("gait", {"Hc": 221.0})
-    assert e.value.rule == "HC_REACH" and 215.0 < e.value.hi < 222.76
+        P.make("gait", {"Hc": 222.0})
+    assert e.value.rule == "HC_REACH" and 215.0 < e.value.hi < 222.0
+    # the knee bends at most 130 deg: a 50 mm step needs a higher hip than 212 mm
     with pytest.raises(P.ParamError) as e:
-        P.make("gait", {"Ep": 45.0})
-    assert e.value.rule == "EP_REACH" and 30.0 < e.value.hi < 45.0
-    # a lower hip allows a higher step
-    P.make("gait", {"Hc": 215.0, "Ep": 45.0})
+        P.make("gait", {"Ep": 50.0})
+    assert e.value.rule == "EP_REACH" and 40.0 < e.value.hi < 50.0
+    P.make("gait", {"Hc": 216.0, "Ep": 50.0})
 
 
 def test_reach_constants_come_from_the_model():

@@ -24,11 +24,11 @@ static void test_inconsistent_period_names_tsd_and_range(void)
 {
     gait_params_t g = GAIT_PARAMS_DEFAULT_INIT;
     param_error_t e;
-    g.tsd_us = 400000;  /* Tss 0.7 s + Tsd 0.4 s != T 1 s */
+    g.tsd_us = 500000;  /* Tss 0.7 s + Tsd 0.5 s != T 1 s */
     TEST_ASSERT_EQUAL_INT(PARAM_E_RULE, gait_params_check(&g, &e));
     TEST_ASSERT_EQUAL_INT(GAIT_P_TSD, e.field);
     TEST_ASSERT_EQUAL_INT(GAIT_RULE_PERIOD, e.rule);
-    TEST_ASSERT_EQUAL_INT64(400000, e.value);
+    TEST_ASSERT_EQUAL_INT64(500000, e.value);
     TEST_ASSERT_EQUAL_INT64(300000, e.min);
     TEST_ASSERT_EQUAL_INT64(300000, e.max);
 }

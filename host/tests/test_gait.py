@@ -1,0 +1,170 @@
+"""Gait reference (spec 2): properties of the double-precision reference."""
+import math
+
+import numpy as np
+import pytest
+
+from marcha import gait, model, params
+from marcha.robot import ROBOT
+
+DEF = params.GaitParams()
+OTHER = gait.vector_params()["OTHER"]
+EPS = 1e-7
+
+
+def boundaries(p):
+    """Walk times where a piece of some polynomial ends: phase changes and half steps."""
+    out = [p.Tsd]
+    for j in range(p.k):
+        t0 = p.Tsd + j * p.T
+        out += [t0 + p.Tss / 2, t0 + p.Tss, t0 + p.T / 2, t0 + p.T]
+    return out[:-1]
+
+
+@pytest.mark.parametrize("p", [DEF, OTHER], ids=["default", "other"])
+def test_continuity_at_every_piece_and_step_boundary(p):
+    for tb in boundaries(p):
+        a, b = gait.instant(p, tb - EPS), gait.instant(p, tb + EPS)
+        np.testing.assert_allclose(a.hip, b.hip, atol=1e-4)
+        np.testing.assert_allclose(a.hip_vel, b.hip_vel, atol=1e-3)
+        np.testing.assert_allclose(a.hip_acc, b.hip_acc, atol=1e-2)     # Q5 promises C2
+        np.testing.assert_allclose(a.foot, b.foot, atol=1e-4)
+        # foot velocity (one-sided differences over 1 us on each side): continuous too
+        h = 1e-6
+        va = (a.foot - gait.instant(p, tb - EPS - h).foot) / h
+        vb = (gait.instant(p, tb + EPS + h).foot - b.foot) / h
+        np.testing.assert_allclose(va, vb, atol=0.01)
+        np.testing.assert_allclose(a.zmp, b.zmp, atol=1e-4)
+
+
+def test_velocity_and_acceleration_are_the_derivatives():
+    p, h = DEF, 1e-5
+    for t in np.linspace(0.01, p.Tsd + p.k * p.T - 0.01, 97):
+        a, m, b = gait.instant(p, t - h), gait.instant(p, t), gait.instant(p, t + h)
+        np.testing.assert_allclose((b.hip - a.hip) / (2 * h), m.hip_vel, atol=1e-3)
+        np.testing.assert_allclose((b.hip_vel - a.hip_vel) / (2 * h), m.hip_acc, atol=1e-2)
+
+
+def test_a_jump_would_be_caught():
+    # the continuity check compares both sides: a foot teleport by Lp/2 at a step boundary is big
+    p = DEF
+    tb = p.Tsd + p.T
+    a, b = gait.instant(p, tb - EPS), gait.instant(p, tb + EPS)
+    assert not np.allclose(a.foot + [[p.Lp / 2, 0, 0], [0, 0, 0]], b.foot, atol=1e-4)
+
+
+@pytest.mark.parametrize("p", [DEF, OTHER], ids=["default", "other"])
+def test_swing_lands_on_footprint_and_support_stays(p):
+    ref = gait.reference(p)
+    for j in range(p.k):
+        idx = np.nonzero(ref.step == j)[0]
+        sup = model.RIGHT if j % 2 == 0 else model.LEFT
+        sw = 1 - sup
+        fp = gait.footprint(p, j)
+        assert np.all(ref.foot[idx, sup] == fp)                       # support foot still, on the floor
+        land = np.array([gait.swing_ends(p, j)[1], -fp[1], 0.0])
+        dbl = idx[ref.phase[idx] != gait.PHASE_SINGLE]
+        assert len(dbl) > 0 and np.all(ref.foot[dbl, sw] == land)    # exactly on its footprint
+        assert ref.foot[idx, sw, 2].max() == pytest.approx(p.Ep, abs=0.5 * p.Ep * (2 / p.samples_per_step) ** 2 * 12)
+        assert ref.foot[idx, sw, 2].min() >= 0.0
+        if j + 1 < p.k:
+            np.testing.assert_array_equal(land, gait.footprint(p, j + 1))
+
+
+@pytest.mark.parametrize("p", [DEF, OTHER], ids=["default", "other"])
+def test_zmp_reference_inside_support_polygon(p):
+    ref = gait.reference(p)
+    assert all(gait.inside_polygon(ref.zmp[i], ref.poly[i]) for i in range(len(ref)))
+    # single support: the sole rectangle, 4 vertices; double support with the feet apart: 6
+    assert {len(ref.poly[i]) for i in np.nonzero(ref.phase == gait.PHASE_SINGLE)[0]} == {4}
+    assert 6 in {len(ref.poly[i]) for i in np.nonzero(ref.phase == gait.PHASE_DOUBLE)[0]}
+    assert not gait.inside_polygon(np.array([0.0, 0.0]), ref.poly[gait.start_samples(p)])
+
+
+@pytest.mark.parametrize("p", [DEF, OTHER], ids=["default", "other"])
+def test_starts_and_ends_standing(p):
+    ref = gait.reference(p)
+    for i, x in ((0, 0.0), (-1, (p.k - 1) * p.Lp / 2)):
+        np.testing.assert_allclose(ref.foot[i], [[x, -p.Lcp, 0], [x, p.Lcp, 0]], atol=1e-12)
+        np.testing.assert_allclose(ref.zmp[i], [x, 0.0], atol=1e-12)
+        np.testing.assert_allclose(ref.hip[i], [x + p.Dcp, 0.0, p.Hc], atol=1e-9)
+        np.testing.assert_allclose(ref.hip_vel[i], 0.0, atol=1e-9)
+        np.testing.assert_allclose(ref.hip_acc[i], 0.0, atol=1e-9)
+    assert ref.phase[0] == gait.PHASE_START and ref.phase[-1] == gait.PHASE_END
+    # first and last swing move the foot by Lp/2, the others by Lp
+    moves = [gait.swing_ends(p, j)[1] - gait.swing_ends(p, j)[0] for j in range(p.k)]
+    assert moves == [p.Lp / 2] + [p.Lp] * (p.k - 2) + [p.Lp / 2]
+
+
+def test_common_time_grid():
+    ref = gait.reference(DEF)
+    assert len(ref) == 15 + 6 * 50 + 1
+    np.testing.assert_allclose(np.diff(ref.t), 0.02)
+    assert ref.q_right.shape == (len(ref), 5) and ref.hip.shape == (len(ref), 3)
+
+
+def test_q5():
+    u = np.linspace(0, 1, 11)
+    q, d1, d2 = gait.q5(u)
+    assert q[0] == 0 and q[-1] == 1 and q[5] == pytest.approx(0.5)
+    assert d1[0] == d1[-1] == 0 and d2[0] == d2[-1] == 0
+    assert d1[5] == pytest.approx(1.875)
+
+
+def test_human_data_and_loader():
+    h = gait.HUMAN
+    assert len(h.percent) == 51 and h.percent[-1] == 100
+    assert any("Schwartz" in l for l in h.provenance)
+    assert h.mean_deg[0] == pytest.approx([-1.576, 35.8264, 5.5537, -2.0993])
+    # interpolation hits the published points and the midpoints linearly
+    np.testing.assert_allclose(gait.human_angles(0.02), h.mean_deg[1])
+    np.testing.assert_allclose(gait.human_angles(0.03), (h.mean_deg[1] + h.mean_deg[2]) / 2)
+    np.testing.assert_allclose(gait.human_angles(0.99), (h.mean_deg[49] + h.mean_deg[0]) / 2)
+
+
+def test_joint_map_signs_and_mirror():
+    hd = np.array([2.0, 20.0, 30.0, 5.0])
+    qr = gait.map_joints(hd, DEF, model.RIGHT)
+    ql = gait.map_joints(hd, DEF, model.LEFT)
+    np.testing.assert_allclose(ql, -qr)
+    # identity map: +adduction = +q1, +flexion = +q2, knee flexion = -q3, +dorsiflexion = +q4
+    ident = DEF.replace(**{f: (1.0 if "scale" in f else 0.0) for f in gait.MAP_FIELDS})
+    np.testing.assert_allclose(np.degrees(gait.map_joints(hd, ident, model.RIGHT)), [2, 20, -30, 5, 0])
+
+
+def test_default_map_gives_a_sensible_pose():
+    ref = gait.reference(DEF)
+    b = gait.baseline(ref)
+    for side, q in ((0, ref.q_right), (1, ref.q_left)):
+        qd = np.degrees(q if side == 0 else -q)
+        assert np.all(qd <= ROBOT.joint_max_deg + 1e-9) and np.all(qd >= ROBOT.joint_min_deg - 1e-9)
+        assert np.all(qd[:, 2] < -40)                      # knees bent (the hip is 10 mm below straight)
+        # soles within 10 deg of flat, near the floor and the reference feet in x (within a few mm); sideways the affine
+        # map cannot follow the hip sway (docs/gait.md): up to ~3 cm, the optimizer's job
+        err = np.abs(b.sole[:, side] - ref.foot[:, side])
+        assert err[:, 2].mean() < 5.0 and err[:, 2].max() < 20.0
+        assert err[:, 0].mean() < 8.0 and err[:, 1].max() < 32.0
+        assert np.abs(qd[:, 1] + qd[:, 2] + qd[:, 3]).max() < 10.0   # sole pitch
+
+
+def test_default_map_is_the_fitted_optimum():
+    # the documented least-squares choice: no single coefficient step improves the residual
+    r0 = np.sum(gait.map_residuals(DEF) ** 2)
+    for f in ("map_offset_q2", "map_offset_q3", "map_scale_q2"):
+        for dv in (-0.05, 0.05):
+            p = DEF.replace(**{f: getattr(DEF, f) + dv})
+            assert np.sum(gait.map_residuals(p) ** 2) >= r0 * (1 - 1e-6)
+
+
+def test_baseline_figures():
+    b = gait.baseline(gait.reference(DEF))
+    # docs/gait.md records these; the optimizer must beat them
+    assert b.mean_mm == pytest.approx(20.5, abs=0.3)
+    assert b.max_mm == pytest.approx(51.4, abs=0.5)
+    assert b.inside_share == pytest.approx(0.772, abs=0.01)
+
+
+def test_convex_hull():
+    sq = gait.convex_hull([(0, 0), (2, 0), (2, 2), (0, 2), (1, 1), (0, 1)])
+    np.testing.assert_array_equal(sq, [[0, 0], [2, 0], [2, 2], [0, 2]])
+    assert gait.inside_polygon([1, 1], sq) and not gait.inside_polygon([3, 1], sq)

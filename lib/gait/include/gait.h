@@ -1,0 +1,97 @@
+/* gait: the gait reference generator (spec section 2) in fixed point, sample by sample.
+ *
+ * For a parameter set (gait_params_t, see gait_params.h; it must have passed
+ * gait_params_check) and a sample index, gait_sample_at() gives everything the optimizer starts
+ * from at that instant: hip position/velocity/acceleration, both feet, the support, the ZMP
+ * reference, the support polygon and the human joint references mapped to robot joint angles.
+ * No arrays over the walk are needed: the firmware plans step by step.
+ *
+ * Time line (identical to host/marcha/gait.py, documented in docs/gait.md):
+ *   samples n = 0 .. gait_sample_count()-1 at t = n * dt, dt = T / samples_per_step (us);
+ *   n < S0 = Tsd/dt: the standing start phase (both feet at x = 0, ZMP moving from the centre
+ *   to the first support footprint); then k steps of N = samples_per_step samples: single support
+ *   (Tss) then double support (Tsd); step j is supported by the right foot when j is even; the
+ *   last sample (step k-1, i = N) is the final standing instant.
+ *
+ * Units: um, us, um/s, um/s^2, joint angles bam32 (uint32, 2^32 = one turn), polynomials Q30.
+ * No heap, no float, no double. */
+#ifndef GAIT_H
+#define GAIT_H
+
+#include <stdint.h>
+
+#include "gait_params.h"
+#include "robot_model.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define GAIT_POLY_MAX 8            /* vertices of a support polygon (hull of two rectangles) */
+#define GAIT_HUMAN_JOINTS 4        /* hip adduction, hip flexion, knee flexion, ankle dorsiflexion */
+
+typedef enum { GAIT_PHASE_START = 0, GAIT_PHASE_SINGLE = 1, GAIT_PHASE_DOUBLE = 2, GAIT_PHASE_END = 3 } gait_phase_t;
+
+/* bit mask of the supporting feet */
+#define GAIT_SUPPORT_RIGHT 1u
+#define GAIT_SUPPORT_LEFT 2u
+#define GAIT_SUPPORT_BOTH 3u
+
+typedef struct {
+    uint32_t n;                           /* global sample index */
+    int32_t t_us;                         /* walk time n * dt */
+    int16_t step;                         /* 0..k-1, -1 = start phase */
+    uint16_t i;                           /* sample within the step (or the start phase) */
+    uint8_t phase;                        /* gait_phase_t */
+    uint8_t support;                      /* GAIT_SUPPORT_* */
+    vec3_um_t hip;                        /* hip (pelvis centre) reference, um */
+    vec3_um_t hip_vel;                    /* um/s */
+    vec3_um_t hip_acc;                    /* um/s^2 (the CoM acceleration of the cart-table ZMP) */
+    vec3_um_t foot[2];                    /* sole point references by model_side_t, um */
+    int32_t zmp_um[2];                    /* ZMP reference x, y */
+    uint8_t poly_n;                       /* support polygon: counter-clockwise vertices, um */
+    int32_t poly_um[GAIT_POLY_MAX][2];
+    uint32_t phase_human[2];              /* human gait phase of the right / left leg, 2^32 = one cycle */
+    uint32_t q_bam[2][MODEL_JOINTS];      /* human joint references mapped to q1..q5 (q5 = 0), by side */
+} gait_sample_t;
+
+/* human joint table (generated from host/marcha/data/human_gait_schwartz2008_free.csv, flash):
+ * GAIT_HUMAN_ROWS rows at equal phase steps from 0 % (right heel strike), signed bam32,
+ * columns hip adduction, hip flexion, knee flexion, ankle dorsiflexion (human conventions). */
+#define GAIT_HUMAN_ROWS 50
+extern const int32_t GAIT_HUMAN_BAM[GAIT_HUMAN_ROWS][GAIT_HUMAN_JOINTS];
+
+/* Q5(u) = 10u^3 - 15u^4 + 6u^5 and its first and second derivatives at u (Q30, 0..2^30). */
+void gait_q5_q30(int32_t u_q30, int64_t out_q30[3]);
+
+/* samples of the start phase (S0), per step (N) and in the whole walk (S0 + k*N + 1) */
+uint32_t gait_start_samples(const gait_params_t *p);
+uint32_t gait_sample_count(const gait_params_t *p);
+int32_t gait_sample_period_us(const gait_params_t *p);
+
+/* All references at sample n. Returns 0, or -1 when n >= gait_sample_count(p) or p is unusable
+ * (zero period or samples); *out is then unchanged. */
+int gait_sample_at(const gait_params_t *p, uint32_t n, gait_sample_t *out);
+
+/* The same addressed by step (0..k-1) and sample in the step (0..N-1; N only for the last step,
+ * the final standing instant). The start phase is reached through gait_sample_at. */
+int gait_sample(const gait_params_t *p, uint16_t step_index, uint16_t sample_index, gait_sample_t *out);
+
+/* Human gait phase of both legs at walk time t_us, and the mapped joint angles (both legs). */
+void gait_joint_refs(const gait_params_t *p, int32_t t_us, uint32_t phase[2], uint32_t q_bam[2][MODEL_JOINTS]);
+
+/* Human joint angles (signed bam32, human conventions) at gait phase (2^32 = one cycle). */
+void gait_human_angles(uint32_t phase, int32_t h_bam[GAIT_HUMAN_JOINTS]);
+
+/* Counter-clockwise convex hull (monotone chain, collinear points dropped) of up to
+ * GAIT_POLY_MAX points; returns the vertex count. Same algorithm as marcha.gait.convex_hull. */
+uint8_t gait_convex_hull(const int32_t pts[][2], uint8_t n, int32_t hull[GAIT_POLY_MAX][2]);
+
+/* 1 when (x, y) is inside the counter-clockwise convex polygon or on its edge, else 0. */
+int gait_inside_polygon(const int32_t poly[][2], uint8_t n, int32_t x_um, int32_t y_um);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* GAIT_H */

@@ -1,0 +1,284 @@
+/* gait: cross-check against the double-precision reference (test/vectors/gait_vectors.h, every
+ * sample of a default and a non-default walk: 0.05 mm / 0.01 deg) and the properties of spec 2:
+ * continuity, swing landing, still support foot, ZMP reference inside the support polygon,
+ * standing start and end. */
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "gait.h"
+#include "unity.h"
+#include "vectors/gait_vectors.h"
+
+#define TOL_UM 50               /* issue: within 0.05 mm */
+#define TOL_BAM 119305          /* 0.01 deg in bam32 */
+#define TOL_VEL_UM_S 50         /* 0.05 mm/s */
+#define TOL_ACC_UM_S2 500       /* 0.5 mm/s^2 */
+
+void setUp(void) {}
+void tearDown(void) {}
+
+static const gait_params_t DEF = GAIT_PARAMS_DEFAULT_INIT;
+
+static void check_vec(const gait_params_t *p, const gait_vector_t *v, uint32_t count)
+{
+    TEST_ASSERT_EQUAL_UINT32(count, gait_sample_count(p));
+    for (uint32_t n = 0; n < count; n++) {
+        gait_sample_t s;
+        TEST_ASSERT_EQUAL_INT(0, gait_sample_at(p, n, &s));
+        const gait_vector_t *e = &v[n];
+        TEST_ASSERT_EQUAL_INT(e->step, s.step);
+        TEST_ASSERT_EQUAL_INT(e->phase, s.phase);
+        TEST_ASSERT_EQUAL_INT(e->support, s.support);
+        const int32_t got[][3] = { { s.hip.x, s.hip.y, s.hip.z }, { s.foot[0].x, s.foot[0].y, s.foot[0].z },
+                                   { s.foot[1].x, s.foot[1].y, s.foot[1].z } };
+        const int32_t *exp[] = { e->hip, e->foot_right, e->foot_left };
+        for (int a = 0; a < 3; a++)
+            for (int c = 0; c < 3; c++) TEST_ASSERT_INT32_WITHIN(TOL_UM, exp[a][c], got[a][c]);
+        TEST_ASSERT_INT32_WITHIN(TOL_VEL_UM_S, e->hip_vel[0], s.hip_vel.x);
+        TEST_ASSERT_INT32_WITHIN(TOL_VEL_UM_S, e->hip_vel[1], s.hip_vel.y);
+        TEST_ASSERT_INT32_WITHIN(TOL_VEL_UM_S, e->hip_vel[2], s.hip_vel.z);
+        TEST_ASSERT_INT32_WITHIN(TOL_ACC_UM_S2, e->hip_acc[0], s.hip_acc.x);
+        TEST_ASSERT_INT32_WITHIN(TOL_ACC_UM_S2, e->hip_acc[1], s.hip_acc.y);
+        TEST_ASSERT_INT32_WITHIN(TOL_ACC_UM_S2, e->hip_acc[2], s.hip_acc.z);
+        TEST_ASSERT_INT32_WITHIN(TOL_UM, e->zmp[0], s.zmp_um[0]);
+        TEST_ASSERT_INT32_WITHIN(TOL_UM, e->zmp[1], s.zmp_um[1]);
+        TEST_ASSERT_EQUAL_INT(e->poly_n, s.poly_n);
+        for (int k = 0; k < e->poly_n; k++) {
+            TEST_ASSERT_INT32_WITHIN(TOL_UM, e->poly[k][0], s.poly_um[k][0]);
+            TEST_ASSERT_INT32_WITHIN(TOL_UM, e->poly[k][1], s.poly_um[k][1]);
+        }
+        for (int j = 0; j < MODEL_JOINTS; j++) {
+            TEST_ASSERT_INT32_WITHIN(TOL_BAM, (int32_t)e->q_right[j], (int32_t)s.q_bam[MODEL_RIGHT][j]);
+            TEST_ASSERT_INT32_WITHIN(TOL_BAM, (int32_t)e->q_left[j], (int32_t)s.q_bam[MODEL_LEFT][j]);
+        }
+    }
+}
+
+static void test_default_walk_matches_python(void) { check_vec(&GAIT_VEC_PARAMS_DEFAULT, GAIT_VEC_DEFAULT, GAIT_VEC_DEFAULT_COUNT); }
+static void test_other_walk_matches_python(void) { check_vec(&GAIT_VEC_PARAMS_OTHER, GAIT_VEC_OTHER, GAIT_VEC_OTHER_COUNT); }
+
+static void test_vector_params_are_valid_and_default_is_the_header_default(void)
+{
+    TEST_ASSERT_EQUAL_INT(PARAM_OK, gait_params_check(&GAIT_VEC_PARAMS_DEFAULT, NULL));
+    TEST_ASSERT_EQUAL_INT(PARAM_OK, gait_params_check(&GAIT_VEC_PARAMS_OTHER, NULL));
+    TEST_ASSERT_EQUAL_MEMORY(&DEF, &GAIT_VEC_PARAMS_DEFAULT, sizeof DEF);
+}
+
+static void test_q5_values(void)
+{
+    int64_t q[3];
+    gait_q5_q30(0, q);
+    TEST_ASSERT_EQUAL_INT64(0, q[0]);
+    TEST_ASSERT_EQUAL_INT64(0, q[1]);
+    TEST_ASSERT_EQUAL_INT64(0, q[2]);
+    gait_q5_q30(FX_Q30_ONE, q);
+    TEST_ASSERT_EQUAL_INT64(FX_Q30_ONE, q[0]);
+    TEST_ASSERT_EQUAL_INT64(0, q[1]);
+    TEST_ASSERT_EQUAL_INT64(0, q[2]);
+    gait_q5_q30(FX_Q30_ONE / 2, q);
+    TEST_ASSERT_INT64_WITHIN(2, FX_Q30_ONE / 2, q[0]);
+    TEST_ASSERT_INT64_WITHIN(32, (int64_t)FX_Q30_ONE * 15 / 8, q[1]);   /* 30/16 */
+    TEST_ASSERT_INT64_WITHIN(64, 0, q[2]);
+    gait_q5_q30(FX_Q30_ONE / 4, q);                                       /* 60 u (1-u)(1-2u) = 5.625 */
+    TEST_ASSERT_INT64_WITHIN(64, (int64_t)FX_Q30_ONE * 45 / 8, q[2]);
+}
+
+static int32_t iabs(int32_t v) { return v < 0 ? -v : v; }
+
+/* Position and velocity continuous everywhere (the hip's acceleration too): between consecutive
+ * samples the position changes by the mean of the two velocities times dt, and the velocity by the
+ * mean of the two accelerations, up to the curvature term; a jump of 1 mm would fail. */
+static void test_hip_continuity(void)
+{
+    const gait_params_t *ps[] = { &DEF, &GAIT_VEC_PARAMS_OTHER };
+    for (int w = 0; w < 2; w++) {
+        const gait_params_t *p = ps[w];
+        const int64_t dt = gait_sample_period_us(p);
+        const int64_t t3 = (int64_t)p->t_us * p->t_us / 1000000 * p->t_us / 1000000;   /* T^3, us */
+        const int64_t jerk_bound[3] = { 60 * (int64_t)(p->lp_um / 2) * dt / t3 * 1000000 + 2,
+                                        60 * 8 * (int64_t)p->fc_um * dt / t3 * 1000000 + 2,
+                                        60 * 8 * (int64_t)iabs(p->ec_um) * dt / t3 * 1000000 + 2 };
+        gait_sample_t a, b;
+        gait_sample_at(p, 0, &a);
+        for (uint32_t n = 1; n < gait_sample_count(p); n++) {
+            gait_sample_at(p, n, &b);
+            const int32_t pa[3] = { a.hip.x, a.hip.y, a.hip.z }, pb[3] = { b.hip.x, b.hip.y, b.hip.z };
+            const int32_t va[3] = { a.hip_vel.x, a.hip_vel.y, a.hip_vel.z }, vb[3] = { b.hip_vel.x, b.hip_vel.y, b.hip_vel.z };
+            const int32_t aa[3] = { a.hip_acc.x, a.hip_acc.y, a.hip_acc.z }, ab[3] = { b.hip_acc.x, b.hip_acc.y, b.hip_acc.z };
+            for (int c = 0; c < 3; c++) {
+                const int64_t dp = (int64_t)(va[c] + vb[c]) * dt / 2000000;         /* trapezoid, um */
+                const int64_t dv = (int64_t)(aa[c] + ab[c]) * dt / 2000000;         /* um/s */
+                TEST_ASSERT_INT64_WITHIN(60, dp, (int64_t)pb[c] - pa[c]);
+                TEST_ASSERT_INT64_WITHIN(400, dv, (int64_t)vb[c] - va[c]);
+                /* acceleration: Q5's third derivative is at most 60 (at u = 0 and 1), so per sample the
+                 * acceleration changes by at most 60 * amp * dt / d^3 (d = T for x, T/2 for y, z) */
+                TEST_ASSERT_INT64_WITHIN(jerk_bound[c], aa[c], ab[c]);
+            }
+            a = b;
+        }
+    }
+}
+
+static void test_feet_support_still_swing_lands_on_footprint(void)
+{
+    const gait_params_t *ps[] = { &DEF, &GAIT_VEC_PARAMS_OTHER };
+    for (int w = 0; w < 2; w++) {
+        const gait_params_t *p = ps[w];
+        const int64_t dt = gait_sample_period_us(p);
+        gait_sample_t a, b;
+        gait_sample_at(p, 0, &a);
+        for (uint32_t n = 1; n < gait_sample_count(p); n++) {
+            gait_sample_at(p, n, &b);
+            for (int side = 0; side < 2; side++) {
+                /* continuity of the feet: the cubic moves at most 1.5 * Lp / Tss */
+                const int64_t maxstep = (int64_t)3 * p->lp_um * dt / (2 * (int64_t)p->tss_us) + 2;
+                TEST_ASSERT_TRUE(llabs((int64_t)b.foot[side].x - a.foot[side].x) <= maxstep);
+                TEST_ASSERT_TRUE(llabs((int64_t)b.foot[side].z - a.foot[side].z) <= 3 * (int64_t)p->ep_um * dt / p->tss_us + 2);
+                const int sup_mask = side == MODEL_RIGHT ? GAIT_SUPPORT_RIGHT : GAIT_SUPPORT_LEFT;
+                if ((a.support & sup_mask) && (b.support & sup_mask) && b.step == a.step) {
+                    /* a supporting foot does not move and rests on the floor */
+                    TEST_ASSERT_EQUAL_INT32(a.foot[side].x, b.foot[side].x);
+                    TEST_ASSERT_EQUAL_INT32(a.foot[side].y, b.foot[side].y);
+                    TEST_ASSERT_EQUAL_INT32(0, b.foot[side].z);
+                }
+            }
+            if (a.phase == GAIT_PHASE_SINGLE && b.phase != GAIT_PHASE_SINGLE) {
+                /* landing: the swing foot is exactly on the next support footprint */
+                const int sw = (a.support == GAIT_SUPPORT_RIGHT) ? MODEL_LEFT : MODEL_RIGHT;
+                const int32_t j = b.step;
+                const int32_t land = (int32_t)(((int64_t)(j + 1 < p->k ? j + 1 : p->k - 1) * p->lp_um) / 2);
+                TEST_ASSERT_EQUAL_INT32(land, b.foot[sw].x);
+                TEST_ASSERT_EQUAL_INT32(sw == MODEL_RIGHT ? -p->lcp_um : p->lcp_um, b.foot[sw].y);
+                TEST_ASSERT_EQUAL_INT32(0, b.foot[sw].z);
+            }
+            a = b;
+        }
+    }
+}
+
+static void test_zmp_reference_inside_support_polygon(void)
+{
+    const gait_params_t *ps[] = { &DEF, &GAIT_VEC_PARAMS_OTHER };
+    for (int w = 0; w < 2; w++) {
+        for (uint32_t n = 0; n < gait_sample_count(ps[w]); n++) {
+            gait_sample_t s;
+            gait_sample_at(ps[w], n, &s);
+            TEST_ASSERT_TRUE(s.poly_n == 4 || s.poly_n == 6);
+            TEST_ASSERT_EQUAL_INT(1, gait_inside_polygon((const int32_t(*)[2])s.poly_um, s.poly_n, s.zmp_um[0], s.zmp_um[1]));
+        }
+    }
+    /* and the test can fail: a point beyond the sole is outside */
+    gait_sample_t s;
+    gait_sample(&DEF, 0, 0, &s);
+    TEST_ASSERT_EQUAL_INT(GAIT_SUPPORT_RIGHT, s.support);
+    TEST_ASSERT_EQUAL_INT(0, gait_inside_polygon((const int32_t(*)[2])s.poly_um, s.poly_n, 0, 0));
+}
+
+static void assert_standing(const gait_params_t *p, const gait_sample_t *s, int32_t x_um)
+{
+    TEST_ASSERT_EQUAL_INT(GAIT_SUPPORT_BOTH, s->support);
+    TEST_ASSERT_EQUAL_INT32(x_um, s->foot[MODEL_RIGHT].x);
+    TEST_ASSERT_EQUAL_INT32(x_um, s->foot[MODEL_LEFT].x);
+    TEST_ASSERT_EQUAL_INT32(-p->lcp_um, s->foot[MODEL_RIGHT].y);
+    TEST_ASSERT_EQUAL_INT32(p->lcp_um, s->foot[MODEL_LEFT].y);
+    TEST_ASSERT_EQUAL_INT32(0, s->foot[MODEL_RIGHT].z);
+    TEST_ASSERT_EQUAL_INT32(0, s->foot[MODEL_LEFT].z);
+    TEST_ASSERT_EQUAL_INT32(x_um, s->zmp_um[0]);
+    TEST_ASSERT_EQUAL_INT32(0, s->zmp_um[1]);
+    TEST_ASSERT_EQUAL_INT32(x_um + p->dcp_um, s->hip.x);
+    TEST_ASSERT_EQUAL_INT32(0, s->hip.y);
+    TEST_ASSERT_EQUAL_INT32(p->hc_um, s->hip.z);
+    TEST_ASSERT_INT32_WITHIN(1, 0, s->hip_vel.x);
+    TEST_ASSERT_INT32_WITHIN(1, 0, s->hip_vel.y);
+    TEST_ASSERT_INT32_WITHIN(1, 0, s->hip_acc.x);
+    TEST_ASSERT_INT32_WITHIN(1, 0, s->hip_acc.y);
+}
+
+static void test_walk_starts_and_ends_standing(void)
+{
+    const gait_params_t *ps[] = { &DEF, &GAIT_VEC_PARAMS_OTHER };
+    for (int w = 0; w < 2; w++) {
+        const gait_params_t *p = ps[w];
+        gait_sample_t s;
+        TEST_ASSERT_EQUAL_INT(0, gait_sample_at(p, 0, &s));
+        TEST_ASSERT_EQUAL_INT(GAIT_PHASE_START, s.phase);
+        assert_standing(p, &s, 0);
+        TEST_ASSERT_EQUAL_INT(0, gait_sample_at(p, gait_sample_count(p) - 1u, &s));
+        TEST_ASSERT_EQUAL_INT(GAIT_PHASE_END, s.phase);
+        assert_standing(p, &s, (int32_t)(((int64_t)(p->k - 1) * p->lp_um) / 2));
+        /* first and last swings move the foot by Lp/2, the others by Lp */
+        gait_sample_t a, b;
+        gait_sample(p, 0, 0, &a);
+        gait_sample(p, 0, p->samples_per_step - 1u, &b);
+        TEST_ASSERT_EQUAL_INT32(p->lp_um / 2, b.foot[MODEL_LEFT].x - a.foot[MODEL_LEFT].x);
+        gait_sample(p, 1, 0, &a);
+        gait_sample(p, 1, p->samples_per_step - 1u, &b);
+        TEST_ASSERT_EQUAL_INT32(p->lp_um, b.foot[MODEL_RIGHT].x - a.foot[MODEL_RIGHT].x);
+        gait_sample(p, (uint16_t)(p->k - 1u), 0, &a);
+        gait_sample(p, (uint16_t)(p->k - 1u), p->samples_per_step, &b);
+        const int sw = ((p->k - 1u) % 2u == 0u) ? MODEL_LEFT : MODEL_RIGHT;
+        TEST_ASSERT_EQUAL_INT32(p->lp_um / 2, b.foot[sw].x - a.foot[sw].x);
+    }
+}
+
+static void test_addressing(void)
+{
+    gait_sample_t a, b;
+    memset(&a, 0, sizeof a);
+    memset(&b, 0, sizeof b);
+    const uint32_t s0 = gait_start_samples(&DEF);
+    TEST_ASSERT_EQUAL_UINT32(15, s0);                   /* Tsd 0.3 s at 20 ms */
+    TEST_ASSERT_EQUAL_UINT32(15 + 6 * 50 + 1, gait_sample_count(&DEF));
+    TEST_ASSERT_EQUAL_INT(0, gait_sample(&DEF, 2, 7, &a));
+    TEST_ASSERT_EQUAL_INT(0, gait_sample_at(&DEF, s0 + 2 * 50 + 7, &b));
+    TEST_ASSERT_EQUAL_MEMORY(&a, &b, sizeof a);
+    TEST_ASSERT_EQUAL_INT(-1, gait_sample_at(&DEF, gait_sample_count(&DEF), &a));
+    TEST_ASSERT_EQUAL_INT(-1, gait_sample(&DEF, 6, 0, &a));
+    TEST_ASSERT_EQUAL_INT(-1, gait_sample(&DEF, 1, 50, &a));
+    TEST_ASSERT_EQUAL_INT(0, gait_sample(&DEF, 5, 50, &a));
+    gait_params_t bad = DEF;
+    bad.samples_per_step = 0;
+    TEST_ASSERT_EQUAL_UINT32(0, gait_sample_count(&bad));
+    TEST_ASSERT_EQUAL_INT(-1, gait_sample_at(&bad, 0, &a));
+}
+
+static void test_human_table_and_joint_signs(void)
+{
+    int32_t h[GAIT_HUMAN_JOINTS];
+    gait_human_angles(0u, h);
+    for (int c = 0; c < GAIT_HUMAN_JOINTS; c++) TEST_ASSERT_EQUAL_INT32(GAIT_HUMAN_BAM[0][c], h[c]);
+    gait_human_angles(0x80000000u, h);                  /* 50 %: row 25 */
+    for (int c = 0; c < GAIT_HUMAN_JOINTS; c++) TEST_ASSERT_EQUAL_INT32(GAIT_HUMAN_BAM[25][c], h[c]);
+    /* the left leg at the same human phase is the mirror (negated angles) of the right */
+    gait_params_t p = DEF;
+    p.phase_shift_mpct = 0;
+    uint32_t ph[2], q[2][MODEL_JOINTS];
+    gait_joint_refs(&p, 123456, ph, q);
+    TEST_ASSERT_EQUAL_UINT32(ph[0], ph[1]);
+    for (int j = 0; j < MODEL_JOINTS; j++) TEST_ASSERT_EQUAL_INT32(-(int32_t)q[0][j], (int32_t)q[1][j]);
+    /* knee flexion = -q3: the mapped right knee is flexed (q3 < 0) over the whole cycle */
+    for (uint32_t n = 0; n < gait_sample_count(&DEF); n++) {
+        gait_sample_t s;
+        gait_sample_at(&DEF, n, &s);
+        TEST_ASSERT_TRUE((int32_t)s.q_bam[MODEL_RIGHT][2] < 0);
+        TEST_ASSERT_TRUE((int32_t)s.q_bam[MODEL_LEFT][2] > 0);
+        TEST_ASSERT_EQUAL_UINT32(0u, s.q_bam[MODEL_RIGHT][4]);
+    }
+}
+
+int main(void)
+{
+    UNITY_BEGIN();
+    RUN_TEST(test_vector_params_are_valid_and_default_is_the_header_default);
+    RUN_TEST(test_default_walk_matches_python);
+    RUN_TEST(test_other_walk_matches_python);
+    RUN_TEST(test_q5_values);
+    RUN_TEST(test_hip_continuity);
+    RUN_TEST(test_feet_support_still_swing_lands_on_footprint);
+    RUN_TEST(test_zmp_reference_inside_support_polygon);
+    RUN_TEST(test_walk_starts_and_ends_standing);
+    RUN_TEST(test_addressing);
+    RUN_TEST(test_human_table_and_joint_signs);
+    return UNITY_END();
+}
