@@ -73,9 +73,21 @@ $(VENV)/.installed: host/pyproject.toml
 setup: $(BUILD)/.deb-deps $(VENV)/.installed
 
 # ---------------------------------------------------------------- native C suites
-$(NATIVE)/$(UNITY_TAG)/%: test/%/*.c $(LIB_SRCS) $(wildcard lib/*/include/*.h) $(wildcard test/vectors/*.h) $(UNITY_SRC) | $(BUILD)/.deb-deps
+# unity.c is built once per Unity; a real Unity's unity.c is third-party code, so its warnings do
+# not fail the build (-Werror stays on for the fallback, which is ours)
+UNITY_OBJ := $(NATIVE)/unity-$(UNITY_TAG).o
+ifeq ($(UNITY_TAG),real)
+UNITY_CFLAGS := $(filter-out -Werror,$(NATIVE_CFLAGS))
+else
+UNITY_CFLAGS := $(NATIVE_CFLAGS)
+endif
+$(UNITY_OBJ): $(UNITY_SRC) $(wildcard $(dir $(UNITY_SRC))*.h) | $(BUILD)/.deb-deps
 	@mkdir -p $(dir $@)
-	$(CC) $(NATIVE_CFLAGS) $(UNITY_INC) -o $@ $(wildcard test/$*/*.c) $(LIB_SRCS) $(UNITY_SRC)
+	$(CC) $(UNITY_CFLAGS) $(UNITY_INC) -c $(UNITY_SRC) -o $@
+
+$(NATIVE)/$(UNITY_TAG)/%: test/%/*.c $(LIB_SRCS) $(wildcard lib/*/include/*.h) $(wildcard test/vectors/*.h) $(UNITY_OBJ) | $(BUILD)/.deb-deps
+	@mkdir -p $(dir $@)
+	$(CC) $(NATIVE_CFLAGS) $(UNITY_INC) -o $@ $(wildcard test/$*/*.c) $(LIB_SRCS) $(UNITY_OBJ)
 
 SUITE_BINS := $(addprefix $(NATIVE)/$(UNITY_TAG)/,$(SUITES))
 
