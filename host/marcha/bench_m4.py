@@ -72,6 +72,50 @@ def thumb_instruction_count(code: bytes) -> int:
     return n
 
 
+_CONDS = {"eq", "ne", "cs", "hs", "cc", "lo", "mi", "pl", "vs", "vc", "hi", "ls", "ge", "lt", "gt", "le", "al"}
+REFILL = 3  # pipeline refill P of a taken branch (1..3 on the M4): the worst
+
+
+def _base(mnemonic: str) -> str:
+    m = mnemonic.split(".")[0]
+    return m[:-2] if len(m) > 2 and m[-2:] in _CONDS and m[:-2] not in ("", "t") else m
+
+
+def m4_block_cycles(insns) -> int:
+    """Cycles of one execution of a straight-line block of (mnemonic, op_str) on the Cortex-M4,
+    from the TRM's instruction timings with zero-wait-state memory, taken conservatively: every
+    load and store 2 cycles (no pipelining of neighbours), LDM/STM/PUSH/POP 1+N, LDRD/STRD 3,
+    MLA/MLS 2, SDIV/UDIV 12 (their worst), the 32x32->64 multiplies 1, the block's closing branch
+    taken (1 + 3 refill), IT 1. Flash wait states are not modelled (the FMC cache/prefetch)."""
+    cyc = 0
+    last = len(insns) - 1
+    for i, (mn, ops) in enumerate(insns):
+        b = _base(mn)
+        writes_pc = "pc" in ops.split(",")[0] or (b in ("pop", "ldm", "ldmia") and "pc" in ops)
+        if b in ("push", "pop", "stm", "stmia", "stmdb", "ldm", "ldmia", "ldmdb", "vpush", "vpop"):
+            c = 1 + ops.count(",") + 1
+        elif b in ("ldrd", "strd"):
+            c = 3
+        elif b.startswith("ldr") or b.startswith("str"):
+            c = 2
+        elif b in ("udiv", "sdiv"):
+            c = 12
+        elif b in ("mla", "mls"):
+            c = 2
+        elif b in ("tbb", "tbh"):
+            c = 2 + REFILL
+            writes_pc = False
+        elif b in ("b", "bl", "bx", "blx", "cbz", "cbnz"):
+            c = 1 + (REFILL if i == last else 0)
+            writes_pc = False
+        else:
+            c = 1
+        if writes_pc:
+            c += REFILL
+        cyc += c
+    return cyc
+
+
 @dataclass
 class Run:
     name: str
@@ -80,6 +124,8 @@ class Run:
     stack_bytes: int = 0
     out: list[int] = field(default_factory=list)
     ret: int = 0          # r0 on return
+    cycles: int = 0       # m4_block_cycles model (0 when capstone is not installed)
+    cycles_by_function: Counter = field(default_factory=Counter)
 
     def seconds(self, cpi: float = CPI) -> float:
         return self.instructions * cpi / F_CPU_HZ
@@ -114,6 +160,12 @@ class Target:
         self._func_addr = [f[0] for f in funcs]
         self._funcs = funcs
         self._block_instr: dict[tuple[int, int], int] = {}
+        self._block_cycles: dict[tuple[int, int], int] = {}
+        try:
+            from capstone import Cs, CS_ARCH_ARM, CS_MODE_MCLASS, CS_MODE_THUMB
+            self._cs = Cs(CS_ARCH_ARM, CS_MODE_THUMB | CS_MODE_MCLASS)
+        except ImportError:
+            self._cs = None
         self._blocks: Counter = Counter()
         self.uc.hook_add(UC_HOOK_BLOCK, self._on_block)
         self.halt = self.addr("bench_halt") & ~1
@@ -164,7 +216,8 @@ class Target:
         if pc & ~1 != self.halt:
             raise HarnessError(f"{name}: stopped at pc {pc:#x} ({self.function_of(pc)}), not at its return")
         by_fn: Counter = Counter()
-        total = 0
+        total = cycles = 0
+        cyc_fn: Counter = Counter()
         for (address, size), times in self._blocks.items():
             if address == self.halt:
                 continue
@@ -174,9 +227,17 @@ class Target:
                 n = self._block_instr[key] = thumb_instruction_count(bytes(self.uc.mem_read(address, size)))
             total += n * times
             by_fn[self.function_of(address)] += n * times
+            if self._cs is not None:
+                c = self._block_cycles.get(key)
+                if c is None:
+                    code = bytes(self.uc.mem_read(address, size))
+                    c = self._block_cycles[key] = m4_block_cycles(
+                        [(i.mnemonic, i.op_str) for i in self._cs.disasm(code, address)])
+                cycles += c * times
+                cyc_fn[self.function_of(address)] += c * times
         stack = bytes(self.uc.mem_read(floor, self.stack_top - floor))
         used = len(stack) - (len(stack) - len(stack.lstrip(bytes([PAINT]))))
-        return Run(name, total, by_fn, used)
+        return Run(name, total, by_fn, used, cycles=cycles, cycles_by_function=cyc_fn)
 
     def call(self, name: str, *args) -> Run:
         from unicorn.arm_const import UC_ARM_REG_R0
@@ -388,12 +449,15 @@ def fmt_n(n: int) -> str:
     return f"{n:,}"
 
 
-def fmt_t(instr: float) -> str:
-    s = instr * CPI / F_CPU_HZ
-    s2 = instr * CPI_PESSIMISTIC / F_CPU_HZ
-    if s < 1e-3:
-        return f"{s * 1e6:9.1f} us (CPI 1.5: {s2 * 1e6:.1f} us)"
-    return f"{s * 1e3:9.2f} ms (CPI 1.5: {s2 * 1e3:.2f} ms)"
+def _t(seconds: float) -> str:
+    return f"{seconds * 1e6:.1f} us" if seconds < 1e-3 else f"{seconds * 1e3:.2f} ms"
+
+
+def fmt_t(instr: float, cycles: float = 0) -> str:
+    out = f"{_t(instr * CPI / F_CPU_HZ):>10} (CPI 1.5: {_t(instr * CPI_PESSIMISTIC / F_CPU_HZ)}"
+    if cycles:
+        out += f"; cycle model: {_t(cycles / F_CPU_HZ)}, CPI {cycles / instr:.2f}"
+    return out + ")"
 
 
 def verdict(ok: bool) -> str:
@@ -425,6 +489,9 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
     p(f"  time = instructions x CPI {CPI} / {F_CPU_HZ / 1e6:.0f} MHz (CPI {CPI}: single-cycle ALU and "
       f"SMULL/UMULL, 2-cycle loads, 2-4 cycle taken branches, flash wait states hidden by the FMC cache; "
       f"CPI {CPI_PESSIMISTIC} also shown)")
+    if tgt._cs is not None:
+        p("  cycle model: Cortex-M4 TRM timings per decoded instruction, conservative (loads/stores 2, "
+          "UDIV 12, every block-closing branch taken with a 3-cycle refill), zero-wait-state memory")
 
     # model_pose and fitness over all inputs
     def over_inputs(case: str, setup: str | None = None):
@@ -442,6 +509,8 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
     acc_runs = over_inputs("bench_accuracy")
     # model_pose alone: the harness's own copying of the 48 outputs is not part of it
     pose_counts = [r.instructions - r.by_function["bench_pose"] for r in pose_runs]
+    figures["pose_cycles"] = max(r.cycles - r.cycles_by_function["bench_pose"] for r in pose_runs)
+    figures["standin_cycles"] = max(r.cycles for r in fit_runs)
     figures["pose"] = max(pose_counts)
     figures["pose_mean"] = sum(pose_counts) / len(pose_counts)
     figures["standin"] = max(r.instructions for r in fit_runs)
@@ -460,24 +529,26 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
         # ga_fitness alone: the harness's copying of the terms is not part of it
         ga_counts = [r.instructions - r.by_function["bench_ga_fitness"] for r in ga_runs]
         figures["fitness"] = max(ga_counts)
+        figures["fitness_cycles"] = max(r.cycles - r.cycles_by_function["bench_ga_fitness"] for r in ga_runs)
         figures["fitness_mean"] = sum(ga_counts) / len(ga_counts)
         figures["stack"]["ga_fitness"] = max(r.stack_bytes for r in ga_runs)
         profiled = max(ga_runs, key=lambda r: r.instructions)
         profiled_label = f"ga_fitness (input {ga_runs.index(profiled)} of {len(ga_runs)})"
     else:
         figures["fitness"], figures["fitness_mean"] = figures["standin"], figures["standin_mean"]
+        figures["fitness_cycles"] = figures["standin_cycles"]
         profiled = max(fit_runs, key=lambda r: r.instructions)
         profiled_label = f"fitness stand-in (input {fit_runs.index(profiled)})"
     fitness_label = "fitness (lib/gait_optimizer ga_fitness)" if ga else "fitness STAND-IN"
     p("")
     p(f"  {'case':<52} {'mean':>10} {'worst':>12}   time (worst)")
     p(f"  {'model_pose (both legs, 11 centres, CoM)':<52} {figures['pose_mean']:>10,.0f} {figures['pose']:>12,}   "
-      f"{fmt_t(figures['pose'])}")
+      f"{fmt_t(figures['pose'], figures['pose_cycles'])}")
     p(f"  {'fitness stand-in (pose + ZMP + 2 sole + ZMP dist)':<52} {figures['standin_mean']:>10,.0f} "
-      f"{figures['standin']:>12,}   {fmt_t(figures['standin'])}")
+      f"{figures['standin']:>12,}   {fmt_t(figures['standin'], figures['standin_cycles'])}")
     if ga:
         p(f"  {'fitness: ga_fitness (+ sole tilt terms)':<52} {figures['fitness_mean']:>10,.0f} "
-          f"{figures['fitness']:>12,}   {fmt_t(figures['fitness'])}")
+          f"{figures['fitness']:>12,}   {fmt_t(figures['fitness'], figures['fitness_cycles'])}")
     else:
         p(f"  {'fitness: ga_fitness':<52} {'not measured: lib/gait_optimizer missing':>40}")
 
@@ -493,6 +564,7 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
         r = tgt.call(sym, 0)
         check(sym.removeprefix("bench_"), 0, r.out)
         figures[sym.removeprefix("bench_")] = r.instructions
+        figures[sym.removeprefix("bench_") + "_cycles"] = r.cycles
         figures["stack"][sym.removeprefix("bench_")] = r.stack_bytes
         extra = ""
         if sym == "bench_ga_instant":
@@ -500,7 +572,7 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
         if sym == "bench_replan_step":
             extra = f"  ({r.out[-15]} evaluations)"
             figures["replan_evals"] = r.out[-15]
-        p(f"  {label:<52} {'':>10} {r.instructions:>12,}   {fmt_t(r.instructions)}{extra}")
+        p(f"  {label:<52} {'':>10} {r.instructions:>12,}   {fmt_t(r.instructions, r.cycles)}{extra}")
 
     # native check
     p("")
@@ -579,6 +651,10 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
         s = figures["replan_step"] * CPI / F_CPU_HZ
         p(f"    replan one step <= {BUDGET_STEP_S:.2f} s at 72 MHz (CPI {CPI}): {figures['replan_step']:,} instr = "
           f"{s:.3f} s  {verdict(s <= BUDGET_STEP_S)}")
+        if figures.get("replan_step_cycles"):
+            sc = figures["replan_step_cycles"] / F_CPU_HZ
+            p(f"    replan one step <= {BUDGET_STEP_S:.2f} s at 72 MHz (conservative cycle model): "
+              f"{figures['replan_step_cycles']:,} cycles = {sc:.3f} s  {verdict(sc <= BUDGET_STEP_S)}")
     else:
         est = 50 * 12 * 13 * figures["fitness"]
         p(f"    replan one step <= {BUDGET_STEP_S:.2f} s at 72 MHz: NOT MEASURED (no GA yet); fitness-only estimate "

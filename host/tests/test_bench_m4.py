@@ -79,3 +79,13 @@ def test_ga_fitness_case_matches_native_and_static_stack_bounds_the_painted_one(
     for entry, painted in (("bench_ga_fitness", run.stack_bytes), ("bench_pose", tgt.call("bench_pose", 2).stack_bytes)):
         n, chain, _unknown = bounds[entry]
         assert chain[0] == entry and n >= painted > 0, (entry, n, painted, chain)
+
+
+def test_cycle_model_of_a_known_block():
+    # movs 1, ldr 2, smull 1, udiv 12 (worst), ldm of 3 regs 1+3, pop {r4, r5, pc} 1+3 + refill 3
+    block = [("movs", "r0, #1"), ("ldr", "r1, [r2, #4]"), ("smull", "r0, r1, r2, r3"), ("udiv", "r0, r0, r1"),
+             ("ldm.w", "r0, {r1, r2, r3}"), ("pop", "{r4, r5, pc}")]
+    assert bench_m4.m4_block_cycles(block) == 1 + 2 + 1 + 12 + 4 + 7
+    # a conditional branch closing the block is taken as taken (1 + refill); inside, not
+    assert bench_m4.m4_block_cycles([("adds", "r0, #1"), ("bne", "#0x100")]) == 1 + 1 + bench_m4.REFILL
+    assert bench_m4.m4_block_cycles([("bne", "#0x100"), ("adds", "r0, #1")]) == 2
