@@ -505,3 +505,24 @@ GENERATED = {
     "lib/gait_params/src/gait_params_table.c": gen_params_table,
     "test/vectors/gait_params_vectors.h": gen_params_vectors,
 }
+
+
+def gen_params_doc() -> str:
+    """docs/gait_params.md: the parameter table, straight from data/params.toml."""
+    out = [f"<!-- {NOTE} -->", "# Parameters (generated from `host/marcha/data/params.toml`)", "",
+           "User units are what a `--params` TOML file and the Python classes use; the C field stores "
+           "`round(value * scale)`. Cross-field rules: see docs/gait.md.", ""]
+    for group, title in (("gait", "`[gait]`: gait reference (spec 2), `GaitParams` / `gait_params_t`"),
+                         ("ga", "`[ga]`: optimizer (spec 3), `GaParams` / `gait_ga_params_t`")):
+        out += [f"## {title}", "", "| # | name | unit | min | max | default | C field | scale | description |",
+                "|---|---|---|---|---|---|---|---|---|"]
+        for s in SPECS[group]:
+            out.append(f"| {s.index} | `{s.name}` | {s.unit} | {_fmt(s.min)} | {_fmt(s.max)} | {_fmt(s.default)} | "
+                       f"`{s.c_name}` ({s.c_type}) | {_fmt(s.c_scale)} | {s.description} |")
+        out.append("")
+    out += ["## Cross-field rules (`gait_rule_t`)", "", "| # | rule | meaning |", "|---|---|---|"]
+    out += [f"| {i} | `GAIT_RULE_{n}` | {d} |" for i, (n, d) in enumerate(GAIT_RULES)]
+    return "\n".join(out) + "\n"
+
+
+GENERATED["docs/gait_params.md"] = gen_params_doc
