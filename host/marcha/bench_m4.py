@@ -93,7 +93,8 @@ def m4_block_cycles(insns) -> int:
         b = _base(mn)
         writes_pc = "pc" in ops.split(",")[0] or (b in ("pop", "ldm", "ldmia") and "pc" in ops)
         if b in ("push", "pop", "stm", "stmia", "stmdb", "ldm", "ldmia", "ldmdb", "vpush", "vpop"):
-            c = 1 + ops.count(",") + 1
+            regs = ops[ops.find("{") + 1:ops.rfind("}")]
+            c = 1 + regs.count(",") + 1
         elif b in ("ldrd", "strd"):
             c = 3
         elif b.startswith("ldr") or b.startswith("str"):
