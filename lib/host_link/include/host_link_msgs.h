@@ -193,8 +193,8 @@ typedef struct {
 
 /* STATUS (d2h): device status (answer to GET_STATUS) */
 #define HL_MSG_STATUS 0x85u
-#define HL_STATUS_MIN_SIZE 29u
-#define HL_STATUS_MAX_SIZE 29u
+#define HL_STATUS_MIN_SIZE 35u
+#define HL_STATUS_MAX_SIZE 35u
 typedef struct {
     uint32_t time_us; /* device clock */
     uint8_t state; /* see [state] */
@@ -209,6 +209,9 @@ typedef struct {
     uint8_t store_status;
     uint16_t rx_errors; /* bad frames received */
     uint32_t log_seq; /* LOG records sent */
+    uint16_t log_dropped; /* LOG records not sent because the host link was full */
+    uint16_t legacy_lines; /* legacy lines accepted */
+    uint16_t legacy_rejected; /* legacy lines rejected (nothing moved) */
 } hl_status_t;
 
 /* LOG (d2h): one played planning instant; lengths um, angles none */

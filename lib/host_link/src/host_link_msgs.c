@@ -481,6 +481,12 @@ static int16_t pack_status(const hl_status_t *m, uint8_t *out)
     pos += 2u;
     put_le(out + pos, (uint32_t)m->log_seq, 4u);
     pos += 4u;
+    put_le(out + pos, (uint32_t)m->log_dropped, 2u);
+    pos += 2u;
+    put_le(out + pos, (uint32_t)m->legacy_lines, 2u);
+    pos += 2u;
+    put_le(out + pos, (uint32_t)m->legacy_rejected, 2u);
+    pos += 2u;
     return (int16_t)pos;
 }
 
@@ -517,6 +523,12 @@ static uint8_t unpack_status(const uint8_t *p, uint16_t len, hl_status_t *m, hl_
     pos += 2u;
     m->log_seq = (uint32_t)get_le(p + pos, 4u);
     pos += 4u;
+    m->log_dropped = (uint16_t)get_le(p + pos, 2u);
+    pos += 2u;
+    m->legacy_lines = (uint16_t)get_le(p + pos, 2u);
+    pos += 2u;
+    m->legacy_rejected = (uint16_t)get_le(p + pos, 2u);
+    pos += 2u;
     if (pos != len) return length_error(err, len, pos, pos);
     return 0;
 }

@@ -1,0 +1,109 @@
+/* marcha application: host link commands, state machine, fixed-rate servo tick, quasi-online
+ * replanning of step k+1 while step k plays, safety, legacy line mode. Portable C: the world is
+ * reached only through the ports of app_ports.h; call app_poll() as often as possible.
+ *
+ * States (HL_STATE_*): IDLE -PLAN-> PLANNING -> READY -START-> WALKING -STOP/link loss-> STOPPING
+ * -> IDLE; any -ESTOP-> ESTOP (torque off) -CLEAR-> IDLE; servo fault -> FAULT -CLEAR-> IDLE;
+ * IDLE -LEGACY-> LEGACY -0x00 byte-> IDLE. See docs/firmware.md. */
+#ifndef APP_H
+#define APP_H
+
+#include <stdint.h>
+
+#include "app_config.h"
+#include "app_ports.h"
+#include "host_link.h"
+#include "param_store.h"
+
+typedef struct {
+    app_clock_port_t clock;
+    app_host_port_t host;
+    app_bus_port_t bus;
+    ps_storage_port_t storage;
+    app_planner_port_t planner;
+} app_ports_t;
+
+typedef struct {
+    app_ports_t io;
+
+    /* link */
+    hl_decoder_t dec;
+    hl_frame_t frame;
+    hl_msg_t msg;                 /* scratch: decoded command */
+    uint8_t tx_seq;
+    uint8_t connected;
+    uint32_t last_rx_us;
+    uint16_t rx_errors;
+
+    /* parameters */
+    ps_record_t params;
+    uint8_t store_status;         /* 0 ok, 1 blank -> defaults, 2 corrupt -> defaults (HELLO_REPLY/STATUS) */
+
+    /* state and tick */
+    uint8_t state;
+    uint8_t torque;
+    uint8_t estop_pending;
+    uint32_t next_tick_us;
+    uint32_t ticks;
+    uint32_t tick_late_max_us;
+    int32_t goal[APP_JOINTS];     /* last goals sent (clamped) */
+    int32_t stand[APP_JOINTS];
+    uint8_t fault_id, fault_code;
+    uint16_t servo_errors;        /* since the last LOG record */
+
+    /* walk */
+    uint16_t steps, n_inst;
+    uint32_t inst_us;
+    uint16_t step;                /* step being played */
+    uint32_t step_t0_us;
+    int32_t played_inst;          /* last instant of the step a LOG was considered for */
+    uint8_t play_buf;             /* buffer holding the step being played */
+    uint8_t play_ref;             /* 1: the step plays the reference pose (its plan was late) */
+    uint16_t plans_late;
+    app_instant_t buf[2][APP_MAX_INSTANTS];
+    app_instant_t ref_scratch[2]; /* reference instants i and i+1 for a late step */
+    int32_t ref_idx[2];           /* instant held in each ref_scratch slot, -1 none */
+
+    /* planning */
+    uint8_t plan_active;
+    uint16_t plan_step;
+    uint8_t plan_buf;
+    uint16_t plan_done_inst;
+    uint8_t plan_ready;           /* plan_step's plan is complete in plan_buf */
+    uint32_t slice_max_us;
+
+    /* stopping ramp */
+    int32_t ramp_from[APP_JOINTS];
+    uint32_t ramp_t0_us;
+
+    /* logging */
+    uint32_t log_index;
+    uint16_t log_dropped;
+    uint16_t log_skip;
+
+    /* legacy */
+    uint8_t legacy_line[APP_LEGACY_LINE_MAX];
+    uint8_t legacy_n;
+    uint8_t legacy_bad;
+    uint16_t legacy_lines, legacy_rejected;
+} app_t;
+
+/* Load the parameters (defaults + EVENT STORE_DEFAULTS when the store is unusable), torque off,
+ * state IDLE. */
+void app_init(app_t *app, const app_ports_t *ports);
+
+/* Handle waiting host bytes, run the servo tick when due, else one plan slice if it fits before the
+ * next tick. Returns the microseconds until the next tick (0 = call again at once). */
+uint32_t app_poll(app_t *app);
+
+/* Clamp joint goals to MODEL_JOINT_MIN/MAX_BAM (right leg; left leg -max..-min) in place; returns
+ * how many were changed. Every goal goes through it before the bus. */
+uint8_t app_clamp_joints(int32_t q_bam[APP_JOINTS]);
+
+/* Validation of the app parameter group (ranges of protocol.toml). */
+int app_validate_app_group(const int32_t *values, uint8_t count, hl_field_error_t *err);
+
+/* Legacy angle (spec 4: 0..180 degrees, 90 = the joint's zero) as a signed bam32 joint angle. */
+int32_t app_legacy_angle_bam(uint16_t deg);
+
+#endif /* APP_H */

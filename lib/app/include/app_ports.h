@@ -1,0 +1,83 @@
+/* The application's ports: the only way lib/app reaches the world. Each is a context pointer and a
+ * few functions; firmware/ implements them for the Teensy 3.1, firmware/sitl/ natively. */
+#ifndef APP_PORTS_H
+#define APP_PORTS_H
+
+#include <stdint.h>
+
+#include "app_config.h"
+#include "host_link_msgs.h"
+#include "param_store.h"
+
+/* free-running microsecond clock, wraps at 2^32 */
+typedef struct {
+    void *ctx;
+    uint32_t (*now_us)(void *ctx);
+} app_clock_port_t;
+
+/* host link byte stream (USB serial, pty) */
+typedef struct {
+    void *ctx;
+    int16_t (*read_byte)(void *ctx);                        /* next byte, or -1 when none is waiting */
+    uint16_t (*tx_space)(void *ctx);                        /* bytes that write() takes now without blocking */
+    void (*write)(void *ctx, const uint8_t *p, uint16_t n);
+} app_host_port_t;
+
+/* what one servo tick found on the bus */
+typedef struct {
+    uint8_t fault_id;     /* servo ID with a fault (no reply, overload, overheat...), 0 = none */
+    uint8_t fault_code;   /* the bus adapter's code (lib/dynamixel result), 0 = none */
+    uint16_t errors;      /* bus errors counted during the tick (faults and recoverable ones) */
+} app_bus_report_t;
+
+/* the servo bus. Angles are joint angles, signed bam32 in int32, right q1..q5 then left q1..q5,
+ * already clamped to the joint limits by the application (the adapter clamps again). */
+typedef struct {
+    void *ctx;
+    /* one control tick: one SYNC_WRITE of every goal, plus the tick's status read; 0 ok, else a fault */
+    int (*tick)(void *ctx, const int32_t q_bam[APP_JOINTS], app_bus_report_t *rep);
+    int (*torque)(void *ctx, uint8_t on);                   /* every servo; 0 ok */
+} app_bus_port_t;
+
+/* one planned instant */
+typedef struct {
+    int32_t q_bam[APP_JOINTS];     /* joint goals, signed bam32 */
+    int32_t zmp_ref_um[2];         /* ZMP reference x, y */
+    int32_t zmp_before_um[2];      /* ZMP of the unoptimized (reference) pose */
+    int32_t zmp_after_um[2];       /* ZMP of the planned pose */
+    int32_t com_um[3];             /* CoM of the planned pose */
+    uint32_t fitness;              /* best fitness (um) */
+    uint32_t cycles;               /* planner work (set by the application: slice us x APP_CPU_MHZ) */
+    uint16_t generations;
+    uint8_t flags;                 /* APP_INST_* */
+} app_instant_t;
+
+#define APP_INST_OPTIMIZED 0x01u
+#define APP_INST_GATE_KEPT 0x02u
+#define APP_INST_LATE 0x04u        /* played on the reference pose: the plan was not ready */
+#define APP_INST_START_STOP 0x08u
+
+/* the planner: gait reference + optimizer + smoothing for one step at a time, in slices */
+typedef struct {
+    void *ctx;
+    /* 0 when parameter group g (HL_GROUP_GAIT / HL_GROUP_GA) is acceptable, else *err names the field */
+    int (*validate)(void *ctx, uint8_t group, const int32_t *values, uint8_t count, hl_field_error_t *err);
+    /* values per group (HL_GROUP_GAIT, HL_GROUP_GA) and their defaults */
+    uint8_t (*group_count)(void *ctx, uint8_t group);
+    void (*defaults)(void *ctx, uint8_t group, int32_t *values);
+    /* take the (validated) parameters for the next walk; 0 ok */
+    int (*configure)(void *ctx, const ps_record_t *params);
+    uint16_t (*steps)(void *ctx);                /* steps of the walk */
+    uint16_t (*instants)(void *ctx);             /* instants per step (<= APP_MAX_INSTANTS) */
+    uint32_t (*instant_us)(void *ctx);           /* time between instants */
+    /* start planning step; slice() then does one bounded piece into out[] and returns the number of
+     * instants of the step now complete (== instants() when done), or < 0 on error */
+    int (*begin)(void *ctx, uint16_t step);
+    int (*slice)(void *ctx, app_instant_t *out);
+    /* the unoptimized reference pose of one instant (cheap; the fallback when a plan is late) */
+    void (*reference)(void *ctx, uint16_t step, uint16_t instant, app_instant_t *out);
+    /* the standing pose the walk starts and ends in */
+    void (*stand)(void *ctx, int32_t q_bam[APP_JOINTS]);
+} app_planner_port_t;
+
+#endif /* APP_PORTS_H */

@@ -1,0 +1,567 @@
+/* Application logic against fake ports: a manual clock, a byte-pipe host, a recording bus, a RAM
+ * EEPROM and a small deterministic planner (the real planner adapter is tested in SITL). */
+#include <string.h>
+
+#include "app.h"
+#include "robot_model_constants.h"
+#include "unity.h"
+
+/* ------------------------------------------------------------------ fake world */
+static uint32_t clock_us;
+static uint32_t fake_now(void *c) { (void)c; return clock_us; }
+
+static uint8_t rx[65536];   /* indexed by uint16: wraps by itself */
+static uint16_t rx_head, rx_tail;
+static int16_t fake_read(void *c)
+{
+    (void)c;
+    return rx_head == rx_tail ? -1 : rx[rx_tail++];
+}
+static uint16_t fake_space(void *c) { (void)c; return 4096; }
+
+#define MAX_MSGS 2048
+static struct { uint8_t type; hl_msg_t m; } got[MAX_MSGS];
+static int n_got;
+static hl_decoder_t tx_dec;
+static void fake_write(void *c, const uint8_t *p, uint16_t n)
+{
+    (void)c;
+    hl_frame_t f;
+    for (uint16_t i = 0; i < n; i++) {
+        hl_dec_result_t r = hl_decoder_push(&tx_dec, p[i], &f);
+        TEST_ASSERT_NOT_EQUAL(HL_DEC_ERROR, r);
+        if (r == HL_DEC_FRAME && n_got < MAX_MSGS) {
+            hl_field_error_t e;
+            TEST_ASSERT_EQUAL_UINT8(0, hl_msg_unpack(f.type, f.payload, f.len, &got[n_got].m, &e));
+            got[n_got++].type = f.type;
+        }
+    }
+}
+
+static int32_t bus_goal[APP_JOINTS];
+static uint32_t bus_ticks;
+static int bus_torque = -1;
+static uint8_t fault_id_next;
+static int fake_bus_tick(void *c, const int32_t q[APP_JOINTS], app_bus_report_t *rep)
+{
+    (void)c;
+    memcpy(bus_goal, q, sizeof bus_goal);
+    bus_ticks++;
+    if (fault_id_next) {
+        rep->fault_id = fault_id_next;
+        rep->fault_code = 42;
+        rep->errors = 1;
+        return 1;
+    }
+    return 0;
+}
+static int fake_torque(void *c, uint8_t on) { (void)c; bus_torque = on; return 0; }
+
+static uint8_t eeprom[512];
+static int ee_read(void *c, uint16_t a, uint8_t *b, uint16_t n) { (void)c; memcpy(b, eeprom + a, n); return 0; }
+static int ee_write(void *c, uint16_t a, const uint8_t *b, uint16_t n) { (void)c; memcpy(eeprom + a, b, n); return 0; }
+
+/* planner: gait group = { steps, instants, instant_us, amplitude_mdeg }, ga group = { seed } */
+#define P_STEPS 0
+#define P_INST 1
+#define P_INST_US 2
+#define P_AMP 3
+static int32_t cfg[4];
+static uint16_t plan_step, plan_done;
+static int planner_stalled;     /* slices make no progress */
+static uint32_t slice_cost_us;  /* each slice advances the clock by this much */
+static int plans_begun;
+
+static int fp_validate(void *c, uint8_t g, const int32_t *v, uint8_t n, hl_field_error_t *e)
+{
+    (void)c;
+    (void)n;
+    static const int32_t lo[4] = { 1, 2, 1000, 0 }, hi[4] = { 50, 64, 1000000, 90000 };
+    if (g == HL_GROUP_GA) return 0;
+    for (uint8_t i = 0; i < 4u; i++)
+        if (v[i] < lo[i] || v[i] > hi[i]) {
+            e->field = i;
+            e->value = v[i];
+            e->min = lo[i];
+            e->max = hi[i];
+            return 1;
+        }
+    return 0;
+}
+static uint8_t fp_count(void *c, uint8_t g) { (void)c; return g == HL_GROUP_GAIT ? 4u : 1u; }
+static void fp_defaults(void *c, uint8_t g, int32_t *v)
+{
+    (void)c;
+    if (g == HL_GROUP_GAIT) {
+        v[0] = 3; v[1] = 8; v[2] = 20000; v[3] = 10000;
+    } else {
+        v[0] = 7;
+    }
+}
+static int fp_configure(void *c, const ps_record_t *p) { (void)c; memcpy(cfg, p->values[HL_GROUP_GAIT], sizeof cfg); return 0; }
+static uint16_t fp_steps(void *c) { (void)c; return (uint16_t)cfg[P_STEPS]; }
+static uint16_t fp_instants(void *c) { (void)c; return (uint16_t)cfg[P_INST]; }
+static uint32_t fp_instant_us(void *c) { (void)c; return (uint32_t)cfg[P_INST_US]; }
+static int32_t planned_q(uint16_t step, uint16_t i, uint8_t j)
+{
+    /* millidegrees to bam32: 2^32 / 360000 ~ 11930.46 */
+    int32_t mdeg = (int32_t)((step * 100 + i) % 7) * cfg[P_AMP] / 7 - cfg[P_AMP] / 2;
+    if (j == 2 || j == 7) mdeg = -mdeg / 2 - 5000;   /* knees stay bent (limits) */
+    return (int32_t)((int64_t)mdeg * 4294967296LL / 360000);
+}
+static int fp_begin(void *c, uint16_t step) { (void)c; plan_step = step; plan_done = 0; plans_begun++; return 0; }
+static int fp_slice(void *c, app_instant_t *out)
+{
+    (void)c;
+    clock_us += slice_cost_us;
+    if (planner_stalled) return plan_done;
+    app_instant_t *in = &out[plan_done];
+    memset(in, 0, sizeof *in);
+    for (uint8_t j = 0; j < APP_JOINTS; j++) in->q_bam[j] = planned_q(plan_step, plan_done, j);
+    in->zmp_ref_um[0] = plan_step * 1000 + plan_done;
+    in->fitness = 100u + plan_done;
+    in->generations = 12;
+    in->flags = APP_INST_OPTIMIZED;
+    return ++plan_done;
+}
+static void fp_reference(void *c, uint16_t step, uint16_t i, app_instant_t *out)
+{
+    (void)c;
+    memset(out, 0, sizeof *out);
+    out->zmp_ref_um[0] = -(step * 1000 + i);
+}
+static void fp_stand(void *c, int32_t q[APP_JOINTS]) { (void)c; memset(q, 0, APP_JOINTS * sizeof q[0]); }
+
+static app_t app;
+static const app_ports_t ports = {
+    { 0, fake_now },
+    { 0, fake_read, fake_space, fake_write },
+    { 0, fake_bus_tick, fake_torque },
+    { 0, sizeof eeprom, ee_read, ee_write },
+    { 0, fp_validate, fp_count, fp_defaults, fp_configure, fp_steps, fp_instants, fp_instant_us, fp_begin, fp_slice,
+      fp_reference, fp_stand },
+};
+
+/* ------------------------------------------------------------------ helpers */
+static uint8_t host_seq;
+static void host_send(uint8_t type, const hl_msg_t *m)
+{
+    uint8_t payload[HL_MAX_PAYLOAD], wire[HL_MAX_WIRE];
+    int16_t n = hl_msg_pack(type, m, payload);
+    if (n < 0) n = 0;   /* a type the codec does not know: empty payload */
+    size_t w = hl_frame_encode(type, host_seq++, payload, (uint8_t)n, wire, sizeof wire);
+    for (size_t i = 0; i < w; i++) rx[rx_head++] = wire[i];
+}
+static void host_raw(const char *s, uint16_t n)
+{
+    for (uint16_t i = 0; i < n; i++) rx[rx_head++] = (uint8_t)s[i];
+}
+static void send_empty(uint8_t type)
+{
+    hl_msg_t m;
+    memset(&m, 0, sizeof m);
+    host_send(type, &m);
+}
+
+/* run the application for dt microseconds of simulated time */
+static void run_us(uint32_t dt)
+{
+    uint32_t end = clock_us + dt;
+    while ((int32_t)(clock_us - end) < 0) {
+        uint32_t wait = app_poll(&app);
+        if (wait == 0) continue;
+        uint32_t step = wait < end - clock_us ? wait : end - clock_us;
+        clock_us += step;
+    }
+    app_poll(&app);
+}
+
+static int count_type(uint8_t type, int from)
+{
+    int n = 0;
+    for (int i = from; i < n_got; i++) n += got[i].type == type;
+    return n;
+}
+static int find_event(uint8_t code, int from)
+{
+    for (int i = from; i < n_got; i++)
+        if (got[i].type == HL_MSG_EVENT && got[i].m.event.code == code) return i;
+    return -1;
+}
+static const hl_msg_t *last_of(uint8_t type)
+{
+    for (int i = n_got - 1; i >= 0; i--)
+        if (got[i].type == type) return &got[i].m;
+    return 0;
+}
+static hl_status_t status(void)
+{
+    send_empty(HL_MSG_GET_STATUS);
+    app_poll(&app);
+    const hl_msg_t *m = last_of(HL_MSG_STATUS);
+    TEST_ASSERT_NOT_NULL(m);
+    return m->status;
+}
+static void hello(void)
+{
+    hl_msg_t m;
+    m.hello.protocol_version = HL_PROTOCOL_VERSION;
+    host_send(HL_MSG_HELLO, &m);
+    app_poll(&app);
+}
+static void torque_on(void)
+{
+    hl_msg_t m;
+    m.torque.on = 1;
+    host_send(HL_MSG_TORQUE, &m);
+    app_poll(&app);
+}
+static void plan_until_ready(void)
+{
+    send_empty(HL_MSG_PLAN);
+    for (int i = 0; i < 200 && app.state != HL_STATE_READY; i++) run_us(APP_TICK_US);
+    TEST_ASSERT_EQUAL_UINT8(HL_STATE_READY, app.state);
+}
+
+void setUp(void)
+{
+    clock_us = 0xFFFF0000u;   /* the clock wraps during the tests */
+    rx_head = rx_tail = 0;
+    n_got = 0;
+    hl_decoder_init(&tx_dec);
+    bus_ticks = 0;
+    bus_torque = -1;
+    fault_id_next = 0;
+    planner_stalled = 0;
+    slice_cost_us = 0;
+    plans_begun = 0;
+    host_seq = 0;
+    memset(eeprom, 0xFF, sizeof eeprom);
+    app_init(&app, &ports);
+}
+void tearDown(void) {}
+
+/* ------------------------------------------------------------------ tests */
+static void test_boot_on_blank_store_uses_defaults_torque_off(void)
+{
+    TEST_ASSERT_EQUAL_UINT8(HL_STATE_IDLE, app.state);
+    TEST_ASSERT_EQUAL_INT(0, bus_torque);
+    TEST_ASSERT_EQUAL_UINT8(1, app.store_status);
+    TEST_ASSERT_EQUAL_INT(0, find_event(HL_EVENT_BOOT, 0));
+    TEST_ASSERT_EQUAL_INT32(1000, app.params.values[HL_GROUP_APP][HL_APP_LINK_TIMEOUT_MS]);
+    TEST_ASSERT_EQUAL_INT32(8, app.params.values[HL_GROUP_GAIT][P_INST]);
+}
+
+static void test_corrupt_store_falls_back_to_defaults_with_warning(void)
+{
+    hello();
+    hl_msg_t m;
+    m.set_params.group = HL_GROUP_GAIT;
+    m.set_params.count = 4;
+    int32_t v[4] = { 5, 10, 30000, 20000 };
+    memcpy(m.set_params.values, v, sizeof v);
+    host_send(HL_MSG_SET_PARAMS, &m);
+    app_poll(&app);
+    TEST_ASSERT_EQUAL_UINT8(HL_MSG_ACK, got[n_got - 1].type);
+    n_got = 0;
+    app_init(&app, &ports);   /* power cycle: the parameters survive */
+    TEST_ASSERT_EQUAL_UINT8(0, app.store_status);
+    TEST_ASSERT_EQUAL_INT32(10, app.params.values[HL_GROUP_GAIT][P_INST]);
+    eeprom[20] ^= 0x04u;      /* one bit rots */
+    n_got = 0;
+    app_init(&app, &ports);
+    TEST_ASSERT_EQUAL_UINT8(2, app.store_status);
+    TEST_ASSERT_EQUAL_INT32(8, app.params.values[HL_GROUP_GAIT][P_INST]);
+    TEST_ASSERT_GREATER_OR_EQUAL(0, find_event(HL_EVENT_STORE_DEFAULTS, 0));
+}
+
+static void test_handshake_required_and_version_checked(void)
+{
+    send_empty(HL_MSG_PLAN);
+    app_poll(&app);
+    TEST_ASSERT_EQUAL_UINT8(HL_NACK_NOT_CONNECTED, last_of(HL_MSG_NACK)->nack.reason);
+    hl_msg_t m;
+    m.hello.protocol_version = 99;
+    host_send(HL_MSG_HELLO, &m);
+    app_poll(&app);
+    TEST_ASSERT_EQUAL_UINT8(HL_NACK_VERSION, last_of(HL_MSG_NACK)->nack.reason);
+    TEST_ASSERT_EQUAL_INT32(HL_PROTOCOL_VERSION, last_of(HL_MSG_NACK)->nack.value);
+    hello();
+    TEST_ASSERT_EQUAL_UINT16(100, last_of(HL_MSG_HELLO_REPLY)->hello_reply.tick_hz);
+    TEST_ASSERT_EQUAL_UINT8(4, last_of(HL_MSG_HELLO_REPLY)->hello_reply.n_gait);
+}
+
+static void test_rejected_parameter_set_changes_nothing(void)
+{
+    hello();
+    uint8_t before[sizeof eeprom];
+    memcpy(before, eeprom, sizeof eeprom);
+    ps_record_t p0 = app.params;
+    hl_msg_t m;
+    m.set_params.group = HL_GROUP_GAIT;
+    m.set_params.count = 4;
+    int32_t v[4] = { 5, 65, 30000, 20000 };   /* 65 instants > 64 */
+    memcpy(m.set_params.values, v, sizeof v);
+    host_send(HL_MSG_SET_PARAMS, &m);
+    app_poll(&app);
+    const hl_nack_t *n = &last_of(HL_MSG_NACK)->nack;
+    TEST_ASSERT_EQUAL_UINT8(HL_NACK_PARAM, n->reason);
+    TEST_ASSERT_EQUAL_UINT8(P_INST, n->field);
+    TEST_ASSERT_EQUAL_INT32(65, n->value);
+    TEST_ASSERT_EQUAL_INT32(64, n->max);
+    m.set_params.group = HL_GROUP_APP;   /* app group: wrong count */
+    m.set_params.count = 2;
+    host_send(HL_MSG_SET_PARAMS, &m);
+    m.set_params.count = 3;              /* link timeout 5 ms: below 20 */
+    m.set_params.values[0] = 5;
+    m.set_params.values[1] = 500;
+    m.set_params.values[2] = 1;
+    host_send(HL_MSG_SET_PARAMS, &m);
+    app_poll(&app);
+    TEST_ASSERT_EQUAL_UINT8(HL_NACK_PARAM, last_of(HL_MSG_NACK)->nack.reason);
+    TEST_ASSERT_EQUAL_UINT8(HL_APP_LINK_TIMEOUT_MS, last_of(HL_MSG_NACK)->nack.field);
+    TEST_ASSERT_EQUAL_INT(3, count_type(HL_MSG_NACK, 0));
+    TEST_ASSERT_EQUAL_MEMORY(before, eeprom, sizeof eeprom);
+    TEST_ASSERT_EQUAL_MEMORY(&p0, &app.params, sizeof p0);
+}
+
+static void test_bad_frame_gets_nack_with_reason_and_changes_nothing(void)
+{
+    hello();
+    uint8_t st = app.state;
+    host_raw("\x05\x06\x03\x01\x02\x00", 6);   /* COBS-valid garbage: length field wrong */
+    host_raw("\x03\x08\x05\x00", 4);           /* too short */
+    app_poll(&app);
+    TEST_ASSERT_EQUAL_INT(2, count_type(HL_MSG_NACK, 0));
+    TEST_ASSERT_EQUAL_UINT8(HL_NACK_LENGTH, last_of(HL_MSG_NACK)->nack.reason);
+    send_empty(0x55);   /* unknown type */
+    send_empty(HL_MSG_STATUS);   /* a device-to-host type from the host */
+    app_poll(&app);
+    TEST_ASSERT_EQUAL_UINT8(HL_NACK_UNKNOWN_TYPE, last_of(HL_MSG_NACK)->nack.reason);
+    TEST_ASSERT_EQUAL_INT(4, count_type(HL_MSG_NACK, 0));
+    TEST_ASSERT_EQUAL_UINT8(st, app.state);
+    TEST_ASSERT_EQUAL_UINT16(2, status().rx_errors);
+}
+
+static void test_servo_tick_is_fixed_rate_even_with_planning_slices(void)
+{
+    hello();
+    torque_on();
+    slice_cost_us = 2500;   /* slow slices: must fit between ticks */
+    uint32_t t0 = bus_ticks;
+    send_empty(HL_MSG_PLAN);
+    run_us(1000000);
+    TEST_ASSERT_UINT32_WITHIN(1, 100, bus_ticks - t0);
+    TEST_ASSERT_EQUAL_UINT8(HL_STATE_READY, app.state);
+    TEST_ASSERT_LESS_OR_EQUAL_UINT32(APP_SLICE_GUARD_US, app.tick_late_max_us);
+}
+
+static void test_walk_plays_every_planned_instant_and_logs_in_order(void)
+{
+    hello();
+    torque_on();
+    plan_until_ready();
+    int from = n_got;
+    send_empty(HL_MSG_START);
+    app_poll(&app);
+    TEST_ASSERT_EQUAL_UINT8(HL_STATE_WALKING, app.state);
+    /* the tick halfway through instant 2 of step 0 sends the mean of instants 2 and 3 */
+    run_us(app.step_t0_us - clock_us);
+    run_us(50000);
+    for (uint8_t j = 0; j < APP_JOINTS; j++) {
+        int32_t want[APP_JOINTS];
+        for (uint8_t k = 0; k < APP_JOINTS; k++)
+            want[k] = (int32_t)(((int64_t)planned_q(0, 2, k) + planned_q(0, 3, k)) / 2);
+        app_clamp_joints(want);
+        TEST_ASSERT_INT32_WITHIN(2, want[j], bus_goal[j]);
+    }
+    run_us(3u * 8u * 20000u);
+    TEST_ASSERT_EQUAL_UINT8(HL_STATE_IDLE, app.state);
+    TEST_ASSERT_GREATER_OR_EQUAL(0, find_event(HL_EVENT_WALK_DONE, from));
+    TEST_ASSERT_EQUAL_INT(-1, find_event(HL_EVENT_PLAN_LATE, from));
+    int idx = 0;
+    for (int i = from; i < n_got; i++) {
+        if (got[i].type != HL_MSG_LOG) continue;
+        const hl_log_t *l = &got[i].m.log;
+        TEST_ASSERT_EQUAL_UINT32((uint32_t)idx, l->index);
+        TEST_ASSERT_EQUAL_UINT16(idx / 8, l->step);
+        TEST_ASSERT_EQUAL_UINT16(idx % 8, l->instant);
+        TEST_ASSERT_EQUAL_INT32(l->step * 1000 + l->instant, l->zmp_ref_x_um);   /* the planned instant */
+        TEST_ASSERT_EQUAL_UINT16(12, l->generations);
+        TEST_ASSERT_EQUAL_HEX8(APP_INST_OPTIMIZED, l->flags);
+        idx++;
+    }
+    TEST_ASSERT_EQUAL_INT(24, idx);
+    TEST_ASSERT_EQUAL_INT(3, plans_begun);   /* step 0 before START, steps 1 and 2 while walking */
+}
+
+static void test_late_plan_plays_reference_pose_and_says_so(void)
+{
+    hello();
+    torque_on();
+    plan_until_ready();
+    planner_stalled = 1;   /* step 1 will not be ready */
+    slice_cost_us = 100;
+    int from = n_got;
+    send_empty(HL_MSG_START);
+    app_poll(&app);
+    run_us(app.step_t0_us - clock_us);
+    run_us(8u * 20000u + 5000u);
+    int e = find_event(HL_EVENT_PLAN_LATE, from);
+    TEST_ASSERT_GREATER_OR_EQUAL(0, e);
+    TEST_ASSERT_EQUAL_INT32(1, got[e].m.event.value);
+    const hl_log_t *l = &last_of(HL_MSG_LOG)->log;
+    TEST_ASSERT_EQUAL_UINT16(1, l->step);
+    TEST_ASSERT_EQUAL_INT32(-1000, l->zmp_ref_x_um);   /* reference instant 0 of step 1 */
+    TEST_ASSERT_TRUE(l->flags & APP_INST_LATE);
+    TEST_ASSERT_EQUAL_UINT16(1, status().plans_late);
+}
+
+static void test_estop_torque_off_within_one_tick_and_latched(void)
+{
+    hello();
+    torque_on();
+    plan_until_ready();
+    send_empty(HL_MSG_START);
+    run_us(50000);
+    send_empty(HL_MSG_ESTOP);
+    uint32_t ticks = bus_ticks;
+    run_us(APP_TICK_US);
+    TEST_ASSERT_EQUAL_INT(0, bus_torque);
+    TEST_ASSERT_EQUAL_UINT8(HL_STATE_ESTOP, app.state);
+    run_us(100000);
+    TEST_ASSERT_EQUAL_UINT32(ticks, bus_ticks);   /* nothing more goes to the bus */
+    send_empty(HL_MSG_START);
+    app_poll(&app);
+    TEST_ASSERT_EQUAL_UINT8(HL_NACK_STATE, last_of(HL_MSG_NACK)->nack.reason);
+    send_empty(HL_MSG_CLEAR);
+    app_poll(&app);
+    TEST_ASSERT_EQUAL_UINT8(HL_STATE_IDLE, app.state);
+}
+
+static void test_stop_ramps_to_standing_from_the_next_tick(void)
+{
+    hello();
+    torque_on();
+    plan_until_ready();
+    send_empty(HL_MSG_START);
+    run_us(8u * 20000u + 30000u);
+    send_empty(HL_MSG_STOP);
+    app_poll(&app);
+    TEST_ASSERT_EQUAL_UINT8(HL_STATE_STOPPING, app.state);
+    int32_t from[APP_JOINTS];
+    memcpy(from, bus_goal, sizeof from);
+    run_us(250000);   /* half of the 500 ms ramp */
+    for (uint8_t j = 0; j < APP_JOINTS; j++) TEST_ASSERT_INT32_WITHIN(from[j] / 50 + 2, from[j] / 2, bus_goal[j]);
+    run_us(300000);
+    TEST_ASSERT_EQUAL_UINT8(HL_STATE_IDLE, app.state);
+    for (uint8_t j = 0; j < APP_JOINTS; j++) TEST_ASSERT_EQUAL_INT32(0, bus_goal[j]);
+    TEST_ASSERT_GREATER_OR_EQUAL(0, find_event(HL_EVENT_STOPPED, 0));
+}
+
+static void test_link_loss_stops_the_walk(void)
+{
+    hello();
+    hl_msg_t m;
+    m.set_params.group = HL_GROUP_GAIT;
+    m.set_params.count = 4;
+    int32_t v[4] = { 20, 8, 20000, 10000 };   /* 20 steps: 3.2 s */
+    memcpy(m.set_params.values, v, sizeof v);
+    host_send(HL_MSG_SET_PARAMS, &m);
+    app_poll(&app);
+    TEST_ASSERT_EQUAL_UINT8(HL_MSG_ACK, got[n_got - 1].type);
+    torque_on();
+    plan_until_ready();
+    send_empty(HL_MSG_START);
+    run_us(900000);   /* default timeout 1000 ms since the last frame */
+    TEST_ASSERT_EQUAL_UINT8(HL_STATE_WALKING, app.state);
+    run_us(200000);
+    TEST_ASSERT_GREATER_OR_EQUAL(0, find_event(HL_EVENT_LINK_LOST, 0));
+    TEST_ASSERT_EQUAL_UINT8(HL_STATE_STOPPING, app.state);
+    run_us(600000);
+    TEST_ASSERT_EQUAL_UINT8(HL_STATE_IDLE, app.state);
+}
+
+static void test_servo_fault_stops_the_walk_and_reports_it(void)
+{
+    hello();
+    torque_on();
+    plan_until_ready();
+    send_empty(HL_MSG_START);
+    run_us(100000);
+    fault_id_next = 13;
+    run_us(APP_TICK_US);
+    TEST_ASSERT_EQUAL_UINT8(HL_STATE_FAULT, app.state);
+    int e = find_event(HL_EVENT_SERVO_FAULT, 0);
+    TEST_ASSERT_GREATER_OR_EQUAL(0, e);
+    TEST_ASSERT_EQUAL_UINT8(13, got[e].m.event.detail);
+    TEST_ASSERT_EQUAL_INT32(42, got[e].m.event.value);
+    int32_t held[APP_JOINTS];
+    memcpy(held, bus_goal, sizeof held);
+    run_us(100000);
+    TEST_ASSERT_EQUAL_MEMORY(held, bus_goal, sizeof held);   /* goals held */
+    TEST_ASSERT_EQUAL_UINT8(13, status().fault_id);
+    TEST_ASSERT_EQUAL_INT(1, count_type(HL_MSG_EVENT, e) - (find_event(HL_EVENT_STOPPED, e) >= 0));
+}
+
+static void test_joint_limits_clamp_every_goal(void)
+{
+    int32_t q[APP_JOINTS];
+    for (uint8_t j = 0; j < APP_JOINTS; j++) q[j] = j < 5 ? INT32_MAX : INT32_MIN;
+    TEST_ASSERT_EQUAL_UINT8(APP_JOINTS, app_clamp_joints(q));
+    for (uint8_t j = 0; j < MODEL_JOINTS; j++) {
+        TEST_ASSERT_EQUAL_INT32((int32_t)MODEL_JOINT_MAX_BAM[j], q[j]);
+        TEST_ASSERT_EQUAL_INT32(-(int32_t)MODEL_JOINT_MAX_BAM[j], q[MODEL_JOINTS + j]);
+    }
+    TEST_ASSERT_EQUAL_UINT8(0, app_clamp_joints(q));
+}
+
+static void test_legacy_mode_moves_one_servo_and_rejects_malformed_lines(void)
+{
+    hello();
+    send_empty(HL_MSG_LEGACY);
+    app_poll(&app);
+    TEST_ASSERT_EQUAL_UINT8(HL_STATE_LEGACY, app.state);
+    TEST_ASSERT_EQUAL_INT(1, bus_torque);
+    host_raw("J100\n", 5);   /* ID 10 = left hip roll, 100 deg -> +10 deg joint angle */
+    run_us(APP_TICK_US);
+    int32_t want[APP_JOINTS] = { 0 };
+    want[MODEL_JOINTS + 0] = app_legacy_angle_bam(100);
+    app_clamp_joints(want);
+    TEST_ASSERT_EQUAL_INT32(want[MODEL_JOINTS], bus_goal[MODEL_JOINTS]);
+    TEST_ASSERT_NOT_EQUAL(0, bus_goal[MODEL_JOINTS]);
+    int32_t before[APP_JOINTS];
+    memcpy(before, bus_goal, sizeof before);
+    const char *bad[] = { "J181\n", "J1x\n", "A90\n", "J\n", "J0900\n", "S90\n", "H90\n", "J-5\n", "J 90\n" };
+    for (unsigned i = 0; i < sizeof bad / sizeof bad[0]; i++) host_raw(bad[i], (uint16_t)strlen(bad[i]));
+    uint32_t t = bus_ticks;
+    run_us(5 * APP_TICK_US);
+    TEST_ASSERT_EQUAL_MEMORY(before, bus_goal, sizeof before);
+    TEST_ASSERT_EQUAL_UINT16(9, app.legacy_rejected);
+    TEST_ASSERT_EQUAL_UINT16(1, app.legacy_lines);
+    TEST_ASSERT_UINT32_WITHIN(1, 5, bus_ticks - t);   /* last angles re-sent while idle */
+    host_raw("\x00", 1);   /* back to frames */
+    app_poll(&app);
+    TEST_ASSERT_EQUAL_UINT8(HL_STATE_IDLE, app.state);
+    TEST_ASSERT_EQUAL_UINT16(9, status().legacy_rejected);
+}
+
+int main(void)
+{
+    UNITY_BEGIN();
+    RUN_TEST(test_boot_on_blank_store_uses_defaults_torque_off);
+    RUN_TEST(test_corrupt_store_falls_back_to_defaults_with_warning);
+    RUN_TEST(test_handshake_required_and_version_checked);
+    RUN_TEST(test_rejected_parameter_set_changes_nothing);
+    RUN_TEST(test_bad_frame_gets_nack_with_reason_and_changes_nothing);
+    RUN_TEST(test_servo_tick_is_fixed_rate_even_with_planning_slices);
+    RUN_TEST(test_walk_plays_every_planned_instant_and_logs_in_order);
+    RUN_TEST(test_late_plan_plays_reference_pose_and_says_so);
+    RUN_TEST(test_estop_torque_off_within_one_tick_and_latched);
+    RUN_TEST(test_stop_ramps_to_standing_from_the_next_tick);
+    RUN_TEST(test_link_loss_stops_the_walk);
+    RUN_TEST(test_servo_fault_stops_the_walk_and_reports_it);
+    RUN_TEST(test_joint_limits_clamp_every_goal);
+    RUN_TEST(test_legacy_mode_moves_one_servo_and_rejects_malformed_lines);
+    return UNITY_END();
+}
