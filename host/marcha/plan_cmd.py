@@ -149,9 +149,12 @@ def plan_cmd(params_file: Path | None, out_dir: Path) -> None:
     except (OSError, UnicodeDecodeError) as e:
         raise click.ClickException(f"{params_file}: cannot read: {e}") from None
     ref, base, files = plan(ps.gait)          # everything computed before anything is written
-    out_dir.mkdir(parents=True, exist_ok=True)
-    for name, data in files.items():
-        (out_dir / name).write_bytes(data)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        for name, data in files.items():
+            (out_dir / name).write_bytes(data)
+    except OSError as e:
+        raise click.ClickException(f"--out {out_dir}: cannot write: {e}") from None
     click.echo(f"{len(ref)} samples at {1000 * gait.sample_period(ps.gait):g} ms "
                f"({ps.gait.k} steps of {ps.gait.T:g} s plus a {ps.gait.Tsd:g} s standing start)")
     click.echo(f"baseline (unoptimized pose): ZMP error mean {base.mean_mm:.2f} mm, max {base.max_mm:.2f} mm; "

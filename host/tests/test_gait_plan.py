@@ -62,3 +62,10 @@ def test_plan_bad_file_names_field_value_range_and_writes_nothing(tmp_path):
         assert not out.exists()
     r = CliRunner().invoke(main, ["plan", "--params", str(tmp_path / "missing.toml"), "--out", str(out)])
     assert r.exit_code != 0 and "no such file" in r.output and not out.exists()
+
+
+def test_plan_unwritable_out_is_a_clear_error(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    r = CliRunner().invoke(main, ["plan", "--out", str(blocker / "sub")])
+    assert r.exit_code != 0 and "cannot write" in r.output
