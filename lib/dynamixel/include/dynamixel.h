@@ -274,7 +274,8 @@ dxl_result_t dxl_read_u16(dxl_bus_t *bus, uint8_t id, uint8_t addr, uint16_t *va
 dxl_result_t dxl_write(dxl_bus_t *bus, uint8_t id, uint8_t addr, const uint8_t *data, uint8_t len);
 dxl_result_t dxl_write_u8(dxl_bus_t *bus, uint8_t id, uint8_t addr, uint8_t value);
 dxl_result_t dxl_write_u16(dxl_bus_t *bus, uint8_t id, uint8_t addr, uint16_t value);
-/* The one way to write EEPROM (ID, baud, return delay, limits...): persists, stalls the servo */
+/* The one way to write EEPROM (ID, baud, return delay, limits...): persists, stalls the servo
+ * for milliseconds; sent once (never retried: verify by reading back after the stall) */
 dxl_result_t dxl_write_eeprom(dxl_bus_t *bus, uint8_t id, uint8_t addr, const uint8_t *data,
                               uint8_t len);
 dxl_result_t dxl_reg_write(dxl_bus_t *bus, uint8_t id, uint8_t addr, const uint8_t *data,

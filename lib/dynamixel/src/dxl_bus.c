@@ -253,7 +253,8 @@ static void clamp_goals(dxl_bus_t *bus, uint8_t id, uint8_t addr, uint8_t *buf, 
 }
 
 static dxl_result_t write_common(dxl_bus_t *bus, uint8_t inst, uint8_t id, uint8_t addr,
-                                 const uint8_t *data, uint8_t len, uint8_t allow_eeprom)
+                                 const uint8_t *data, uint8_t len, uint8_t allow_eeprom,
+                                 uint8_t attempts)
 {
     if (id > DXL_MAX_ID && id != DXL_BROADCAST_ID) return refuse(bus, DXL_E_ARG);
     dxl_result_t c = dxl_check_write(addr, data, len, allow_eeprom, NULL);
@@ -270,12 +271,12 @@ static dxl_result_t write_common(dxl_bus_t *bus, uint8_t inst, uint8_t id, uint8
     bus->tx_len = inst == DXL_INST_WRITE ? dxl_encode_write(bus->tx, DXL_TX_MAX, id, addr, buf, len)
                                          : dxl_encode_reg_write(bus->tx, DXL_TX_MAX, id, addr, buf, len);
     if (bus->tx_len == 0) return refuse(bus, DXL_E_ARG);
-    return transact(bus, id, expects_reply(bus, id, inst), 0, NULL, (uint8_t)(1u + bus->cfg.retries));
+    return transact(bus, id, expects_reply(bus, id, inst), 0, NULL, attempts);
 }
 
 dxl_result_t dxl_write(dxl_bus_t *bus, uint8_t id, uint8_t addr, const uint8_t *data, uint8_t len)
 {
-    return write_common(bus, DXL_INST_WRITE, id, addr, data, len, 0);
+    return write_common(bus, DXL_INST_WRITE, id, addr, data, len, 0, (uint8_t)(1u + bus->cfg.retries));
 }
 
 dxl_result_t dxl_write_u8(dxl_bus_t *bus, uint8_t id, uint8_t addr, uint8_t value)
@@ -292,7 +293,8 @@ dxl_result_t dxl_write_u16(dxl_bus_t *bus, uint8_t id, uint8_t addr, uint16_t va
 dxl_result_t dxl_write_eeprom(dxl_bus_t *bus, uint8_t id, uint8_t addr, const uint8_t *data,
                               uint8_t len)
 {
-    dxl_result_t r = write_common(bus, DXL_INST_WRITE, id, addr, data, len, 1);
+    /* one attempt only: a retry would be another EEPROM write; read back to verify instead */
+    dxl_result_t r = write_common(bus, DXL_INST_WRITE, id, addr, data, len, 1, 1);
     if (r == DXL_OK || dxl_is_servo_error(r) || r == DXL_E_NO_REPLY) bus->stats.eeprom_writes++;
     return r;
 }
@@ -300,7 +302,7 @@ dxl_result_t dxl_write_eeprom(dxl_bus_t *bus, uint8_t id, uint8_t addr, const ui
 dxl_result_t dxl_reg_write(dxl_bus_t *bus, uint8_t id, uint8_t addr, const uint8_t *data,
                            uint8_t len)
 {
-    return write_common(bus, DXL_INST_REG_WRITE, id, addr, data, len, 0);
+    return write_common(bus, DXL_INST_REG_WRITE, id, addr, data, len, 0, (uint8_t)(1u + bus->cfg.retries));
 }
 
 dxl_result_t dxl_action(dxl_bus_t *bus, uint8_t id)
