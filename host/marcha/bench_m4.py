@@ -466,7 +466,8 @@ def verdict(ok: bool) -> str:
 
 
 def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir: Path | None,
-                  n_inputs: int | None = None, profile_top: int = 10, out=sys.stdout) -> dict:
+                  n_inputs: int | None = None, profile_top: int = 10, out=sys.stdout,
+                  n_gait_limit: int | None = None) -> dict:
     """Run every case, print the report, return the figures (also used by host/tests)."""
     def p(*a):
         print(*a, file=out, flush=True)
@@ -562,6 +563,8 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
         if not tgt.has(sym):
             p(f"  {label:<52} {'not measured: its library is not in lib/ yet':>40}")
             continue
+        if sym == "bench_servo_tick":
+            tgt.call("bench_servo_setup", 0)
         r = tgt.call(sym, 0)
         check(sym.removeprefix("bench_"), 0, r.out)
         figures[sym.removeprefix("bench_")] = r.instructions
@@ -574,20 +577,6 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
             extra = f"  ({r.out[-15]} evaluations)"
             figures["replan_evals"] = r.out[-15]
         p(f"  {label:<52} {'':>10} {r.instructions:>12,}   {fmt_t(r.instructions, r.cycles)}{extra}")
-
-    # native check
-    p("")
-    if nat:
-        n_checked = 3 * n_pose + (n_fit if ga else 0) + sum(
-            1 for k in ("ga_instant", "replan_step", "fourier", "servo_tick") if k in figures)
-        if figures["mismatches"]:
-            for case, idx, want, got in figures["mismatches"][:5]:
-                p(f"  MISMATCH {case}[{idx}]: native {want} vs Cortex-M4 {got}")
-            p(f"  native check: {len(figures['mismatches'])} of {n_checked} cases DIFFER: harness broken")
-        else:
-            p(f"  native check: {n_checked} cases, Cortex-M4 outputs identical to the native build's")
-    else:
-        p("  native check: skipped (no native binary given)")
 
     # profile
     worst = profiled
@@ -638,10 +627,43 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
     # accuracy
     errs = [accuracy_errors(r.out) for r in acc_runs]
     acc = {k: max(e[k] for e in errs) for k in ("sole", "com", "zmp")}
+    p(f"  accuracy vs the double-precision model over the {n_pose} model cross-check poses: max |error| "
+      f"sole {acc['sole']:.1f} um, CoM {acc['com']:.1f} um, ZMP {acc['zmp']:.1f} um")
+    if tgt.has("bench_gait_accuracy"):
+        n_gait = tgt.call("bench_gait_count").ret
+        if n_gait_limit is not None:
+            n_gait = min(n_gait, n_gait_limit)
+        gerrs = []
+        for n in range(n_gait):
+            r = tgt.call("bench_gait_accuracy", n)
+            check("gait_accuracy", n, r.out)
+            if len(r.out) != 27:
+                raise HarnessError(f"bench_gait_accuracy({n}) gave {len(r.out)} values, not 27")
+            gerrs.append(accuracy_errors(r.out))
+        figures["n_checked_extra"] = n_gait
+        gacc = {k: max(e[k] for e in gerrs) for k in ("sole", "com", "zmp")}
+        acc = {k: max(acc[k], gacc[k]) for k in acc}
+        p(f"  accuracy vs the double-precision model over the whole default gait ({n_gait} samples, "
+          f"unoptimized references): max |error| sole {gacc['sole']:.1f} um, CoM {gacc['com']:.1f} um, "
+          f"ZMP {gacc['zmp']:.1f} um")
+        source = "the default gait and the model poses"
+    else:
+        source = "the model poses (no lib/gait yet)"
     figures["accuracy_um"] = acc
-    source = "the default gait" if tgt.has("bench_accuracy_is_gait") else f"the {n_pose} model cross-check poses"
-    p(f"  accuracy vs the double-precision model over {source}: max |error| sole {acc['sole']:.1f} um, "
-      f"CoM {acc['com']:.1f} um, ZMP {acc['zmp']:.1f} um")
+
+    # native check
+    p("")
+    if nat:
+        n_checked = 3 * n_pose + (n_fit if ga else 0) + figures.get("n_checked_extra", 0) + sum(
+            1 for k in ("ga_instant", "replan_step", "fourier", "servo_tick") if k in figures)
+        if figures["mismatches"]:
+            for case, idx, want, got in figures["mismatches"][:5]:
+                p(f"  MISMATCH {case}[{idx}]: native {want} vs Cortex-M4 {got}")
+            p(f"  native check: {len(figures['mismatches'])} of {n_checked} cases DIFFER: harness broken")
+        else:
+            p(f"  native check: {n_checked} cases, Cortex-M4 outputs identical to the native build's")
+    else:
+        p("  native check: skipped (no native binary given)")
 
     # budgets
     p("")
@@ -667,7 +689,7 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
     p(f"    static RAM + worst stack <= {BUDGET_RAM_BYTES:,} B: {static_ram:,} + {worst_stack:,} = {total_ram:,} B  "
       f"{verdict(total_ram <= BUDGET_RAM_BYTES)}")
     worst_acc = max(acc.values())
-    p(f"    accuracy <= {BUDGET_ACCURACY_UM} um on soles, CoM, ZMP: {worst_acc:.1f} um  "
+    p(f"    accuracy <= {BUDGET_ACCURACY_UM} um on soles, CoM, ZMP over {source}: {worst_acc:.1f} um  "
       f"{verdict(worst_acc <= BUDGET_ACCURACY_UM)}")
     return figures
 

@@ -89,3 +89,20 @@ def test_cycle_model_of_a_known_block():
     # a conditional branch closing the block is taken as taken (1 + refill); inside, not
     assert bench_m4.m4_block_cycles([("adds", "r0, #1"), ("bne", "#0x100")]) == 1 + 1 + bench_m4.REFILL
     assert bench_m4.m4_block_cycles([("bne", "#0x100"), ("adds", "r0, #1")]) == 2
+
+
+def test_servo_tick_and_gait_accuracy_cases_match_native(built):
+    elf, native = built
+    tgt = bench_m4.Target(elf)
+    nat = bench_m4.native_outputs(native)
+    tgt.call("bench_servo_setup", 0)
+    run = tgt.call("bench_servo_tick", 0)
+    assert run.out == nat[("servo_tick", 0)]
+    n = run.out[0]
+    # FF FF, ID FE, LEN, SYNC_WRITE 83, addr 1E, 2 bytes each, 10 x (id, lo, hi), checksum
+    assert n == 2 + 1 + 1 + 1 + 2 + 10 * 3 + 1 == len(run.out) - 1
+    assert run.out[1:4] == [0xFF, 0xFF, 0xFE] and run.out[5] == 0x83
+    for idx in (0, 40, 120):
+        r = tgt.call("bench_gait_accuracy", idx)
+        assert r.out == nat[("gait_accuracy", idx)]
+        assert max(bench_m4.accuracy_errors(r.out).values()) < bench_m4.BUDGET_ACCURACY_UM

@@ -34,4 +34,12 @@ void bench_ga_instant(uint32_t idx);   /* one instant, pop 12, 12 generations, n
 void bench_replan_step(uint32_t idx);  /* 50 instants, all optimized */
 void bench_fourier(uint32_t idx);      /* smoothing of the 8 joint trajectories (100 samples, 10 harmonics) */
 
+/* bench_servo.c: one servo tick's encoding (joint map + SYNC_WRITE of 10 goals) */
+void bench_servo_setup(uint32_t idx);   /* not counted: map, goals = default gait references at idx */
+void bench_servo_tick(uint32_t idx);    /* counted: encode the goals prepared by bench_servo_setup */
+
+/* bench_gait.c: accuracy over the default gait, bench_accuracy's layout, sample n */
+uint32_t bench_gait_count(void);
+void bench_gait_accuracy(uint32_t n);
+
 #endif /* BENCH_H */

@@ -39,5 +39,12 @@ int main(void)
     dump("replan_step", 0u);
     bench_fourier(0u);
     dump("fourier", 0u);
+    bench_servo_setup(0u);
+    bench_servo_tick(0u);
+    dump("servo_tick", 0u);
+    for (uint32_t n = 0; n < bench_gait_count(); ++n) {
+        bench_gait_accuracy(n);
+        dump("gait_accuracy", n);
+    }
     return 0;
 }
