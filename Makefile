@@ -142,6 +142,40 @@ mem-m4: setup $(BENCH_M4)/bench.elf
 
 .PHONY: bench-m4 mem-m4
 
+# ---------------------------------------------------------------- Dynamixel bus figures and fuzzing
+# make bench-dxl                  bus time per 100 Hz tick on the simulated AX-18A bus (docs/dynamixel.md)
+# make fuzz-dxl FUZZ_SECONDS=60   libFuzzer on the status parser and the driver's receive path
+FUZZ_SECONDS ?= 60
+FUZZ := $(BUILD)/fuzz
+DXL_LIB_SRCS := $(wildcard lib/dynamixel/src/*.c)
+
+$(BUILD)/bench_dxl: test/bench_dxl/bench_dxl.c $(DXL_LIB_SRCS) lib/dxl_sim/src/dxl_sim.c $(wildcard lib/dynamixel/include/*.h lib/dxl_sim/include/*.h) | $(BUILD)/.deb-deps
+	$(CC) $(NATIVE_CFLAGS) -o $@ $< $(DXL_LIB_SRCS) lib/dxl_sim/src/dxl_sim.c
+
+bench-dxl: $(BUILD)/bench_dxl
+	@$(BUILD)/bench_dxl
+
+$(FUZZ)/.clang:
+	@mkdir -p $(FUZZ)
+	@if ! command -v clang >/dev/null; then \
+	  if [ "$$(id -u)" = 0 ]; then \
+	    echo "fuzz: installing clang (libFuzzer) from Debian"; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq clang >/dev/null; \
+	  else echo "fuzz: needs clang; run: sudo apt-get install clang" >&2; exit 1; fi; \
+	fi
+	@touch $@
+
+$(FUZZ)/fuzz_dxl_status: test/fuzz/fuzz_dxl_status.c $(DXL_LIB_SRCS) $(wildcard lib/dynamixel/include/*.h) $(FUZZ)/.clang
+	clang -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined \
+	  -Ilib/dynamixel/include -Ilib/robot_model/include -o $@ $< $(DXL_LIB_SRCS)
+
+fuzz-dxl: $(FUZZ)/fuzz_dxl_status
+	@mkdir -p $(FUZZ)/corpus_dxl
+	$(FUZZ)/fuzz_dxl_status -max_total_time=$(FUZZ_SECONDS) -print_final_stats=1 \
+	  $(FUZZ)/corpus_dxl test/fuzz/corpus_dxl
+
+.PHONY: bench-dxl fuzz-dxl
+
 # ---------------------------------------------------------------- main job and generators
 demo: setup
 	$(VENV)/bin/marcha pose
