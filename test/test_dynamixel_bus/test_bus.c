@@ -144,6 +144,13 @@ static void test_each_transport_fault_has_its_code(void)
     TEST_ASSERT_EQUAL_INT(DXL_OK, dxl_read_u16(&bus, 15, DXL_AX_PRESENT_POSITION, &v));
     TEST_ASSERT_EQUAL_UINT16(512, v);
     TEST_ASSERT_EQUAL_UINT32(retries, bus.stats.retries);
+    /* a whole reply of another ID first (interleaved): skipped, the right one is taken */
+    dxl_sim_fault(&sim, 15, DXL_SIM_FAULT_NOISE, 0);
+    TEST_ASSERT_EQUAL_INT(0, dxl_sim_fault(&sim, 15, DXL_SIM_FAULT_STALE, 1));
+    uint32_t wrong = bus.parser.wrong_id;
+    TEST_ASSERT_EQUAL_INT(DXL_OK, dxl_read_u16(&bus, 15, DXL_AX_PRESENT_POSITION, &v));
+    TEST_ASSERT_EQUAL_UINT32(wrong + 1u, bus.parser.wrong_id);
+    TEST_ASSERT_EQUAL_UINT32(retries, bus.stats.retries);
     /* one corrupted reply: recovered by the retry */
     dxl_sim_fault(&sim, 15, DXL_SIM_FAULT_NOISE, 0);
     dxl_sim_fault(&sim, 15, DXL_SIM_FAULT_CORRUPT, 1);
@@ -319,7 +326,7 @@ static void test_joint_map_from_the_generated_constants(void)
     TEST_ASSERT_EQUAL_UINT16(597, map.joint[0].pos_max);
 }
 
-static uint32_t bam_deg(int32_t deg) { return (uint32_t)(int32_t)(((int64_t)deg << 32) / 360); }
+static uint32_t bam_deg(int32_t deg) { return (uint32_t)(int32_t)(((int64_t)deg * 4294967296LL) / 360); }
 
 static void test_joint_angle_to_position_with_offset_and_direction(void)
 {

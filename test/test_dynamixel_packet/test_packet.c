@@ -91,10 +91,10 @@ static void test_sync_write_of_ten_goal_positions_is_38_bytes(void)
 
 static void test_encoders_refuse_what_does_not_fit(void)
 {
-    uint8_t small[8];
+    uint8_t small[9];
     const uint8_t d[4] = { 1, 2, 3, 4 };
-    TEST_ASSERT_EQUAL_UINT16(0, dxl_encode_write(small, sizeof small, 1, 30, d, 4)); /* needs 10 */
-    TEST_ASSERT_EQUAL_UINT16(9, dxl_encode_write(small, 9, 1, 30, d, 2));
+    TEST_ASSERT_EQUAL_UINT16(0, dxl_encode_write(small, sizeof small, 1, 30, d, 4)); /* needs 11 */
+    TEST_ASSERT_EQUAL_UINT16(9, dxl_encode_write(small, sizeof small, 1, 30, d, 2));
     TEST_ASSERT_EQUAL_UINT16(0, dxl_encode_write(out, sizeof out, 1, 30, d, 0));
     TEST_ASSERT_EQUAL_UINT16(0, dxl_encode_read(out, sizeof out, DXL_BROADCAST_ID, 36, 2));
     TEST_ASSERT_EQUAL_UINT16(0, dxl_encode_read(out, sizeof out, 1, 36, DXL_MAX_READ + 1));

@@ -46,6 +46,8 @@ typedef enum {
     DXL_SIM_FAULT_WRONG_ID,     /* the next count replies carry ID + 1 */
     DXL_SIM_FAULT_NOISE,        /* the next count replies are preceded by 4 noise bytes */
     DXL_SIM_FAULT_TRUNCATE,     /* the next count replies stop after half their bytes */
+    DXL_SIM_FAULT_STALE,        /* the next count replies follow a whole status packet of ID + 1
+                                 * (a late reply of another servo still on the line) */
     DXL_SIM_FAULT_KINDS
 } dxl_sim_fault_t;
 

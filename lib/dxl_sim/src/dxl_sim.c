@@ -142,10 +142,20 @@ static uint8_t take_fault(dxl_sim_servo_t *v, dxl_sim_fault_t k)
 static void reply(dxl_sim_t *s, dxl_sim_servo_t *v, uint8_t error, const uint8_t *params,
                   uint8_t n, uint32_t t_us)
 {
-    uint8_t pkt[DXL_STATUS_MAX_BYTES + 4u];
+    uint8_t pkt[DXL_STATUS_MAX_BYTES + 12u]; /* + stale packet (6) + noise (4) */
     uint8_t k = 0;
     uint8_t id = v->ct[DXL_AX_ID];
     if (take_fault(v, DXL_SIM_FAULT_WRONG_ID)) id = (uint8_t)(id + 1u == DXL_BROADCAST_ID ? 0 : id + 1u);
+    if (take_fault(v, DXL_SIM_FAULT_STALE)) {
+        uint8_t other = (uint8_t)(id + 1u == DXL_BROADCAST_ID ? 0 : id + 1u);
+        pkt[k++] = 0xFF;
+        pkt[k++] = 0xFF;
+        pkt[k++] = other;
+        pkt[k++] = 2;
+        pkt[k++] = 0;
+        pkt[k] = dxl_checksum(&pkt[k - 3u], 3);
+        k++;
+    }
     if (take_fault(v, DXL_SIM_FAULT_NOISE)) {
         pkt[k++] = 0x00;
         pkt[k++] = 0xFF;
