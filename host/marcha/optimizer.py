@@ -35,6 +35,7 @@ FLAG_ELITISM = 0x01
 FLAG_WARM_START = 0x02
 FLAG_NONUNIFORM = 0x04
 FLAG_FLAT_ANKLE = 0x08
+FLAG_IK = 0x10          # analytic-IK mode: only the hip genes are searched; legs by IK
 
 
 # ---------------------------------------------------------------- unit conversions
@@ -71,20 +72,22 @@ def ga_params(**kw):
 
 def flags_of(ga) -> int:
     return ((FLAG_ELITISM if ga.elitism else 0) | (FLAG_WARM_START if ga.warm_start else 0)
-            | (FLAG_NONUNIFORM if ga.nonuniform else 0) | (FLAG_FLAT_ANKLE if ga.flat_ankle else 0))
+            | (FLAG_NONUNIFORM if ga.nonuniform else 0) | (FLAG_FLAT_ANKLE if ga.flat_ankle else 0)
+            | (FLAG_IK if ga.ik else 0))
 
 
 def ga_fixed(ga) -> "GaFixed":
     """The C ga_params_t of a params.GaParams (user units -> um, bam32, Q16)."""
     bj = int(bam_from_deg(ga.depth * ga.band_joint))
     bh = int(um_from_mm(ga.depth * ga.band_hip))
+    bz = int(um_from_mm(ga.depth * ga.band_hip_z))
     # w_tilt: mm per degree -> um per unit sin(tilt) (sin x ~ x for the small tilts concerned)
     w_tilt_um = int(round(ga.w_tilt * 1000.0 * 180.0 / math.pi))
     return GaFixed(pop=ga.pop, gens=ga.gens, pc_q16=q16(ga.Pc), pm_q16=q16(ga.Pm),
                    lambda_q16=q16(ga.lam), conv_q16=q16(ga.conv),
                    nonuniform_b=ga.nonuniform_b, flags=flags_of(ga), w_foot_q16=q16(ga.W),
                    w_tilt_um=w_tilt_um, gate_um=int(um_from_mm(ga.threshold)),
-                   band=(bj,) * JOINT_GENES + (bh,) * 3)
+                   band=(bj,) * JOINT_GENES + (bh, bh, bz), w_smooth_q16=q16(ga.w_smooth))
 
 
 @dataclass(frozen=True)
@@ -102,14 +105,15 @@ class GaFixed:
     w_tilt_um: int
     gate_um: int
     band: tuple
+    w_smooth_q16: int = 0
 
     def check(self) -> int:
         """0 when valid, else the 1-based index of the bad field (as ga_params_check)."""
         checks = [2 <= self.pop <= POP_MAX, 1 <= self.gens <= GEN_MAX, 0 <= self.pc_q16 <= Q16,
                   0 <= self.pm_q16 <= Q16, 0 <= self.lambda_q16 <= Q16, 0 <= self.conv_q16 <= Q16,
-                  0 <= self.nonuniform_b <= 16, self.flags & ~0x0F == 0,
+                  0 <= self.nonuniform_b <= 16, self.flags & ~0x1F == 0,
                   0 <= self.w_foot_q16 <= 64 << 16, 0 <= self.w_tilt_um <= 10_000_000,
-                  self.gate_um >= -1, all(b >= 0 for b in self.band)]
+                  self.gate_um >= -1, all(b >= 0 for b in self.band), 0 <= self.w_smooth_q16 <= 10 << 16]
         for i, ok in enumerate(checks):
             if not ok:
                 return i + 1
@@ -127,6 +131,8 @@ class InstantRef:
     zmp_ref: np.ndarray        # (2,) ZMP reference, mm
     contact: tuple = (True, True)   # feet on the floor (support polygon), right, left
     t: float = 0.0             # time, s
+    poly: np.ndarray | None = None  # support polygon (m, 2) CCW, mm; None: from feet and contact
+    prev_hip: np.ndarray | None = None  # previous instant's best hip (continuity term), mm
 
     def fixed(self) -> dict:
         return {"q_bam": bam_from_rad(self.q), "hip_um": um_from_mm(self.hip),
@@ -213,8 +219,11 @@ class Terms:
 def fitness_batch(ref: InstantRef, fp: GaFixed, genes, form: str = "corrected"):
     """Fitness of spec 3 (um, int64, floored) and its terms for each row of genes (P, 11)."""
     g = np.asarray(genes, dtype=np.int64).reshape(-1, GENES)
-    qr, ql = leg_angles(g, fp.flags)
     hip = g[:, HIP_X:HIP_Z + 1] / 1000.0
+    if fp.flags & FLAG_IK:
+        qr, ql = ik_legs(hip, ref.feet)
+    else:
+        qr, ql = leg_angles(g, fp.flags)
     soles, normals, com = pose_batch(qr, ql, hip)
     ax, ay, az = ref.acc
     gz = ROBOT.g_mm_s2
@@ -227,8 +236,69 @@ def fitness_batch(ref: InstantRef, fp: GaFixed, genes, form: str = "corrected"):
     d = np.linalg.norm(soles - ref.feet[None], axis=2)
     sin_tilt = np.clip(np.hypot(normals[..., 0], normals[..., 1]), 0.0, 1.0)
     f_mm = zerr + (fp.w_foot_q16 / Q16) * d.sum(1) / 2.0 + (fp.w_tilt_um / 1000.0) * sin_tilt.sum(1) / 2.0
+    if fp.w_smooth_q16 and ref.prev_hip is not None:
+        f_mm = f_mm + (fp.w_smooth_q16 / Q16) * np.linalg.norm(hip - ref.prev_hip, axis=1)
     f_um = np.floor(f_mm * 1000.0).astype(np.int64)
     return f_um, Terms(zmp, zerr, d, np.degrees(np.arcsin(sin_tilt)), soles)
+
+
+# ---------------------------------------------------------------- analytic leg IK (flat sole)
+@dataclass(frozen=True)
+class LegGeometry:
+    """Zero-pose points of the right leg (hip frame, mm) that the closed-form IK needs; all from
+    the model (frames of data/robot.toml), none typed in."""
+    roll_y: float        # hip roll axis (along +x) at y = roll_y, z = 0
+    plane_dy: float      # lateral offset of the pitch plane from the roll axis
+    o2: np.ndarray       # hip pitch axis (x, z) in the pitch plane
+    v1: np.ndarray       # hip pitch axis -> knee axis (x, z)
+    v2: np.ndarray       # knee axis -> ankle pitch axis (x, z)
+    ankle_h: float       # ankle (frame 8 origin) above the sole point when the sole is level
+
+
+def leg_geometry(robot: Robot = ROBOT) -> LegGeometry:
+    f = model.leg_frames(model.RIGHT, np.zeros(5), robot=robot)
+    o1, o3, o5, o7, o9 = (f[i][:3, 3] for i in (1, 3, 5, 7, 9))
+    return LegGeometry(roll_y=o1[1], plane_dy=o3[1] - o1[1], o2=o3[[0, 2]], v1=(o5 - o3)[[0, 2]],
+                       v2=(o7 - o5)[[0, 2]], ankle_h=o7[2] - o9[2])
+
+
+LEG = leg_geometry()
+
+
+def ik_right(target, geo: LegGeometry = LEG) -> np.ndarray:
+    """Right-leg joints (P, 5) rad that put the sole point at ``target`` (P, 3) (hip-relative,
+    mm) with the sole level: q5 = -q1, q4 = -(q2 + q3). Closed form: hip roll from the lateral
+    plane, then the two-link hip pitch / knee triangle (flexed knee branch).
+    Out-of-reach targets are clamped to the nearest reachable pose (the fitness sees the error)."""
+    t = np.atleast_2d(np.asarray(target, dtype=float)).copy()
+    t[:, 2] += geo.ankle_h                       # ankle pitch axis above the level sole
+    wy, wz = t[:, 1] - geo.roll_y, t[:, 2]
+    r2 = wy * wy + wz * wz
+    h = -np.sqrt(np.maximum(r2 - geo.plane_dy ** 2, 1e-9))
+    q1 = np.arctan2(wz, wy) - np.arctan2(h, geo.plane_dy)
+    q1 = (q1 + np.pi) % (2 * np.pi) - np.pi
+    dx, dz = t[:, 0] - geo.o2[0], h - geo.o2[1]
+    l1, l2 = np.hypot(*geo.v1), np.hypot(*geo.v2)
+    beta0 = np.arctan2(geo.v2[1], geo.v2[0]) - np.arctan2(geo.v1[1], geo.v1[0])
+    c = np.clip((dx * dx + dz * dz - l1 * l1 - l2 * l2) / (2 * l1 * l2), -1.0, 1.0)
+    # knee flexion branch: the hip-ankle distance peaks at b = -beta0 (about -23 deg); the walking
+    # branch is the more flexed one, continuous down to the knee's limit
+    b = -np.arccos(c) - beta0
+    vx = geo.v1[0] + np.cos(b) * geo.v2[0] - np.sin(b) * geo.v2[1]
+    vz = geo.v1[1] + np.sin(b) * geo.v2[0] + np.cos(b) * geo.v2[1]
+    a = np.arctan2(dz, dx) - np.arctan2(vz, vx)
+    a = (a + np.pi) % (2 * np.pi) - np.pi
+    return np.stack([q1, a, b, -(a + b), -q1], 1)
+
+
+def ik_legs(hip, feet, robot: Robot = ROBOT) -> tuple[np.ndarray, np.ndarray]:
+    """Both legs (right, left: (P, 5) rad) for hips (P, 3) and the instant's feet (2, 3), saturated
+    to the joint limits. The left leg is the mirror image: IK of the mirrored target, negated."""
+    hip = np.atleast_2d(hip)
+    lo, hi = np.radians(robot.joint_min_deg), np.radians(robot.joint_max_deg)
+    qr = np.clip(ik_right(feet[0][None] - hip), lo, hi)
+    ql = -np.clip(ik_right(model.mirror_y(feet[1][None] - hip)), lo, hi)
+    return qr, ql
 
 
 # ---------------------------------------------------------------- ranges and the GA
@@ -302,7 +372,7 @@ def _nonuniform_factor(g: int, gmax: int, b: int) -> int:
 def _mutate(rng: XorShift32, fp: GaFixed, lo, hi, gen: int, c: list[int]) -> bool:
     if (rng.next() >> 16) >= fp.pm_q16:
         return False
-    g = rng.range(0, GENES - 1)
+    g = rng.range(HIP_X if fp.flags & FLAG_IK else 0, GENES - 1)
     if not fp.flags & FLAG_NONUNIFORM:
         c[g] = rng.range(int(lo[g]), int(hi[g]))
     else:
@@ -324,6 +394,8 @@ def run_custom(fit_fn, fp: GaFixed, seed: int, lo, hi, start, warm=None) -> GaRe
     lo = [int(v) for v in lo]
     hi = [int(v) for v in hi]
     pop = fp.pop
+    if warm is not None and fp.flags & FLAG_WARM_START:
+        start = warm     # the unoptimized pose is the previous instant's best, carried over
     s = [min(max(int(v), a), b) for v, a, b in zip(start, lo, hi)]
     f0, t0 = fit_fn(np.array([s], dtype=np.int64))
     best = GaResult(np.array(s, dtype=np.int64), int(f0[0]), int(f0[0]), t0.row(0), 1, 0, False)
@@ -344,6 +416,8 @@ def run_custom(fit_fn, fp: GaFixed, seed: int, lo, hi, start, warm=None) -> GaRe
     for i in range(pop):
         if i == 0 and warm is not None and fp.flags & FLAG_WARM_START:
             popl.append([min(max(int(v), a), b) for v, a, b in zip(warm, lo, hi)])
+        elif fp.flags & FLAG_IK:     # joints follow from the hip: draw only the hip genes
+            popl.append(s[:HIP_X] + [rng.range(lo[g], hi[g]) for g in range(HIP_X, GENES)])
         else:
             popl.append([rng.range(lo[g], hi[g]) for g in range(GENES)])
     fa, ta = fit_fn(np.array(popl, dtype=np.int64))
@@ -401,7 +475,11 @@ def run_instant(ref: InstantRef, fp: GaFixed, seed: int, warm=None, form: str = 
     reff = ref.fixed()
     lo, hi = gene_ranges(reff, fp)
     start = reference_genes(reff, lo, hi)
-    return run_custom(lambda g: fitness_batch(ref, fp, g, form), fp, seed, lo, hi, start, warm)
+    res = run_custom(lambda g: fitness_batch(ref, fp, g, form), fp, seed, lo, hi, start, warm)
+    if fp.flags & FLAG_IK:    # report the joints the hip implies
+        qr, ql = ik_legs(res.genes[HIP_X:] / 1000.0, ref.feet)
+        res.genes[:JOINT_GENES] = bam_from_rad(np.concatenate([qr[0, :4], ql[0, :4]]))
+    return res
 
 
 def replan(refs: list[InstantRef], fp: GaFixed, run_seed: int, progress=None) -> list[GaResult]:
@@ -409,6 +487,8 @@ def replan(refs: list[InstantRef], fp: GaFixed, run_seed: int, progress=None) ->
     out: list[GaResult] = []
     for i, ref in enumerate(refs):
         warm = out[-1].genes if out else None
+        if warm is not None and fp.w_smooth_q16:
+            ref = replace(ref, prev_hip=warm[HIP_X:] / 1000.0)
         out.append(run_instant(ref, fp, instant_seed(run_seed, i), warm))
         if progress is not None:
             progress(1)
@@ -458,6 +538,8 @@ def convex_hull(pts: np.ndarray) -> np.ndarray:
 
 
 def support_polygon(ref: InstantRef) -> np.ndarray:
+    if ref.poly is not None:
+        return ref.poly
     pts = [sole_corners(ref.feet[s]) for s in (0, 1) if ref.contact[s]]
     return convex_hull(np.concatenate(pts))
 
@@ -472,6 +554,21 @@ def polygon_margin(poly: np.ndarray, p) -> float:
         n = np.array([-e[1], e[0]]) / np.hypot(*e)   # inward normal of a CCW polygon
         m = min(m, float((p - a) @ n))
     return m
+
+
+# ---------------------------------------------------------------- the gait reference adapter
+def refs_from_gait(g) -> list[InstantRef]:
+    """Per-instant references of a marcha.gait.GaitRef (the issue-3 sampler)."""
+    from . import gait
+    out = []
+    for i in range(len(g)):
+        sup = int(g.support[i])
+        contact = (sup in (gait.SUPPORT_RIGHT, gait.SUPPORT_BOTH), sup in (gait.SUPPORT_LEFT, gait.SUPPORT_BOTH))
+        out.append(InstantRef(q=np.array([g.q_right[i][:4], g.q_left[i][:4]]), hip=np.array(g.hip[i], dtype=float),
+                              acc=np.array(g.hip_acc[i], dtype=float), feet=np.array(g.foot[i], dtype=float),
+                              zmp_ref=np.array(g.zmp[i], dtype=float), contact=contact, t=float(g.t[i]),
+                              poly=np.asarray(g.poly[i], dtype=float)))
+    return out
 
 
 # ---------------------------------------------------------------- a synthetic reference for tests
@@ -497,3 +594,86 @@ def sway_refs(n: int = 12, sway_mm: float = 20.0, period_s: float = 1.0, crouch_
                               acc=np.array([0.0, ay, 0.0]), feet=feet.copy(),
                               zmp_ref=np.array([feet[0, 0], zmp_gain * y]), t=t))
     return out
+
+
+# ---------------------------------------------------------------- whole-gait results and figures
+@dataclass
+class GaitRun:
+    refs: list
+    results: list
+    fp: GaFixed
+    ga: object
+
+    @property
+    def hip(self) -> np.ndarray:
+        return np.array([r.genes[HIP_X:] for r in self.results]) / 1000.0
+
+    def joints_rad(self) -> tuple[np.ndarray, np.ndarray]:
+        """Optimized right/left joints (n, 5) rad (q5 as the GA's mode sets it)."""
+        g = np.array([r.genes for r in self.results])
+        if self.fp.flags & FLAG_IK:
+            qs = [ik_legs(h, ref.feet) for h, ref in zip(self.hip, self.refs)]
+            return np.array([q[0][0] for q in qs]), np.array([q[1][0] for q in qs])
+        return leg_angles(g, self.fp.flags)
+
+
+def optimize_gait(refs: list[InstantRef], ga, progress=None) -> GaitRun:
+    fp = ga_fixed(ga)
+    return GaitRun(refs, replan(refs, fp, ga.seed, progress), fp, ga)
+
+
+def pose_terms(refs: list[InstantRef], qr: np.ndarray, ql: np.ndarray, hip: np.ndarray, form: str = "corrected"):
+    """ZMP, ZMP error, foot errors and tilt of a whole trajectory of poses (n, 5), hips (n, 3)."""
+    soles, normals, com = pose_batch(qr, ql, hip)
+    acc = np.array([r.acc for r in refs])
+    zr = np.array([r.zmp_ref for r in refs])
+    den = acc[:, 2] + ROBOT.g_mm_s2
+    zmp = np.stack([com[:, 0] - com[:, 2] * acc[:, 0] / den, com[:, 1] - com[:, 2] * acc[:, 1] / den], 1)
+    feet = np.array([r.feet for r in refs])
+    foot = np.linalg.norm(soles - feet, axis=2)
+    tilt = np.degrees(np.arcsin(np.clip(np.hypot(normals[..., 0], normals[..., 1]), 0, 1)))
+    margin = np.array([polygon_margin(support_polygon(r), z) for r, z in zip(refs, zmp)])
+    return {"zmp": zmp, "zmp_err": np.linalg.norm(zmp - zr, axis=1), "foot_err": foot, "tilt": tilt,
+            "margin": margin}
+
+
+def summary(refs: list[InstantRef], qr, ql, hip, evals=None) -> dict:
+    """The issue's figures for one trajectory: mm, degrees, evaluations."""
+    t = pose_terms(refs, qr, ql, hip)
+    q = np.degrees(np.concatenate([qr[:, :4], ql[:, :4]], 1))
+    qref = np.degrees(np.array([r.q.reshape(8) for r in refs]))
+    dq = np.abs(np.diff(q, axis=0))
+    out = {"instants": len(refs), "zmp_mean_mm": float(t["zmp_err"].mean()), "zmp_max_mm": float(t["zmp_err"].max()),
+           "inside_pct": float((t["margin"] > 0).mean() * 100.0), "margin_min_mm": float(t["margin"].min()),
+           "foot_mean_mm": float(t["foot_err"].mean()), "foot_max_mm": float(t["foot_err"].max()),
+           "tilt_mean_deg": float(t["tilt"].mean()), "tilt_max_deg": float(t["tilt"].max()),
+           "jump_max_deg": float(dq.max()),
+           "jump_excess_max_deg": float(np.abs(np.diff(q - qref, axis=0)).max()),
+           "ref_dev_mean_deg": float(np.abs(q - qref).mean())}
+    if evals is not None:
+        out["evals_mean"] = float(np.mean(evals))
+        out["evals_max"] = int(np.max(evals))
+    return out
+
+
+def smooth_joints(q: np.ndarray, harmonics: int, samples_per_cycle: float) -> np.ndarray:
+    """Fourier-smooth each column of a walk's joint trajectories (n, k). The walk starts and ends
+    standing, so it is one period; ``harmonics`` per gait cycle (two steps) scale with its length."""
+    n = q.shape[0]
+    h = int(round(harmonics * n / samples_per_cycle))
+    h = min(max(h, 0), (n - 1) // 2)
+    return np.stack([smooth_fourier(q[:, k], h) for k in range(q.shape[1])], 1)
+
+
+def format_summary(s: dict) -> str:
+    lines = [f"  ZMP error:     mean {s['zmp_mean_mm']:6.2f} mm, max {s['zmp_max_mm']:6.2f} mm",
+             f"  ZMP inside the support polygon: {s['inside_pct']:5.1f} % of {s['instants']} instants, "
+             f"smallest margin {s['margin_min_mm']:6.2f} mm",
+             f"  foot error:    mean {s['foot_mean_mm']:6.2f} mm, max {s['foot_max_mm']:6.2f} mm",
+             f"  sole tilt:     mean {s['tilt_mean_deg']:6.2f} deg, max {s['tilt_max_deg']:6.2f} deg",
+             f"  joint step:    max {s['jump_max_deg']:6.2f} deg between neighbouring instants "
+             f"(beyond the reference's own motion: {s['jump_excess_max_deg']:6.2f} deg); "
+             f"mean deviation from the human reference {s['ref_dev_mean_deg']:5.2f} deg"]
+    if "evals_mean" in s:
+        lines.append(f"  evaluations:   mean {s['evals_mean']:6.1f}, max {s['evals_max']} per instant")
+    return "\n".join(lines)

@@ -181,10 +181,14 @@ static void test_ga_stays_in_bands_limits_and_never_worsens(void)
                     int32_t band = p.band[k];
                     int32_t ref = k < 8u ? refs[i].q_bam[k / 4u][k % 4u]
                                          : (k == 8u ? refs[i].hip_um.x : (k == 9u ? refs[i].hip_um.y : refs[i].hip_um.z));
-                    TEST_ASSERT_GREATER_OR_EQUAL_INT32(lo[k], r.genes[k]);
-                    TEST_ASSERT_LESS_OR_EQUAL_INT32(hi[k], r.genes[k]);
-                    TEST_ASSERT_TRUE((int64_t)r.genes[k] >= (int64_t)ref - band);
-                    TEST_ASSERT_TRUE((int64_t)r.genes[k] <= (int64_t)ref + band);
+                    if (k >= GA_GENE_HIP_X || (p.flags & GA_FLAG_IK) == 0u) {
+                        TEST_ASSERT_GREATER_OR_EQUAL_INT32(lo[k], r.genes[k]);
+                        TEST_ASSERT_LESS_OR_EQUAL_INT32(hi[k], r.genes[k]);
+                    }
+                    if (k >= GA_GENE_HIP_X || (p.flags & GA_FLAG_IK) == 0u) {   /* IK: joints are not genes */
+                        TEST_ASSERT_TRUE((int64_t)r.genes[k] >= (int64_t)ref - band);
+                        TEST_ASSERT_TRUE((int64_t)r.genes[k] <= (int64_t)ref + band);
+                    }
                     if (k < 8u) {
                         uint32_t j = k % 4u;
                         int32_t mn = (int32_t)MODEL_JOINT_MIN_BAM[j], mx = (int32_t)MODEL_JOINT_MAX_BAM[j];
@@ -291,6 +295,40 @@ static void test_params_rejected_with_field_index(void)
     TEST_ASSERT_EQUAL_INT(-1, ga_replan(refs, OPT_MODEL_N, 10, 3, &OPT_MODEL[0].p, 1u, &ws, res));
 }
 
+static void test_atan2_matches_python(void)
+{
+    for (int i = 0; i < OPT_ATAN_N; ++i) {
+        uint32_t a = ga_atan2_bam(OPT_ATAN[i].y, OPT_ATAN[i].x);
+        TEST_ASSERT_INT32_WITHIN(2000, 0, (int32_t)(a - OPT_ATAN[i].bam));   /* 3e-6 rad */
+    }
+}
+
+/* the IK's joints against the double-precision IK: the knee is ill-conditioned near the leg's
+ * reach peak (q3 about -23 deg: 1 um of hip-ankle distance moves it by ~1e-4 rad), so joints
+ * agree within 1e-4 rad; what matters, the sole point, lands within 10 um of its target, level */
+static void test_leg_ik_matches_python_and_places_the_foot(void)
+{
+    for (int i = 0; i < OPT_IK_N; ++i) {
+        const opt_ik_vector_t *v = &OPT_IK[i];
+        const vec3_um_t hip = { v->hip[0], v->hip[1], v->hip[2] };
+        uint32_t q[2][MODEL_JOINTS];
+        for (int s = 0; s < 2; ++s) {
+            const vec3_um_t foot = { v->foot[s][0], v->foot[s][1], v->foot[s][2] };
+            ga_leg_ik((model_side_t)s, &hip, &foot, q[s]);
+            const uint32_t *ex = s == 0 ? v->q_right : v->q_left;
+            for (int j = 0; j < MODEL_JOINTS; ++j) TEST_ASSERT_INT32_WITHIN(68000, 0, (int32_t)(q[s][j] - ex[j]));
+        }
+        model_pose_t p;
+        model_pose(q[0], q[1], &hip, &p);
+        for (int s = 0; s < 2; ++s) {
+            const vec3_um_t foot = { v->foot[s][0], v->foot[s][1], v->foot[s][2] };
+            uint32_t d = fx_norm3(p.sole[s].x - foot.x, p.sole[s].y - foot.y, p.sole[s].z - foot.z);
+            TEST_ASSERT_LESS_OR_EQUAL_UINT32(10u, d);
+            TEST_ASSERT_LESS_OR_EQUAL_UINT32(20000u, fx_norm2(p.sole_normal_q30[s][0], p.sole_normal_q30[s][1]));
+        }
+    }
+}
+
 static void test_smoothing_preserves_a_pure_harmonic(void)
 {
     static int32_t y[OPT_SMOOTH_N];
@@ -327,6 +365,8 @@ int main(void)
     RUN_TEST(test_gate_skips_stable_instants);
     RUN_TEST(test_determinism_for_a_fixed_seed);
     RUN_TEST(test_params_rejected_with_field_index);
+    RUN_TEST(test_atan2_matches_python);
+    RUN_TEST(test_leg_ik_matches_python_and_places_the_foot);
     RUN_TEST(test_smoothing_preserves_a_pure_harmonic);
     RUN_TEST(test_smoothing_matches_python);
     return UNITY_END();

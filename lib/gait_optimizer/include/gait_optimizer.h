@@ -40,6 +40,9 @@ extern "C" {
 #define GA_FLAG_NONUNIFORM 0x04u  /* non-uniform mutation c +- span*r*(1-g/gmax)^b (spec option) */
 #define GA_FLAG_FLAT_ANKLE 0x08u  /* ankle roll q5 = -q1 keeps the sole level in roll (ours);
                                    * off: q5 = 0 as in the source */
+#define GA_FLAG_IK 0x10u          /* analytic-IK mode (ours): only the hip genes are searched; each
+                                   * leg is placed on its reference foot, sole level, by ga_leg_ik */
+#define GA_FLAGS_ALL 0x1Fu
 
 /* One instant's reference: everything the fitness needs, prepared once per instant. */
 typedef struct {
@@ -48,6 +51,8 @@ typedef struct {
     model_zmp_coeffs_t zmp_k;     /* ZMP coefficients of this instant's CoM acceleration */
     vec3_um_t foot_um[2];         /* sole point references, by model_side_t */
     int32_t zmp_ref_um[2];        /* ZMP reference x, y */
+    uint8_t has_prev;             /* 1: prev_hip_um holds the previous instant's best hip */
+    vec3_um_t prev_hip_um;        /* for the continuity term (set by ga_run_instant from warm) */
 } ga_instant_ref_t;
 
 typedef struct {
@@ -64,6 +69,8 @@ typedef struct {
     int32_t gate_um;              /* stability gate: skip an instant whose reference ZMP error is
                                    * within this (um); negative: optimize every instant */
     int32_t band[GA_GENES];       /* exploration half-widths: joints bam32, hip um; >= 0 */
+    uint32_t w_smooth_q16;        /* continuity: um of fitness per um of hip distance to the previous
+                                   * instant's best (0..10 << 16) */
 } ga_params_t;
 
 /* Terms of one fitness evaluation. */
@@ -105,16 +112,19 @@ int32_t ga_rng_range(uint32_t *state, int32_t lo, int32_t hi);
 
 /* ------------------------------------------------------------------ GA */
 /* Checks params: 0 when valid, else the 1-based index of the first bad field in the
- * order pop, gens, pc, pm, lambda, conv, nonuniform_b, flags, w_foot, w_tilt, gate, band. */
+ * order pop, gens, pc, pm, lambda, conv, nonuniform_b, flags, w_foot, w_tilt, gate, band,
+ * w_smooth. */
 int ga_params_check(const ga_params_t *p);
 
 /* Joint angles of one leg (q1..q5, bam32) from the 4 genes of that leg under the flags. */
 void ga_leg_angles(const int32_t genes4[4], uint8_t flags, uint32_t q_bam[MODEL_JOINTS]);
 
 /* The fitness of spec 3 (minimized), um:
- *   F = |ZMP_ref - ZMP(c)| + W (d_R + d_L)/2 + w_tilt (sin tilt_R + sin tilt_L)/2.
- * One model_pose and one model_zmp_apply; terms may be NULL. This is the function whose
- * Cortex-M4 cost is budgeted (3,000 instructions per evaluation). */
+ *   F = |ZMP_ref - ZMP(c)| + W (d_R + d_L)/2 + w_tilt (sin tilt_R + sin tilt_L)/2
+ *       [+ w_smooth |hip - prev_hip| when ref->has_prev].
+ * One model_pose and one model_zmp_apply (plus two ga_leg_ik in GA_FLAG_IK mode, where the
+ * joint genes are ignored); terms may be NULL. This is the function whose Cortex-M4 cost is
+ * budgeted (3,000 instructions per evaluation). */
 int32_t ga_fitness(const ga_instant_ref_t *ref, const ga_params_t *p, const int32_t genes[GA_GENES],
                    ga_terms_t *terms);
 
@@ -128,7 +138,10 @@ void ga_reference_genes(const ga_instant_ref_t *ref, const int32_t lo[GA_GENES],
                         const int32_t hi[GA_GENES], int32_t genes[GA_GENES]);
 
 /* One instant: gate, then the GA. seed: PRNG seed of this instant. warm: previous instant's
- * best genes, used when GA_FLAG_WARM_START is set (NULL: none). Returns 0, or -1 on bad params. */
+ * best genes (NULL: none). With GA_FLAG_WARM_START the warm genes are the starting
+ * (unoptimized) pose the gate tests and individual 0 of the initial population; with
+ * w_smooth > 0 their hip is the continuity term's anchor. In GA_FLAG_IK mode the result's joint
+ * genes are the IK joints of its hip. Returns 0, or -1 on bad params. */
 int ga_run_instant(const ga_instant_ref_t *ref, const ga_params_t *p, uint32_t seed,
                    const int32_t *warm, ga_workspace_t *ws, ga_result_t *out);
 
@@ -148,6 +161,15 @@ uint32_t ga_instant_seed(uint32_t run_seed, uint32_t instant);
  * of instants done, or -1 on bad params or a range outside n. */
 int ga_replan(const ga_instant_ref_t *refs, uint16_t n, uint16_t first, uint16_t count,
               const ga_params_t *p, uint32_t run_seed, ga_workspace_t *ws, ga_result_t *results);
+
+/* Closed-form leg IK (GA_FLAG_IK): joints q1..q5 (bam32) of one leg that put its sole point at
+ * foot (world, um) with the sole level (q5 = -q1, q4 = -(q2 + q3)) for a hip at hip (um);
+ * flexed-knee branch; saturated to the joint limits (an unreachable foot gets the nearest pose,
+ * and the fitness sees the distance). */
+void ga_leg_ik(model_side_t side, const vec3_um_t *hip, const vec3_um_t *foot, uint32_t q_bam[MODEL_JOINTS]);
+
+/* atan2(y, x) as bam32 (CORDIC, about 1e-6 rad); atan2(0, 0) = 0. */
+uint32_t ga_atan2_bam(int64_t y, int64_t x);
 
 /* ------------------------------------------------------------------ smoothing */
 /* Truncated Fourier fit of one periodic trajectory x[0..n-1] (signed bam32 or um) with

@@ -14,14 +14,14 @@ int ga_params_check(const ga_params_t *p)
     if (p->lambda_q16 > Q16_ONE) return 5;
     if (p->conv_q16 > Q16_ONE) return 6;
     if (p->nonuniform_b > 16u) return 7;
-    if ((p->flags & ~(GA_FLAG_ELITISM | GA_FLAG_WARM_START | GA_FLAG_NONUNIFORM | GA_FLAG_FLAT_ANKLE)) != 0u)
-        return 8;
+    if ((p->flags & ~GA_FLAGS_ALL) != 0u) return 8;
     if (p->w_foot_q16 > (64u << 16)) return 9;
     if (p->w_tilt_um > 10000000u) return 10;
     if (p->gate_um < -1) return 11;
     for (uint32_t g = 0; g < GA_GENES; ++g) {
         if (p->band[g] < 0) return 12;
     }
+    if (p->w_smooth_q16 > (10u << 16)) return 13;
     return 0;
 }
 
@@ -116,7 +116,8 @@ static int mutate(uint32_t *rng, const ga_params_t *p, const int32_t *lo, const 
                   uint32_t gen, int32_t *c)
 {
     if ((ga_rng_next(rng) >> 16) >= p->pm_q16) return 0;
-    uint32_t g = (uint32_t)ga_rng_range(rng, 0, (int32_t)GA_GENES - 1);
+    const int32_t first = (p->flags & GA_FLAG_IK) != 0u ? (int32_t)GA_GENE_HIP_X : 0;
+    uint32_t g = (uint32_t)ga_rng_range(rng, first, (int32_t)GA_GENES - 1);
     if ((p->flags & GA_FLAG_NONUNIFORM) == 0u) {
         c[g] = ga_rng_range(rng, lo[g], hi[g]);
     } else {
@@ -147,6 +148,8 @@ int ga_run_custom(ga_fitness_fn fit, const void *ctx, const ga_params_t *p, uint
     if (ga_params_check(p) != 0) return -1;
     const uint32_t pop = p->pop;
     ga_terms_t t;
+    const int warm_on = warm != 0 && (p->flags & GA_FLAG_WARM_START) != 0u;
+    if (warm_on) start = warm;   /* the unoptimized pose is the previous instant's best */
     for (uint32_t g = 0; g < GA_GENES; ++g) {
         ws->lo[g] = lo[g];
         ws->hi[g] = hi[g];
@@ -167,8 +170,11 @@ int ga_run_custom(ga_fitness_fn fit, const void *ctx, const ga_params_t *p, uint
     uint32_t cur = 0u;
     for (uint32_t i = 0; i < pop; ++i) {
         int32_t *c = ws->genes[cur][i];
-        if (i == 0u && warm != 0 && (p->flags & GA_FLAG_WARM_START) != 0u) {
+        if (i == 0u && warm_on) {
             for (uint32_t g = 0; g < GA_GENES; ++g) c[g] = clamp32(warm[g], lo[g], hi[g]);
+        } else if ((p->flags & GA_FLAG_IK) != 0u) {   /* joints follow from the hip */
+            for (uint32_t g = 0; g < GA_GENES; ++g)
+                c[g] = g < GA_GENE_HIP_X ? out->genes[g] : ga_rng_range(&ws->rng, lo[g], hi[g]);
         } else {
             for (uint32_t g = 0; g < GA_GENES; ++g) c[g] = ga_rng_range(&ws->rng, lo[g], hi[g]);
         }
@@ -249,8 +255,23 @@ int ga_run_instant(const ga_instant_ref_t *ref, const ga_params_t *p, uint32_t s
     int32_t lo[GA_GENES], hi[GA_GENES], start[GA_GENES];
     ga_gene_ranges(ref, p, lo, hi);
     ga_reference_genes(ref, lo, hi, start);
-    const model_ctx_t ctx = { ref, p };
-    return ga_run_custom(model_fitness, &ctx, p, seed, lo, hi, start, warm, ws, out);
+    ga_instant_ref_t r = *ref;
+    r.has_prev = 0u;
+    if (warm != 0 && p->w_smooth_q16 != 0u) {
+        r.has_prev = 1u;
+        r.prev_hip_um = (vec3_um_t){ warm[GA_GENE_HIP_X], warm[GA_GENE_HIP_Y], warm[GA_GENE_HIP_Z] };
+    }
+    const model_ctx_t ctx = { &r, p };
+    int rc = ga_run_custom(model_fitness, &ctx, p, seed, lo, hi, start, warm, ws, out);
+    if (rc == 0 && (p->flags & GA_FLAG_IK) != 0u) {   /* report the joints the hip implies */
+        const vec3_um_t hip = { out->genes[GA_GENE_HIP_X], out->genes[GA_GENE_HIP_Y], out->genes[GA_GENE_HIP_Z] };
+        for (uint32_t side = 0; side < 2u; ++side) {
+            uint32_t q[MODEL_JOINTS];
+            ga_leg_ik((model_side_t)side, &hip, &ref->foot_um[side], q);
+            for (uint32_t j = 0; j < 4u; ++j) out->genes[side * 4u + j] = (int32_t)q[j];
+        }
+    }
+    return rc;
 }
 
 int ga_replan(const ga_instant_ref_t *refs, uint16_t n, uint16_t first, uint16_t count,

@@ -19,9 +19,14 @@ int32_t ga_fitness(const ga_instant_ref_t *ref, const ga_params_t *p, const int3
                    ga_terms_t *terms)
 {
     uint32_t qr[MODEL_JOINTS], ql[MODEL_JOINTS];
-    ga_leg_angles(&genes[0], p->flags, qr);
-    ga_leg_angles(&genes[4], p->flags, ql);
     const vec3_um_t hip = { genes[GA_GENE_HIP_X], genes[GA_GENE_HIP_Y], genes[GA_GENE_HIP_Z] };
+    if ((p->flags & GA_FLAG_IK) != 0u) {
+        ga_leg_ik(MODEL_RIGHT, &hip, &ref->foot_um[MODEL_RIGHT], qr);
+        ga_leg_ik(MODEL_LEFT, &hip, &ref->foot_um[MODEL_LEFT], ql);
+    } else {
+        ga_leg_angles(&genes[0], p->flags, qr);
+        ga_leg_angles(&genes[4], p->flags, ql);
+    }
     model_pose_t pose;
     model_pose(qr, ql, &hip, &pose);
     int32_t zmp[2];
@@ -37,6 +42,10 @@ int32_t ga_fitness(const ga_instant_ref_t *ref, const ga_params_t *p, const int3
     }
     int64_t f = (int64_t)zerr + (int64_t)(((uint64_t)p->w_foot_q16 * ((uint64_t)d[0] + d[1])) >> 17) +
                 (int64_t)(((uint64_t)p->w_tilt_um * ((uint64_t)tilt[0] + tilt[1])) >> 31);
+    if (ref->has_prev && p->w_smooth_q16 != 0u) {
+        uint32_t dh = fx_norm3(hip.x - ref->prev_hip_um.x, hip.y - ref->prev_hip_um.y, hip.z - ref->prev_hip_um.z);
+        f += (int64_t)(((uint64_t)p->w_smooth_q16 * dh) >> 16);
+    }
     if (terms != 0) {
         terms->zmp_um[0] = zmp[0];
         terms->zmp_um[1] = zmp[1];

@@ -48,4 +48,7 @@ const param_desc_t GAIT_GA_PARAM_DESC[GAIT_GA_P_COUNT] = {
     { "warm_start", "warm_start", (uint16_t)offsetof(gait_ga_params_t, warm_start), PARAM_U16, 0, 1 },
     { "flat_ankle", "flat_ankle", (uint16_t)offsetof(gait_ga_params_t, flat_ankle), PARAM_U16, 0, 1 },
     { "w_tilt", "w_tilt_um_per_deg", (uint16_t)offsetof(gait_ga_params_t, w_tilt_um_per_deg), PARAM_I32, 0, 50000 },
+    { "ik", "ik", (uint16_t)offsetof(gait_ga_params_t, ik), PARAM_U16, 0, 1 },
+    { "band_hip_z", "band_hip_z_um", (uint16_t)offsetof(gait_ga_params_t, band_hip_z_um), PARAM_I32, 0, 20000 },
+    { "w_smooth", "w_smooth_q16", (uint16_t)offsetof(gait_ga_params_t, w_smooth_q16), PARAM_I32, 0, 655360 },
 };
