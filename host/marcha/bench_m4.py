@@ -599,6 +599,9 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
     p("    largest symbols (nm --size-sort):")
     for size, kind, name in largest_symbols(elf, 8):
         p(f"      {size:>7,} B  {kind}  {name}")
+    if tgt.has("bench_app_state_bytes"):
+        p(f"    the firmware application's state (lib/app app_t, static in the firmware, not run here): "
+          f"{int.from_bytes(tgt.uc.mem_read(tgt.addr('bench_app_state_bytes'), 4), 'little'):,} B")
     p(f"  stack high-water (painted stack, emulator): " +
       ", ".join(f"{k} {v:,} B" for k, v in figures["stack"].items()))
     bounds = {}
@@ -685,9 +688,14 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
           f"(budget {budget_step_instr:,.0f} instr)")
     worst_stack = max(max(figures["stack"].values()), figures.get("static_stack", 0))
     figures["worst_stack"] = worst_stack
-    total_ram = static_ram + worst_stack
-    p(f"    static RAM + worst stack <= {BUDGET_RAM_BYTES:,} B: {static_ram:,} + {worst_stack:,} = {total_ram:,} B  "
-      f"{verdict(total_ram <= BUDGET_RAM_BYTES)}")
+    app_bytes = 0
+    if tgt.has("bench_app_state_bytes"):
+        app_bytes = int.from_bytes(tgt.uc.mem_read(tgt.addr("bench_app_state_bytes"), 4), "little")
+    figures["app_state"] = app_bytes
+    total_ram = static_ram + app_bytes + worst_stack
+    app_term = f" + app_t {app_bytes:,}" if app_bytes else ""
+    p(f"    static RAM + worst stack <= {BUDGET_RAM_BYTES:,} B: {static_ram:,}{app_term} + {worst_stack:,} = "
+      f"{total_ram:,} B  {verdict(total_ram <= BUDGET_RAM_BYTES)}")
     worst_acc = max(acc.values())
     p(f"    accuracy <= {BUDGET_ACCURACY_UM} um on soles, CoM, ZMP over {source}: {worst_acc:.1f} um  "
       f"{verdict(worst_acc <= BUDGET_ACCURACY_UM)}")

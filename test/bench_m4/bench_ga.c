@@ -17,9 +17,6 @@ static ga_workspace_t ws;
 static ga_params_t worst;
 static int32_t smooth_out[OPT_SMOOTH_N];
 
-/* ga_fitness is the GA's own fitness: the runner reports it as the budgeted evaluation */
-const uint8_t bench_fitness_is_ga = 1u;
-
 void bench_ga_setup(void)
 {
     for (int i = 0; i < OPT_MODEL_N; ++i) {

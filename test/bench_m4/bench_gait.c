@@ -7,9 +7,6 @@
 
 static const gait_params_t gait_default = GAIT_PARAMS_DEFAULT_INIT;
 
-/* the runner reports the accuracy line over the default gait when this symbol exists */
-const uint8_t bench_accuracy_is_gait = 1u;
-
 uint32_t bench_gait_count(void) { return gait_sample_count(&gait_default); }
 
 void bench_gait_accuracy(uint32_t n)

@@ -20,6 +20,7 @@ SECTIONS
         KEEP(*(.flashconfig))
         KEEP(*(.text.bench_*))   /* the cases the emulator calls by symbol */
         *(.text*)
+        KEEP(*(.rodata.bench_*)) /* sizes the runner reads by symbol */
         *(.rodata*)
         . = ALIGN(4);
     } > FLASH
