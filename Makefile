@@ -176,6 +176,36 @@ fuzz-dxl: $(FUZZ)/fuzz_dxl_status
 
 .PHONY: bench-dxl fuzz-dxl
 
+# ---------------------------------------------------------------- SITL and host link fuzzing (issue 6)
+# make sitl                        build/native/marcha_sitl: lib/app on the simulated servo bus (docs/firmware.md)
+# make sitl-walk                   a short walk in SITL driven from Python over the pty, with a summary
+# make fuzz-link FUZZ_SECONDS=60   libFuzzer on the host link frame decoder and message unpacker
+SITL_SRCS := $(wildcard firmware/sitl/*.c)
+$(NATIVE)/marcha_sitl: $(SITL_SRCS) $(LIB_SRCS) $(wildcard lib/*/include/*.h) | $(BUILD)/.deb-deps
+	@mkdir -p $(dir $@)
+	$(CC) $(NATIVE_CFLAGS) -o $@ $(SITL_SRCS) $(LIB_SRCS)
+
+sitl: $(NATIVE)/marcha_sitl
+
+sitl-walk: setup $(NATIVE)/marcha_sitl
+	$(PY) -m marcha.sitl walk
+
+FUZZ_SECONDS ?= 60
+FUZZ ?= $(BUILD)/fuzz
+$(FUZZ)/fuzz_host_link: test/fuzz/fuzz_host_link.c $(wildcard lib/host_link/src/*.c lib/host_link/include/*.h)
+	@mkdir -p $(FUZZ)
+	@command -v clang >/dev/null || { [ "$$(id -u)" = 0 ] && echo "fuzz: installing clang (libFuzzer) from Debian" && \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq clang >/dev/null; } || \
+	  { echo "fuzz: needs clang; run: sudo apt-get install clang" >&2; exit 1; }
+	clang -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -Ilib/host_link/include \
+	  -o $@ $< $(wildcard lib/host_link/src/*.c)
+
+fuzz-link: $(FUZZ)/fuzz_host_link
+	@mkdir -p $(FUZZ)/corpus_link
+	$(FUZZ)/fuzz_host_link -max_total_time=$(FUZZ_SECONDS) -print_final_stats=1 $(FUZZ)/corpus_link
+
+.PHONY: sitl sitl-walk fuzz-link
+
 # ---------------------------------------------------------------- main job and generators
 demo: setup
 	$(VENV)/bin/marcha pose

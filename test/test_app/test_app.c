@@ -134,7 +134,7 @@ static void fp_stand(void *c, int32_t q[APP_JOINTS]) { (void)c; memset(q, 0, APP
 
 static app_t app;
 static const app_ports_t ports = {
-    { 0, fake_now },
+    { 0, fake_now, 0 },
     { 0, fake_read, fake_space, fake_write },
     { 0, fake_bus_tick, fake_torque },
     { 0, sizeof eeprom, ee_read, ee_write },

@@ -96,6 +96,9 @@ void app_init(app_t *app, const app_ports_t *ports);
  * next tick. Returns the microseconds until the next tick (0 = call again at once). */
 uint32_t app_poll(app_t *app);
 
+/* Switch to the legacy line mode (spec 4) at boot, as the source's host expects; torque on. */
+void app_enter_legacy(app_t *app);
+
 /* Clamp joint goals to MODEL_JOINT_MIN/MAX_BAM (right leg; left leg -max..-min) in place; returns
  * how many were changed. Every goal goes through it before the bus. */
 uint8_t app_clamp_joints(int32_t q_bam[APP_JOINTS]);

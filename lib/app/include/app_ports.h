@@ -13,6 +13,9 @@
 typedef struct {
     void *ctx;
     uint32_t (*now_us)(void *ctx);
+    /* optional (may be NULL): a free-running CPU cycle counter for LOG.cycles (Teensy: the DWT
+     * cycle counter; SITL: host nanoseconds). NULL: slice microseconds x APP_CPU_MHZ */
+    uint32_t (*cycles)(void *ctx);
 } app_clock_port_t;
 
 /* host link byte stream (USB serial, pty) */
@@ -47,7 +50,7 @@ typedef struct {
     int32_t zmp_after_um[2];       /* ZMP of the planned pose */
     int32_t com_um[3];             /* CoM of the planned pose */
     uint32_t fitness;              /* best fitness (um) */
-    uint32_t cycles;               /* planner work (set by the application: slice us x APP_CPU_MHZ) */
+    uint32_t cycles;               /* planner work (set by the application from the clock port's cycles) */
     uint16_t generations;
     uint8_t flags;                 /* APP_INST_* */
 } app_instant_t;

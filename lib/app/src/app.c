@@ -212,10 +212,18 @@ static void plan_start(app_t *a, uint16_t step, uint8_t buf)
     a->plan_active = a->io.planner.begin(a->io.planner.ctx, step) == 0;
 }
 
+static uint32_t cycles_now(app_t *a)
+{
+    if (a->io.clock.cycles) return a->io.clock.cycles(a->io.clock.ctx);
+    return now_us(a) * APP_CPU_MHZ;
+}
+
 static void plan_slice(app_t *a)
 {
     uint32_t t0 = now_us(a);
+    uint32_t c0 = cycles_now(a);
     int done = a->io.planner.slice(a->io.planner.ctx, a->buf[a->plan_buf]);
+    uint32_t dc = cycles_now(a) - c0;
     uint32_t dt = now_us(a) - t0;
     if (dt > a->slice_max_us) a->slice_max_us = dt;
     if (done < 0) {
@@ -225,11 +233,11 @@ static void plan_slice(app_t *a)
     uint16_t d = (uint16_t)done;
     if (d > a->n_inst) d = a->n_inst;
     if (d > a->plan_done_inst) {
-        uint32_t share = dt * APP_CPU_MHZ / (uint32_t)(d - a->plan_done_inst);
+        uint32_t share = dc / (uint32_t)(d - a->plan_done_inst);
         for (uint16_t i = a->plan_done_inst; i < d; i++) a->buf[a->plan_buf][i].cycles = share;
         a->plan_done_inst = d;
     } else if (a->plan_done_inst < a->n_inst) {
-        a->buf[a->plan_buf][a->plan_done_inst].cycles += dt * APP_CPU_MHZ;   /* instant still in progress */
+        a->buf[a->plan_buf][a->plan_done_inst].cycles += dc;   /* instant still in progress */
     }
     if (a->plan_done_inst >= a->n_inst) {
         a->plan_active = 0;
@@ -543,11 +551,7 @@ static void handle_frame(app_t *a, const hl_frame_t *f)
             break;
         }
         send_ack(a, f->type, f->seq);
-        a->state = HL_STATE_LEGACY;
-        a->legacy_n = 0;
-        a->legacy_bad = 0;
-        a->io.bus.torque(a->io.bus.ctx, 1);   /* the source's servos hold whatever they are sent */
-        a->torque = 1;
+        app_enter_legacy(a);
         break;
     default: send_nack_value(a, f->type, f->seq, HL_NACK_UNKNOWN_TYPE, f->type); break;
     }
@@ -599,6 +603,15 @@ static void legacy_byte(app_t *a, uint8_t b)
         a->legacy_line[a->legacy_n++] = b;
     else
         a->legacy_bad = 1;   /* too long: the whole line is rejected at its '\n' */
+}
+
+void app_enter_legacy(app_t *a)
+{
+    a->state = HL_STATE_LEGACY;
+    a->legacy_n = 0;
+    a->legacy_bad = 0;
+    a->io.bus.torque(a->io.bus.ctx, 1);   /* the source's servos hold whatever they are sent */
+    a->torque = 1;
 }
 
 /* ------------------------------------------------------------------ init / poll */

@@ -235,7 +235,7 @@ typedef struct {
     int32_t com_z_um;
     uint32_t fitness; /* best fitness of the instant (optimizer units, um) */
     uint16_t generations;
-    uint32_t cycles; /* planner work for the instant (device clock us x cpu MHz, or evaluations in SITL) */
+    uint32_t cycles; /* planner work for the instant: CPU cycles (Teensy DWT counter), host ns in SITL */
     uint16_t servo_errors; /* servo errors counted since the previous record */
 } hl_log_t;
 

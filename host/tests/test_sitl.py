@@ -1,0 +1,214 @@
+"""SITL end to end over the pty: the firmware application (lib/app) on the simulated bus.
+
+Each test starts build/native/marcha_sitl (built by `make sitl`) with its own EEPROM file and a
+fast simulated clock, and talks to it with marcha.link.Client through pyserial."""
+import time
+
+import pytest
+from cobs import cobs
+
+from marcha import link
+from marcha.link import PROTOCOL, Nack, encode_frame, pack
+from marcha.sitl import Sitl, build
+
+S = PROTOCOL.state
+E = PROTOCOL.event
+N = PROTOCOL.nack
+GAIT, GA, APP = 0, 1, 2
+K_INDEX = 2      # gait parameter k (number of steps), index in data/params.toml
+
+
+@pytest.fixture(scope="module")
+def binary():
+    return build()
+
+
+@pytest.fixture
+def sitl(binary, tmp_path):
+    started = []
+
+    def start(speed=20.0, eeprom=None, **kw):
+        s = Sitl(binary=binary, eeprom=eeprom or tmp_path / "eeprom.bin", speed=speed, **kw).start()
+        started.append(s)
+        return s
+    yield start
+    for s in started:
+        s.stop()
+
+
+def connect(s, k=2, link_timeout_ms=0):
+    c = s.client()
+    c.hello()
+    gait = c.get_params(GAIT)
+    gait[K_INDEX] = k
+    c.set_params(GAIT, gait)
+    c.set_params(APP, [link_timeout_ms, 300, 1])
+    c.command("TORQUE", on=1)
+    return c
+
+
+def plan_and_start(c):
+    c.command("PLAN")
+    c.wait_for(lambda st: st["state"] == S["READY"], timeout=20, poll=0.01)
+    c.command("START")
+
+
+def wait_state(c, states, timeout=20.0):
+    return c.wait_for(lambda st: st["state"] in states, timeout=timeout, poll=0.02)
+
+
+def events(c):
+    return [e["code"] for e in c.events]
+
+
+def test_handshake_upload_plan_walk_logs_complete_and_in_order(sitl):
+    s = sitl()
+    c = connect(s, k=2)
+    hello = c.hello()
+    assert hello["protocol_version"] == PROTOCOL.version and hello["tick_hz"] >= 100
+    assert c.get_params(GAIT)[K_INDEX] == 2
+    plan_and_start(c)
+    st = wait_state(c, [S["IDLE"], S["FAULT"], S["ESTOP"]])
+    time.sleep(0.05)
+    assert st["state"] == S["IDLE"] and E["WALK_DONE"] in events(c)
+    assert st["plans_late"] == 0 and st["log_dropped"] == 0
+    logs = c.logs
+    gait = c.get_params(GAIT)
+    n = gait[12]                                   # samples_per_step
+    assert len(logs) == st["log_seq"] and len(logs) % n == 0 and len(logs) >= 3 * n
+    assert [l["index"] for l in logs] == list(range(len(logs)))
+    assert [(l["step"], l["instant"]) for l in logs] == [(i // n, i % n) for i in range(len(logs))]
+    assert all(b["time_us"] - a["time_us"] == gait[3] // n for a, b in zip(logs, logs[1:]))
+    fields = {f.name for f in PROTOCOL.by_name["LOG"].fields}
+    assert all(set(l) == fields for l in logs)
+    assert all(l["flags"] & 0x03 for l in logs)            # optimized or kept by the gate, never late
+    assert any(l["generations"] > 0 for l in logs) and all(l["cycles"] > 0 for l in logs)
+    # the walk goes forward: the ZMP reference ends ahead of where it started
+    assert logs[-1]["zmp_ref_x_um"] - logs[0]["zmp_ref_x_um"] > 20000
+    # the optimizer improves on the unoptimized pose on average
+    def err(l, k):
+        return ((l[f"zmp_{k}_x_um"] - l["zmp_ref_x_um"]) ** 2 + (l[f"zmp_{k}_y_um"] - l["zmp_ref_y_um"]) ** 2) ** 0.5
+    assert sum(err(l, "after") for l in logs) < sum(err(l, "before") for l in logs)
+
+
+def test_bad_frames_and_parameters_rejected_without_side_effects(sitl):
+    s = sitl()
+    c = connect(s)
+    gait0, ga0, app0 = c.get_params(GAIT), c.get_params(GA), c.get_params(APP)
+    st0 = c.status()
+    good = encode_frame(PROTOCOL.by_name["GET_STATUS"].id, 99, b"")
+    raw = bytearray(cobs.decode(good[:-1]))
+    raw[-1] ^= 0x55
+    c.send_raw(cobs.encode(bytes(raw)) + b"\x00")             # CRC
+    c.send_raw(b"\x01" * 300 + b"\x00")                      # too long
+    with pytest.raises(Nack) as e:
+        c.request("GET_PARAMS", check=False, group=7)        # out-of-range field
+    assert (e.value.reason, e.value.fields["field"], e.value.fields["value"]) == (N["RANGE"], 0, 7)
+    bad = list(gait0)
+    bad[4] += 1000                                           # Tss + Tsd != T
+    with pytest.raises(Nack) as e:
+        c.set_params(GAIT, bad)
+    assert e.value.reason == N["PARAM"] and e.value.fields["field"] in (3, 4, 5)
+    with pytest.raises(Nack) as e:
+        c.set_params(APP, [5, 300, 1])                        # link timeout 5 ms < 20
+    assert e.value.reason == N["PARAM"] and e.value.fields["field"] == 0 and e.value.fields["min"] == 20
+    with pytest.raises(Nack) as e:
+        c.request("START")                                   # no plan
+    assert e.value.reason == N["NO_PLAN"]
+    time.sleep(0.1)
+    st = c.status()
+    assert st["rx_errors"] == st0["rx_errors"] + 2
+    assert (c.get_params(GAIT), c.get_params(GA), c.get_params(APP)) == (gait0, ga0, app0)
+    assert st["state"] == S["IDLE"] and st["torque"] == 1
+    nacks = [e.reason for e in c.rx_errors]
+    assert nacks == []                                       # the device never sent a bad frame
+
+
+def test_estop_reaches_safe_state_within_a_tick(sitl):
+    s = sitl(speed=5.0)
+    c = connect(s, k=4)
+    plan_and_start(c)
+    wait_state(c, [S["WALKING"]])
+    time.sleep(0.1)
+    c.command("ESTOP")
+    st = c.status()
+    assert st["state"] == S["ESTOP"]
+    t0 = st["ticks"]
+    time.sleep(0.05)
+    st = c.status()
+    assert st["torque"] == 0 and st["state"] == S["ESTOP"] and st["ticks"] > t0
+    with pytest.raises(Nack):
+        c.request("START")
+    c.command("CLEAR")
+    assert c.status()["state"] == S["IDLE"]
+
+
+def test_link_loss_brings_the_walk_to_a_stop(sitl):
+    s = sitl(speed=5.0)
+    c = connect(s, k=6, link_timeout_ms=1000)
+    plan_and_start(c)
+    time.sleep(0.6)                 # 3 s simulated without a frame from the host
+    st = c.status()
+    assert E["LINK_LOST"] in events(c)
+    assert st["state"] in (S["STOPPING"], S["IDLE"]) and st["step"] < 5
+    wait_state(c, [S["IDLE"]])
+    assert E["STOPPED"] in events(c)
+
+
+@pytest.mark.parametrize("kind", ["silent", "overload"])
+def test_servo_fault_stops_the_walk_and_is_reported(sitl, kind):
+    s = sitl(speed=5.0)
+    c = connect(s, k=6)
+    plan_and_start(c)
+    wait_state(c, [S["WALKING"]])
+    assert s.control(f"fault 13 {kind}") == f"FAULT 13 {kind} ok"
+    st = wait_state(c, [S["FAULT"]], timeout=5)
+    assert st["fault_id"] == 13
+    ev = [e for e in c.events if e["code"] == E["SERVO_FAULT"]]
+    assert ev and ev[0]["detail"] == 13
+    held = s.positions()
+    time.sleep(0.1)
+    assert {i: g for i, (_, g) in s.positions().items()} == {i: g for i, (_, g) in held.items()}   # goals held
+
+
+def test_eeprom_keeps_parameters_and_corruption_falls_back_to_defaults(sitl, tmp_path):
+    ee = tmp_path / "ee.bin"
+    s = sitl(eeprom=ee)
+    c = connect(s, k=3)
+    assert c.hello()["store_status"] == 1                    # first boot: blank store, defaults
+    s.stop()
+    s = sitl(eeprom=ee)
+    c = s.client()
+    assert c.hello()["store_status"] == 0
+    assert c.get_params(GAIT)[K_INDEX] == 3                  # survived the power cycle
+    s.stop()
+    data = bytearray(ee.read_bytes())
+    data[40] ^= 0x10
+    ee.write_bytes(bytes(data))
+    s = sitl(eeprom=ee)
+    c = s.client()
+    hello = c.hello()
+    assert hello["store_status"] == 2
+    time.sleep(0.05)
+    assert E["STORE_DEFAULTS"] in events(c)
+    assert c.get_params(GAIT)[K_INDEX] != 3                  # the defaults, not the rotten record
+    assert c.status()["store_status"] == 2
+
+
+def test_legacy_mode_moves_the_simulated_servos(sitl):
+    s = sitl()
+    c = s.client()
+    c.hello()
+    c.command("LEGACY")
+    before = s.positions()
+    c.send_raw(b"K120\n")           # ID 11 (right hip pitch) to 120 deg = +30 deg from the zero pose
+    c.send_raw(b"K999\nK12a\nZ90\nK\n" + b"K" + b"9" * 10 + b"\n")   # malformed: nothing moves
+    time.sleep(0.3)
+    after = s.positions()
+    assert after[11][1] != before[11][1]                      # new goal for servo 11
+    assert abs(after[11][0] - after[11][1]) < abs(before[11][0] - after[11][1])   # and it moves there
+    assert {i: v[1] for i, v in after.items() if i != 11} == {i: v[1] for i, v in before.items() if i != 11}
+    c.send_raw(b"\x00")             # back to frames
+    time.sleep(0.05)
+    st = c.status()
+    assert st["legacy_lines"] == 1 and st["legacy_rejected"] == 5 and st["state"] == S["IDLE"]

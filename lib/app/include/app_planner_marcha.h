@@ -1,0 +1,38 @@
+/* The application's planner port implemented with the project's gait reference (lib/gait) and
+ * per-instant GA (lib/gait_optimizer): the planner the firmware and the SITL run.
+ *
+ * Planning window: the walk's global sample sequence (gait_sample_at: standing start phase, k steps,
+ * final standing instant) is cut into windows of samples_per_step samples; window w is the
+ * application's "step" w, planned while window w-1 plays. The last window repeats the final
+ * standing sample. One slice = one instant (gait sample, gate, GA, pose and ZMP for the log). */
+#ifndef APP_PLANNER_MARCHA_H
+#define APP_PLANNER_MARCHA_H
+
+#include <stdint.h>
+
+#include "app_ports.h"
+#include "gait.h"
+#include "gait_optimizer.h"
+#include "gait_params.h"
+
+typedef struct {
+    gait_params_t gait;
+    gait_ga_params_t gau;         /* the user's GA parameters */
+    ga_params_t ga;               /* their fixed-point form for ga_run_instant */
+    uint32_t total;               /* samples in the walk */
+    uint16_t n;                   /* samples per window */
+    uint16_t windows;
+    uint16_t step, done;          /* window being planned, instants done */
+    int32_t warm[GA_GENES];
+    uint8_t has_warm;
+    ga_workspace_t ws;
+} app_marcha_planner_t;
+
+/* Fill port with the functions and ctx = pl (defaults loaded). */
+void app_marcha_planner_init(app_marcha_planner_t *pl, app_planner_port_t *port);
+
+/* The fixed-point GA parameters of the user's (validated) GA parameters: bands = depth x band
+ * unit (joints bam32, hip um), w_tilt in um per unit sin(tilt). Twin of marcha.optimizer.ga_fixed. */
+void app_ga_fixed(const gait_ga_params_t *u, ga_params_t *out);
+
+#endif /* APP_PLANNER_MARCHA_H */

@@ -1,0 +1,59 @@
+/* Bus port over lib/dynamixel's schedule helper (see app_bus_dxl.h). */
+#include "app_bus_dxl.h"
+
+static int b_tick(void *ctx, const int32_t q_bam[APP_JOINTS], app_bus_report_t *rep)
+{
+    app_bus_dxl_t *b = (app_bus_dxl_t *)ctx;
+    uint32_t goal[DXL_JOINTS];
+    for (uint8_t j = 0; j < DXL_JOINTS; j++) goal[j] = (uint32_t)q_bam[j];
+    dxl_result_t r = dxl_schedule_tick(&b->sched, goal, &b->last);
+    rep->errors = (uint16_t)(b->last.read_failures + (r != DXL_OK));
+    rep->fault_id = 0;
+    rep->fault_code = 0;
+    for (uint8_t j = 0; j < DXL_JOINTS; j++) {
+        dxl_servo_state_t *st = &b->sched.servo[j];
+        if (st->reads == b->seen_reads[j]) continue;   /* not read this tick */
+        b->seen_reads[j] = st->reads;
+        uint8_t answered = st->result == DXL_OK || dxl_is_servo_error((dxl_result_t)st->result);
+        b->missed[j] = answered ? 0u : (uint8_t)(b->missed[j] + 1u);
+        if (dxl_is_servo_error((dxl_result_t)st->result)) rep->errors++;
+        if (rep->fault_id) continue;
+        if (st->alarm) {
+            rep->fault_id = b->map.joint[j].id;
+            rep->fault_code = st->result ? st->result : (uint8_t)DXL_E_SERVO_OVERLOAD;
+            st->alarm = 0;   /* reported; the application latches FAULT */
+        } else if (b->missed[j] >= APP_DXL_MISSED_READS) {
+            rep->fault_id = b->map.joint[j].id;
+            rep->fault_code = st->result;
+        }
+    }
+    return rep->fault_id != 0;
+}
+
+static int b_torque(void *ctx, uint8_t on)
+{
+    app_bus_dxl_t *b = (app_bus_dxl_t *)ctx;
+    uint8_t ids[DXL_JOINTS], data[DXL_JOINTS];
+    for (uint8_t j = 0; j < DXL_JOINTS; j++) {
+        ids[j] = b->map.joint[j].id;
+        data[j] = on ? 1u : 0u;
+    }
+    return dxl_sync_write(&b->bus, DXL_AX_TORQUE_ENABLE, 1, ids, data, DXL_JOINTS) == DXL_OK ? 0 : -1;
+}
+
+void app_bus_dxl_init(app_bus_dxl_t *b, const dxl_port_t *port, app_bus_port_t *out)
+{
+    dxl_config_t cfg;
+    dxl_config_default(&cfg);
+    dxl_joint_map_init(&b->map);
+    dxl_bus_init(&b->bus, port, &cfg);
+    dxl_bus_set_joint_map(&b->bus, &b->map);
+    dxl_schedule_init(&b->sched, &b->bus, &b->map, APP_DXL_BUDGET_US);
+    for (uint8_t j = 0; j < DXL_JOINTS; j++) {
+        b->seen_reads[j] = 0;
+        b->missed[j] = 0;
+    }
+    out->ctx = b;
+    out->tick = b_tick;
+    out->torque = b_torque;
+}

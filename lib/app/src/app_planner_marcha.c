@@ -1,0 +1,289 @@
+/* Planner port over lib/gait + lib/gait_optimizer (see app_planner_marcha.h). */
+#include "app_planner_marcha.h"
+
+#include <stddef.h>
+
+static void set_field(void *params, const param_desc_t *d, int32_t v)
+{
+    uint8_t *p = (uint8_t *)params + d->offset;
+    if (d->type == PARAM_U16)
+        *(uint16_t *)(void *)p = (uint16_t)v;
+    else if (d->type == PARAM_U32)
+        *(uint32_t *)(void *)p = (uint32_t)v;   /* the wire carries the u32 bit pattern */
+    else
+        *(int32_t *)(void *)p = v;
+}
+
+static int32_t sat32(int64_t v)
+{
+    return v > INT32_MAX ? INT32_MAX : v < INT32_MIN ? INT32_MIN : (int32_t)v;
+}
+
+/* values -> struct; a value that does not fit its C type is a range error before any rule */
+static int unpack_group(const param_desc_t *desc, uint16_t n, const int32_t *v, void *out, hl_field_error_t *err)
+{
+    for (uint16_t i = 0; i < n; i++) {
+        if (desc[i].type == PARAM_U16 && (v[i] < 0 || v[i] > 65535)) {
+            err->field = (uint8_t)i;
+            err->value = v[i];
+            err->min = sat32(desc[i].min);
+            err->max = sat32(desc[i].max);
+            return 1;
+        }
+        set_field(out, &desc[i], v[i]);
+    }
+    return 0;
+}
+
+static void pack_group(const param_desc_t *desc, uint16_t n, const void *in, int32_t *v)
+{
+    for (uint16_t i = 0; i < n; i++) v[i] = (int32_t)(uint32_t)(int64_t)param_get(in, &desc[i]);
+}
+
+static int report(const param_error_t *pe, hl_field_error_t *err)
+{
+    err->field = (uint8_t)pe->field;
+    err->value = sat32(pe->value);
+    err->min = sat32(pe->min);
+    err->max = sat32(pe->max);
+    return 1;
+}
+
+void app_ga_fixed(const gait_ga_params_t *u, ga_params_t *o)
+{
+    uint8_t *z = (uint8_t *)o;   /* fields this mapping does not know stay 0 (off) */
+    for (size_t k = 0; k < sizeof *o; k++) z[k] = 0;
+    o->pop = (uint8_t)u->pop;
+    o->gens = (uint8_t)u->gens;
+    o->pc_q16 = (uint32_t)u->pc_q16;
+    o->pm_q16 = (uint32_t)u->pm_q16;
+    o->lambda_q16 = (uint32_t)u->lambda_q16;
+    o->conv_q16 = (uint32_t)u->conv_q16;
+    o->nonuniform_b = (uint8_t)u->nonuniform_b;
+    o->flags = (uint8_t)((u->elitism ? GA_FLAG_ELITISM : 0u) | (u->warm_start ? GA_FLAG_WARM_START : 0u) |
+                         (u->nonuniform ? GA_FLAG_NONUNIFORM : 0u) | (u->flat_ankle ? GA_FLAG_FLAT_ANKLE : 0u));
+    o->w_foot_q16 = (uint32_t)u->w_q16;
+    /* um/deg -> um per unit sin(tilt): x 180/pi = 57.29578 */
+    o->w_tilt_um = (uint32_t)((int64_t)u->w_tilt_um_per_deg * 5729578 / 100000);
+    o->gate_um = u->threshold_um;
+    /* depth (Q16) x band unit: joints mdeg -> bam32 (2^32 / 360000 per mdeg), hip um */
+    int64_t joint_mdeg_q16 = (int64_t)u->depth_q16 * u->band_joint_mdeg;
+    int32_t bj = (int32_t)((joint_mdeg_q16 * 4294967296LL / 360000) >> 16);
+    int32_t bh = (int32_t)(((int64_t)u->depth_q16 * u->band_hip_um) >> 16);
+    for (uint8_t g = 0; g < GA_JOINT_GENES; g++) o->band[g] = bj;
+    o->band[GA_GENE_HIP_X] = o->band[GA_GENE_HIP_Y] = o->band[GA_GENE_HIP_Z] = bh;
+}
+
+/* ------------------------------------------------------------------ port functions */
+static int p_validate(void *ctx, uint8_t group, const int32_t *v, uint8_t count, hl_field_error_t *err)
+{
+    (void)ctx;
+    param_error_t pe;
+    if (group == HL_GROUP_GAIT) {
+        gait_params_t g;
+        if (unpack_group(GAIT_PARAM_DESC, GAIT_P_COUNT, v, &g, err)) return 1;
+        (void)count;
+        if (gait_params_check(&g, &pe) != PARAM_OK) return report(&pe, err);
+        if (g.samples_per_step > APP_MAX_INSTANTS) {   /* the firmware's plan buffer */
+            err->field = GAIT_P_SAMPLES_PER_STEP;
+            err->value = g.samples_per_step;
+            err->min = sat32(GAIT_PARAM_DESC[GAIT_P_SAMPLES_PER_STEP].min);
+            err->max = (int32_t)APP_MAX_INSTANTS;
+            return 1;
+        }
+        return 0;
+    }
+    gait_ga_params_t u;
+    if (unpack_group(GAIT_GA_PARAM_DESC, GAIT_GA_P_COUNT, v, &u, err)) return 1;
+    if (gait_ga_params_check(&u, &pe) != PARAM_OK) return report(&pe, err);
+    ga_params_t f;
+    app_ga_fixed(&u, &f);
+    int bad = ga_params_check(&f);
+    if (bad != 0) {   /* a combination the fixed-point GA cannot take (e.g. a band overflowing) */
+        err->field = 255u;
+        err->value = bad;
+        err->min = err->max = 0;
+        return 1;
+    }
+    return 0;
+}
+
+static uint8_t p_count(void *ctx, uint8_t group)
+{
+    (void)ctx;
+    return group == HL_GROUP_GAIT ? (uint8_t)GAIT_P_COUNT : (uint8_t)GAIT_GA_P_COUNT;
+}
+
+static void p_defaults(void *ctx, uint8_t group, int32_t *v)
+{
+    (void)ctx;
+    if (group == HL_GROUP_GAIT) {
+        const gait_params_t g = GAIT_PARAMS_DEFAULT_INIT;
+        pack_group(GAIT_PARAM_DESC, GAIT_P_COUNT, &g, v);
+    } else {
+        const gait_ga_params_t u = GAIT_GA_PARAMS_DEFAULT_INIT;
+        pack_group(GAIT_GA_PARAM_DESC, GAIT_GA_P_COUNT, &u, v);
+    }
+}
+
+static int p_configure(void *ctx, const ps_record_t *rec)
+{
+    app_marcha_planner_t *pl = (app_marcha_planner_t *)ctx;
+    hl_field_error_t err;
+    if (unpack_group(GAIT_PARAM_DESC, GAIT_P_COUNT, rec->values[HL_GROUP_GAIT], &pl->gait, &err)) return -1;
+    if (unpack_group(GAIT_GA_PARAM_DESC, GAIT_GA_P_COUNT, rec->values[HL_GROUP_GA], &pl->gau, &err)) return -1;
+    if (gait_params_check(&pl->gait, 0) != PARAM_OK || gait_ga_params_check(&pl->gau, 0) != PARAM_OK) return -1;
+    app_ga_fixed(&pl->gau, &pl->ga);
+    pl->total = gait_sample_count(&pl->gait);
+    pl->n = pl->gait.samples_per_step;
+    pl->windows = (uint16_t)((pl->total + pl->n - 1u) / pl->n);
+    pl->has_warm = 0;
+    return 0;
+}
+
+static uint16_t p_steps(void *ctx) { return ((app_marcha_planner_t *)ctx)->windows; }
+static uint16_t p_instants(void *ctx) { return ((app_marcha_planner_t *)ctx)->n; }
+static uint32_t p_instant_us(void *ctx) { return (uint32_t)gait_sample_period_us(&((app_marcha_planner_t *)ctx)->gait); }
+
+static int p_begin(void *ctx, uint16_t step)
+{
+    app_marcha_planner_t *pl = (app_marcha_planner_t *)ctx;
+    if (step >= pl->windows) return -1;
+    pl->step = step;
+    pl->done = 0;
+    if (step == 0) pl->has_warm = 0;
+    return 0;
+}
+
+static void sample_of(const app_marcha_planner_t *pl, uint16_t step, uint16_t i, gait_sample_t *s)
+{
+    uint32_t n = (uint32_t)step * pl->n + i;
+    if (n >= pl->total) n = pl->total - 1u;   /* the last window holds the final standing sample */
+    gait_sample_at(&pl->gait, n, s);
+}
+
+static void instant_ref(const gait_sample_t *s, ga_instant_ref_t *r)
+{
+    uint8_t *b = (uint8_t *)r;
+    for (size_t k = 0; k < sizeof *r; k++) b[k] = 0;
+    for (uint8_t side = 0; side < 2u; side++) {
+        for (uint8_t j = 0; j < 4u; j++) r->q_bam[side][j] = (int32_t)s->q_bam[side][j];
+        r->foot_um[side] = s->foot[side];
+    }
+    r->hip_um = s->hip;
+    model_zmp_coeffs(&s->hip_acc, MODEL_ZMP_CORRECTED, &r->zmp_k);
+    r->zmp_ref_um[0] = s->zmp_um[0];
+    r->zmp_ref_um[1] = s->zmp_um[1];
+}
+
+/* joints, CoM and ZMP of a gene vector into the instant */
+static void fill_pose(const app_marcha_planner_t *pl, const ga_instant_ref_t *r, const int32_t genes[GA_GENES],
+                      app_instant_t *out)
+{
+    uint32_t q[2][MODEL_JOINTS];
+    ga_leg_angles(&genes[0], pl->ga.flags, q[MODEL_RIGHT]);
+    ga_leg_angles(&genes[4], pl->ga.flags, q[MODEL_LEFT]);
+    vec3_um_t hip = { genes[GA_GENE_HIP_X], genes[GA_GENE_HIP_Y], genes[GA_GENE_HIP_Z] };
+    model_pose_t pose;
+    model_pose(q[MODEL_RIGHT], q[MODEL_LEFT], &hip, &pose);
+    for (uint8_t j = 0; j < MODEL_JOINTS; j++) {
+        out->q_bam[j] = (int32_t)q[MODEL_RIGHT][j];
+        out->q_bam[MODEL_JOINTS + j] = (int32_t)q[MODEL_LEFT][j];
+    }
+    out->com_um[0] = pose.com.x;
+    out->com_um[1] = pose.com.y;
+    out->com_um[2] = pose.com.z;
+    model_zmp_apply(&r->zmp_k, &pose.com, out->zmp_after_um);
+}
+
+static int p_slice(void *ctx, app_instant_t *out)
+{
+    app_marcha_planner_t *pl = (app_marcha_planner_t *)ctx;
+    if (pl->done >= pl->n) return pl->done;
+    gait_sample_t s;
+    ga_instant_ref_t r;
+    ga_result_t res;
+    sample_of(pl, pl->step, pl->done, &s);
+    instant_ref(&s, &r);
+    uint32_t n = (uint32_t)pl->step * pl->n + pl->done;
+    if (ga_run_instant(&r, &pl->ga, ga_instant_seed(pl->gau.seed, n), pl->has_warm ? pl->warm : 0, &pl->ws, &res) != 0)
+        return -1;
+    app_instant_t *in = &out[pl->done];
+    /* before: the reference pose's ZMP */
+    int32_t lo[GA_GENES], hi[GA_GENES], ref_genes[GA_GENES];
+    ga_gene_ranges(&r, &pl->ga, lo, hi);
+    ga_reference_genes(&r, lo, hi, ref_genes);
+    ga_terms_t t;
+    ga_fitness(&r, &pl->ga, ref_genes, &t);
+    in->zmp_before_um[0] = t.zmp_um[0];
+    in->zmp_before_um[1] = t.zmp_um[1];
+    fill_pose(pl, &r, res.genes, in);
+    in->zmp_ref_um[0] = r.zmp_ref_um[0];
+    in->zmp_ref_um[1] = r.zmp_ref_um[1];
+    in->fitness = (uint32_t)res.fitness_um;
+    in->generations = res.gens_run;
+    in->cycles = 0;
+    in->flags = (uint8_t)((res.skipped ? APP_INST_GATE_KEPT : APP_INST_OPTIMIZED) |
+                          (s.phase == GAIT_PHASE_START || s.phase == GAIT_PHASE_END ? APP_INST_START_STOP : 0u));
+    for (uint8_t g = 0; g < GA_GENES; g++) pl->warm[g] = res.genes[g];
+    pl->has_warm = 1;
+    return ++pl->done;
+}
+
+static void p_reference(void *ctx, uint16_t step, uint16_t i, app_instant_t *out)
+{
+    app_marcha_planner_t *pl = (app_marcha_planner_t *)ctx;
+    gait_sample_t s;
+    ga_instant_ref_t r;
+    sample_of(pl, step, i, &s);
+    instant_ref(&s, &r);
+    int32_t lo[GA_GENES], hi[GA_GENES], genes[GA_GENES];
+    ga_gene_ranges(&r, &pl->ga, lo, hi);
+    ga_reference_genes(&r, lo, hi, genes);
+    fill_pose(pl, &r, genes, out);
+    out->zmp_before_um[0] = out->zmp_after_um[0];
+    out->zmp_before_um[1] = out->zmp_after_um[1];
+    out->zmp_ref_um[0] = r.zmp_ref_um[0];
+    out->zmp_ref_um[1] = r.zmp_ref_um[1];
+    out->fitness = 0;
+    out->generations = 0;
+    out->cycles = 0;
+    out->flags = 0;
+}
+
+static void p_stand(void *ctx, int32_t q[APP_JOINTS])
+{
+    app_marcha_planner_t *pl = (app_marcha_planner_t *)ctx;
+    gait_sample_t s;
+    gait_sample_at(&pl->gait, 0, &s);
+    for (uint8_t j = 0; j < MODEL_JOINTS; j++) {
+        q[j] = (int32_t)s.q_bam[MODEL_RIGHT][j];
+        q[MODEL_JOINTS + j] = (int32_t)s.q_bam[MODEL_LEFT][j];
+    }
+}
+
+void app_marcha_planner_init(app_marcha_planner_t *pl, app_planner_port_t *port)
+{
+    const gait_params_t g = GAIT_PARAMS_DEFAULT_INIT;
+    const gait_ga_params_t u = GAIT_GA_PARAMS_DEFAULT_INIT;
+    pl->gait = g;
+    pl->gau = u;
+    app_ga_fixed(&pl->gau, &pl->ga);
+    pl->total = gait_sample_count(&pl->gait);
+    pl->n = pl->gait.samples_per_step;
+    pl->windows = (uint16_t)((pl->total + pl->n - 1u) / pl->n);
+    pl->step = pl->done = 0;
+    pl->has_warm = 0;
+    port->ctx = pl;
+    port->validate = p_validate;
+    port->group_count = p_count;
+    port->defaults = p_defaults;
+    port->configure = p_configure;
+    port->steps = p_steps;
+    port->instants = p_instants;
+    port->instant_us = p_instant_us;
+    port->begin = p_begin;
+    port->slice = p_slice;
+    port->reference = p_reference;
+    port->stand = p_stand;
+}
