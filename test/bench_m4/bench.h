@@ -7,7 +7,7 @@
 
 #include <stdint.h>
 
-#define BENCH_OUT_MAX 256
+#define BENCH_OUT_MAX 96 /* the largest case (replan_step) writes 66 values */
 
 extern int32_t bench_out[BENCH_OUT_MAX];
 extern uint32_t bench_out_n;
