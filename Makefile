@@ -204,7 +204,19 @@ fuzz-link: $(FUZZ)/fuzz_host_link
 	@mkdir -p $(FUZZ)/corpus_link
 	$(FUZZ)/fuzz_host_link -max_total_time=$(FUZZ_SECONDS) -print_final_stats=1 $(FUZZ)/corpus_link
 
-.PHONY: sitl sitl-walk fuzz-link
+# make firmware-m4: the firmware sources that need no Teensy core (firmware/*.c) with lib/, compiled
+# and linked for the Cortex-M4 (soft float) with a do-nothing board (test/firmware_m4): size figures
+FW_C_SRCS := $(wildcard firmware/*.c)
+FW_M4 := $(BUILD)/firmware-m4
+$(FW_M4)/marcha_fw.elf: $(FW_C_SRCS) test/firmware_m4/board_stub.c $(LIB_SRCS) $(wildcard lib/*/include/*.h firmware/*.h) | $(BUILD)/.deb-deps
+	@mkdir -p $(FW_M4)
+	$(M4_CC) $(filter-out -fstack-usage,$(M4_CFLAGS)) -Ifirmware -Wl,--gc-sections --specs=nano.specs --specs=nosys.specs \
+	  -o $@ $(FW_C_SRCS) test/firmware_m4/board_stub.c $(LIB_SRCS)
+
+firmware-m4: $(FW_M4)/marcha_fw.elf
+	@arm-none-eabi-size $<
+
+.PHONY: sitl sitl-walk fuzz-link firmware-m4
 
 # ---------------------------------------------------------------- main job and generators
 demo: setup

@@ -1,33 +1,49 @@
-// marcha Teensy 3.1 application (minimal for now): prints the robot model's standing pose and
-// centre of mass over USB serial once a second, computed with the same fixed-point lib/ code
-// that the native tests check against the Python reference.
+// marcha Teensy 3.1 firmware: Arduino glue only. The application (host link protocol, state
+// machine, 100 Hz servo tick, quasi-online replanning, safety, legacy mode) is lib/app, wired to
+// the board in marcha_fw.c; the same application runs natively in firmware/sitl/ (docs/firmware.md).
 #include <Arduino.h>
+#include <EEPROM.h>
 
-#include "robot_model.h"
+#include "dxl_port_teensy.h"
+#include "fw_config.h"
+#include "marcha_fw.h"
 
-static void print_vec_mm(const char *name, const vec3_um_t &v)
-{
-    Serial.printf("%s (%ld.%03ld, %ld.%03ld, %ld.%03ld) mm\n", name, (long)(v.x / 1000), (long)abs(v.x % 1000),
-                  (long)(v.y / 1000), (long)abs(v.y % 1000), (long)(v.z / 1000), (long)abs(v.z % 1000));
-}
+static dxl_teensy_port_t dxl_port;
+static fw_board_t board;
+
+static uint32_t board_micros(void) { return micros(); }
+static uint32_t board_cycles(void) { return ARM_DWT_CYCCNT; }
+static int board_usb_read(void) { return Serial.available() > 0 ? Serial.read() : -1; }
+static int board_usb_space(void) { return Serial.availableForWrite(); }
+static void board_usb_write(const uint8_t *p, uint16_t n) { Serial.write(p, n); }
+static uint8_t board_eeprom_read(uint16_t addr) { return EEPROM.read(addr); }
+static void board_eeprom_update(uint16_t addr, uint8_t v) { EEPROM.update(addr, v); }
+static void board_led(uint8_t on) { digitalWriteFast(FW_LED_PIN, on ? HIGH : LOW); }
 
 void setup()
 {
-    Serial.begin(115200);
+    Serial.begin(FW_USB_BAUD);
+    pinMode(FW_LED_PIN, OUTPUT);
+    ARM_DEMCR |= ARM_DEMCR_TRCENA;          // the DWT cycle counter: LOG.cycles
+    ARM_DWT_CTRL |= ARM_DWT_CTRL_CYCCNTENA;
+#if FW_DXL_HALF_DUPLEX
+    dxl_teensy_begin_half_duplex(&dxl_port, Serial1, FW_DXL_BAUD);
+#else
+    dxl_teensy_begin_dir_pin(&dxl_port, Serial1, FW_DXL_BAUD, FW_DXL_DIR_PIN);
+#endif
+    board.micros = board_micros;
+    board.cycles = board_cycles;
+    board.usb_read = board_usb_read;
+    board.usb_write_space = board_usb_space;
+    board.usb_write = board_usb_write;
+    board.eeprom_read = board_eeprom_read;
+    board.eeprom_update = board_eeprom_update;
+    board.led = board_led;
+    board.dxl = dxl_teensy_port(&dxl_port);
+    fw_init(&board);
 }
 
 void loop()
 {
-    static const uint32_t zero[MODEL_JOINTS] = { 0, 0, 0, 0, 0 };
-    const vec3_um_t hip = { 0, 0, 222760 };  // standing: soles on the floor
-    model_pose_t pose;
-    uint32_t t0 = micros();
-    model_pose(zero, zero, &hip, &pose);
-    uint32_t dt = micros() - t0;
-    Serial.println("marcha: standing pose");
-    print_vec_mm("  right sole", pose.sole[MODEL_RIGHT]);
-    print_vec_mm("  left sole ", pose.sole[MODEL_LEFT]);
-    print_vec_mm("  CoM       ", pose.com);
-    Serial.printf("  model_pose took %lu us\n", (unsigned long)dt);
-    delay(1000);
+    fw_poll();
 }

@@ -410,6 +410,7 @@ def gen_c_header(proto: Protocol | None = None) -> str:
     L = [f"/* {HEADER_NOTE} */",
          "/* Host link message layouts: structs, sizes, codes; pack/unpack in host_link_msgs.c. */",
          "#ifndef HOST_LINK_MSGS_H", "#define HOST_LINK_MSGS_H", "", "#include <stdint.h>", "",
+         "#ifdef __cplusplus", 'extern "C" {', "#endif", "",
          f"#define HL_PROTOCOL_VERSION {p.version}u",
          f"#define HL_MAX_PAYLOAD {p.max_payload}u",
          f"#define HL_MAX_PARAM_VALUES {p.max_param_values}u",
@@ -461,7 +462,7 @@ def gen_c_header(proto: Protocol | None = None) -> str:
           "/* checks and decodes a payload: 0, or HL_NACK_UNKNOWN_TYPE / HL_NACK_LENGTH / HL_NACK_RANGE with *err set.",
           " * On failure *m is unspecified (decode into a scratch message, apply only on success). */",
           "uint8_t hl_msg_unpack(uint8_t type, const uint8_t *p, uint16_t len, hl_msg_t *m, hl_field_error_t *err);",
-          "", "#endif /* HOST_LINK_MSGS_H */", ""]
+          "", "#ifdef __cplusplus", "}", "#endif", "", "#endif /* HOST_LINK_MSGS_H */", ""]
     return "\n".join(L)
 
 

@@ -212,3 +212,23 @@ def test_legacy_mode_moves_the_simulated_servos(sitl):
     time.sleep(0.05)
     st = c.status()
     assert st["legacy_lines"] == 1 and st["legacy_rejected"] == 5 and st["state"] == S["IDLE"]
+
+
+def test_firmware_sources_link_for_cortex_m4_without_soft_float(tmp_path):
+    """firmware/*.c (the core-free glue) + lib/ link for the Teensy 3.1 with no float call."""
+    import re
+    import shutil
+    import subprocess
+    from pathlib import Path
+    if shutil.which("arm-none-eabi-gcc") is None:
+        pytest.fail("arm-none-eabi-gcc not found: run `make setup`")
+    repo = Path(__file__).resolve().parents[2]
+    subprocess.run(["make", "-s", "-C", str(repo), f"FW_M4={tmp_path}", "firmware-m4"], check=True,
+                   capture_output=True, text=True)
+    elf = tmp_path / "marcha_fw.elf"
+    syms = subprocess.run(["arm-none-eabi-nm", str(elf)], check=True, capture_output=True, text=True).stdout
+    assert re.search(r" T fw_init$", syms, re.M) and re.search(r" T app_poll$", syms, re.M)
+    assert not re.search(r"__aeabi_[fd](add|sub|mul|div|cmp)|__aeabi_[ui]2[fd]", syms)
+    size = subprocess.run(["arm-none-eabi-size", str(elf)], check=True, capture_output=True, text=True).stdout
+    text, data, bss = map(int, size.splitlines()[1].split()[:3])
+    assert text < 256 * 1024 and data + bss < 32 * 1024     # Teensy 3.1: 256 KB flash, half of 64 KB RAM

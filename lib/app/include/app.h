@@ -15,6 +15,10 @@
 #include "host_link.h"
 #include "param_store.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 typedef struct {
     app_clock_port_t clock;
     app_host_port_t host;
@@ -108,5 +112,9 @@ int app_validate_app_group(const int32_t *values, uint8_t count, hl_field_error_
 
 /* Legacy angle (spec 4: 0..180 degrees, 90 = the joint's zero) as a signed bam32 joint angle. */
 int32_t app_legacy_angle_bam(uint16_t deg);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* APP_H */

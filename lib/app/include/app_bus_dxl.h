@@ -10,6 +10,10 @@
 #include "app_ports.h"
 #include "dynamixel.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define APP_DXL_BUDGET_US 4000u     /* bus time per 10 ms tick: SYNC_WRITE + reads */
 #define APP_DXL_MISSED_READS 3u
 
@@ -24,5 +28,9 @@ typedef struct {
 
 /* Initialize the driver on port (the Teensy port or lib/dxl_sim's) and fill the app port. */
 void app_bus_dxl_init(app_bus_dxl_t *b, const dxl_port_t *port, app_bus_port_t *out);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* APP_BUS_DXL_H */

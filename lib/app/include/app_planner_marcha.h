@@ -15,6 +15,10 @@
 #include "gait_optimizer.h"
 #include "gait_params.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 typedef struct {
     gait_params_t gait;
     gait_ga_params_t gau;         /* the user's GA parameters */
@@ -34,5 +38,9 @@ void app_marcha_planner_init(app_marcha_planner_t *pl, app_planner_port_t *port)
 /* The fixed-point GA parameters of the user's (validated) GA parameters: bands = depth x band
  * unit (joints bam32, hip um), w_tilt in um per unit sin(tilt). Twin of marcha.optimizer.ga_fixed. */
 void app_ga_fixed(const gait_ga_params_t *u, ga_params_t *out);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* APP_PLANNER_MARCHA_H */

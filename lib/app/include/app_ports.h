@@ -9,6 +9,10 @@
 #include "host_link_msgs.h"
 #include "param_store.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /* free-running microsecond clock, wraps at 2^32 */
 typedef struct {
     void *ctx;
@@ -82,5 +86,9 @@ typedef struct {
     /* the standing pose the walk starts and ends in */
     void (*stand)(void *ctx, int32_t q_bam[APP_JOINTS]);
 } app_planner_port_t;
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* APP_PORTS_H */

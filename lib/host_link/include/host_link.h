@@ -13,6 +13,10 @@
 #include "host_link_config.h"
 #include "host_link_msgs.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 /* CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, no reflection, no xorout); crc = 0xFFFF to start.
  * Check value: "123456789" -> 0x29B1. */
 uint16_t hl_crc16(const uint8_t *p, size_t n, uint16_t crc);
@@ -49,5 +53,9 @@ typedef struct {
 
 void hl_decoder_init(hl_decoder_t *d);
 hl_dec_result_t hl_decoder_push(hl_decoder_t *d, uint8_t byte, hl_frame_t *out);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* HOST_LINK_H */

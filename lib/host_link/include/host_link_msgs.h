@@ -5,6 +5,10 @@
 
 #include <stdint.h>
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define HL_PROTOCOL_VERSION 1u
 #define HL_MAX_PAYLOAD 192u
 #define HL_MAX_PARAM_VALUES 32u
@@ -287,5 +291,9 @@ int16_t hl_msg_pack(uint8_t type, const hl_msg_t *m, uint8_t *out);
 /* checks and decodes a payload: 0, or HL_NACK_UNKNOWN_TYPE / HL_NACK_LENGTH / HL_NACK_RANGE with *err set.
  * On failure *m is unspecified (decode into a scratch message, apply only on success). */
 uint8_t hl_msg_unpack(uint8_t type, const uint8_t *p, uint16_t len, hl_msg_t *m, hl_field_error_t *err);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* HOST_LINK_MSGS_H */

@@ -10,6 +10,10 @@
 
 #include <stdint.h>
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define PS_MAGIC 0x4D524348u        /* "MRCH" */
 #define PS_LAYOUT_VERSION 1u        /* bump when a group's meaning changes */
 #define PS_GROUPS 3u                /* gait, ga, app (HL_GROUP_*) */
@@ -51,5 +55,9 @@ ps_status_t ps_save(const ps_storage_port_t *port, const ps_record_t *rec);
 
 /* Size in bytes of rec's encoding. */
 uint16_t ps_record_size(const ps_record_t *rec);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif /* PARAM_STORE_H */

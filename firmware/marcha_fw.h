@@ -1,0 +1,40 @@
+/* marcha_fw: the firmware's wiring of lib/app to a board, without the Teensy core.
+ *
+ * main.cpp (Arduino) fills an fw_board_t with a handful of board functions and calls fw_init()
+ * in setup() and fw_poll() in loop(). Everything else (ports of lib/app, the planner, the
+ * Dynamixel bus driver, the USB transmit ring) is here, in plain C that also compiles with
+ * arm-none-eabi-gcc alone (make firmware-m4). */
+#ifndef MARCHA_FW_H
+#define MARCHA_FW_H
+
+#include <stdint.h>
+
+#include "app.h"
+#include "dxl_port.h"
+#include "fw_config.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct {
+    uint32_t (*micros)(void);                         /* free-running us clock */
+    uint32_t (*cycles)(void);                         /* CPU cycle counter, or NULL */
+    int (*usb_read)(void);                            /* next byte or -1 */
+    int (*usb_write_space)(void);                     /* bytes the USB serial takes without blocking */
+    void (*usb_write)(const uint8_t *p, uint16_t n);
+    uint8_t (*eeprom_read)(uint16_t addr);
+    void (*eeprom_update)(uint16_t addr, uint8_t value);   /* writes only when the byte differs */
+    void (*led)(uint8_t on);
+    const dxl_port_t *dxl;                            /* the Teensy bus port (firmware/dxl_port_teensy) */
+} fw_board_t;
+
+void fw_init(const fw_board_t *board);
+void fw_poll(void);
+const app_t *fw_app(void);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* MARCHA_FW_H */

@@ -1,0 +1,26 @@
+/* Link check of the core-free firmware sources for the Cortex-M4 (make firmware-m4): a board whose
+ * functions do nothing, so that firmware/marcha_fw.c + lib/ link into one image whose size and
+ * undefined symbols can be inspected without the Teensy core. Not a firmware to flash. */
+#include "marcha_fw.h"
+
+static volatile uint32_t fake_us;
+static uint32_t stub_micros(void) { return fake_us += 10; }
+static int stub_read(void) { return -1; }
+static int stub_space(void) { return 64; }
+static void stub_write(const uint8_t *p, uint16_t n) { (void)p; (void)n; }
+static uint8_t stub_ee_read(uint16_t a) { (void)a; return 0xFF; }
+static void stub_ee_update(uint16_t a, uint8_t v) { (void)a; (void)v; }
+static void stub_flush(void *c) { (void)c; }
+static void stub_dxl_write(void *c, const uint8_t *d, uint16_t n) { (void)c; (void)d; (void)n; }
+static uint8_t stub_tx_done(void *c, uint32_t t) { (void)c; (void)t; return 1; }
+static uint16_t stub_dxl_read(void *c, uint8_t *b, uint16_t m, uint32_t t) { (void)c; (void)b; (void)m; (void)t; return 0; }
+static uint32_t stub_now(void *c) { (void)c; return stub_micros(); }
+
+static const dxl_port_t dxl = { 0, stub_flush, stub_dxl_write, stub_tx_done, stub_dxl_read, stub_now };
+static const fw_board_t board = { stub_micros, 0, stub_read, stub_space, stub_write, stub_ee_read, stub_ee_update, 0, &dxl };
+
+int main(void)
+{
+    fw_init(&board);
+    for (;;) fw_poll();
+}
