@@ -337,6 +337,9 @@ static void test_joint_angle_to_position_with_offset_and_direction(void)
     map.joint[1].dir = -1;
     map.joint[1].zero_bam = (int32_t)bam_deg(10);
     dxl_joint_map_update(&map, 1);
+    /* limits -60..90 deg -> servo angle -80..70 deg -> positions 239..751 (swapped by dir) */
+    TEST_ASSERT_EQUAL_UINT16(239, map.joint[1].pos_min);
+    TEST_ASSERT_EQUAL_UINT16(751, map.joint[1].pos_max);
     TEST_ASSERT_EQUAL_UINT16(512 + 34, dxl_joint_to_position(&map, 1, 0));        /* +10 deg */
     TEST_ASSERT_EQUAL_UINT16(512 + 34 - 102, dxl_joint_to_position(&map, 1, bam_deg(30))); /* -20 deg */
     /* round trip within one unit (0.29 deg) over the whole range */
@@ -346,6 +349,9 @@ static void test_joint_angle_to_position_with_offset_and_direction(void)
         TEST_ASSERT_INT32_WITHIN((int32_t)(bam_deg(300) / 1023u / 2u + 1u), (int32_t)bam_deg(d), back);
     }
     TEST_ASSERT_EQUAL_UINT32(0, map.clamped_total);
+    /* past the 90 deg limit with the reversed direction: clamped to 90 deg = position 239 */
+    TEST_ASSERT_EQUAL_UINT16(239, dxl_joint_to_position(&map, 1, bam_deg(100)));
+    TEST_ASSERT_EQUAL_UINT32(1, map.clamped[1]);
 }
 
 static void test_goals_are_clamped_and_counted_on_every_path(void)
