@@ -34,7 +34,7 @@ def demo(out_dir: str, steps: int, params_file: str | None, port: str, timeout_s
     (out / "params.toml").write_text(to_toml(pf, f"parameters of this demo ({pf.source})"), encoding="utf-8")
     log_path = out / "walk_log.csv"
     with session(port, timeout_s) as s:
-        where = f"SITL on {s.sitl.port}" if s.sitl else port
+        where = f"SITL on {s.sitl.path}" if s.sitl else port
         click.echo(f"demo: {where}, firmware handshake ok (protocol {s.hello['protocol_version']})")
         for line in upload_file(s, pf, persist=False):
             click.echo(f"demo: {line}")

@@ -31,17 +31,34 @@ def _link():
     return link
 
 
+SITL_SPEED_ENV = "MARCHA_SITL_SPEED"       # simulated seconds per real second for --port sitl (default 1)
+SITL_EEPROM_ENV = "MARCHA_SITL_EEPROM"     # EEPROM file of --port sitl (default build/native/sitl_eeprom.bin)
+
+
 @contextlib.contextmanager
-def sitl_process(extra_args: tuple[str, ...] = ()) -> Iterator[object]:
-    """Start a SITL firmware (marcha.sitl, issue 6) for the duration of the block."""
+def sitl_process(speed: float | None = None, eeprom: str | None = None) -> Iterator[object]:
+    """Start a SITL firmware (marcha.sitl.Sitl: builds it with `make sitl` when needed) for the block.
+
+    Yields the Sitl: `.path` is its pty, `.port` a pyserial port on it that nobody reads (it
+    keeps the pty open between clients), `.proc` the process, `.speed` its clock speed."""
+    import os
     try:
-        from . import sitl
+        from .sitl import Sitl
     except ImportError:
         raise CliError("the SITL is not available in this build (marcha.sitl missing)", EXIT_NO_PORT) from None
+    if speed is None:
+        try:
+            speed = float(os.environ.get(SITL_SPEED_ENV, "1"))
+        except ValueError:
+            raise CliError(f"{SITL_SPEED_ENV}={os.environ[SITL_SPEED_ENV]!r} is not a number (simulated s per s, "
+                           f"0 = as fast as possible)") from None
+    eeprom = eeprom or os.environ.get(SITL_EEPROM_ENV) or None
     try:
-        proc = sitl.start(*extra_args)
-    except (OSError, RuntimeError, sitl.SitlError if hasattr(sitl, "SitlError") else RuntimeError) as e:
-        raise CliError(f"cannot start the SITL: {e}", EXIT_NO_PORT) from None
+        proc = Sitl(eeprom=eeprom, speed=speed).start()
+    except Exception as e:                   # build failure, no pty line, ...
+        msg = (getattr(e, "stderr", None) or str(e)).strip()
+        raise CliError(f"cannot start the SITL: {msg.splitlines()[-1] if msg else type(e).__name__}",
+                       EXIT_NO_PORT) from None
     try:
         yield proc
     finally:
@@ -84,7 +101,7 @@ def session(port: str | None, timeout_s: float = DEFAULT_TIMEOUT_S, baud: int = 
         name = port
         if port == "sitl":
             proc = stack.enter_context(sitl_process())
-            name = proc.port
+            name = proc.path
         ser = open_serial(name, baud)
         stack.callback(ser.close)
         link = _link()
@@ -153,16 +170,21 @@ def read_params(sess: Session) -> dict[str, list[int]]:
 # ---------------------------------------------------------------- sitl
 @click.command("sitl", epilog=EXIT_CODES_DOC)
 @click.option("--seconds", type=float, default=None, help="stop after this many seconds (default: until Ctrl-C)")
-def sitl_cmd(seconds: float | None) -> None:
+@click.option("--speed", type=float, default=1.0, show_default=True,
+              help="simulated seconds per real second (0 = as fast as possible)")
+@click.option("--eeprom", type=click.Path(dir_okay=False), default=None,
+              help="EEPROM file (default build/native/sitl_eeprom.bin)")
+def sitl_cmd(seconds: float | None, speed: float, eeprom: str | None) -> None:
     """Start the SITL firmware and print the port to use with --port; Ctrl-C stops it."""
-    with sitl_process() as proc:
-        click.echo(proc.port)
-        click.echo(f"SITL running (pid {proc.pid}); use: marcha info --port {proc.port}  (Ctrl-C stops it)", err=True)
+    with sitl_process(speed, eeprom) as proc:
+        click.echo(proc.path)
+        click.echo(f"SITL running (pid {proc.proc.pid}, speed {speed:g}); use: marcha info --port {proc.path}"
+                   "  (Ctrl-C stops it)", err=True)
         try:
             deadline = None if seconds is None else time.monotonic() + seconds
             while deadline is None or time.monotonic() < deadline:
-                if proc.poll() is not None:
-                    raise CliError(f"the SITL exited with code {proc.poll()}", EXIT_FAILURE)
+                if proc.proc.poll() is not None:
+                    raise CliError(f"the SITL exited with code {proc.proc.poll()}", EXIT_FAILURE)
                 time.sleep(0.1)
         except KeyboardInterrupt:
             click.echo("stopping the SITL", err=True)
@@ -176,7 +198,7 @@ def info(port: str | None, timeout_s: float) -> None:
     link = _link()
     with session(port, timeout_s) as s:
         h = s.hello
-        click.echo(f"port {s.port_name if not s.sitl else f'sitl ({s.sitl.port})'}: marcha firmware "
+        click.echo(f"port {s.port_name if not s.sitl else f'sitl ({s.sitl.path})'}: marcha firmware "
                    f"{fw_version(h['firmware_version'])}, protocol {h['protocol_version']} "
                    f"(host speaks {link.PROTOCOL.version}), servo tick {h['tick_hz']} Hz, "
                    f"max payload {h['max_payload']} B")
@@ -290,6 +312,22 @@ def _where(rec: dict | None) -> str:
     return f"after record {rec['index']} (step {rec['step']}, instant {rec['instant']}, t = {rec['time_us'] / 1e6:.3f} s)"
 
 
+def played_instants(gait_vals: list[int]) -> int:
+    """Instants the firmware plays for these gait parameters: the reference grid
+    (marcha.gait.sample_count: start phase, k steps, the final sample) in whole windows of
+    samples_per_step, as lib/app's planner cuts it."""
+    from . import params as P
+    names = field_names("gait")
+    n = gait_vals[names.index("samples_per_step")]
+    try:
+        from . import gait
+        gp = P.make("gait", {sp.name: sp.from_c(v) for sp, v in zip(P.SPECS["gait"], gait_vals)})
+        total = gait.sample_count(gp)
+    except Exception:
+        total = gait_vals[names.index("k")] * n
+    return -(-total // n) * n
+
+
 def walk_session(s: Session, log_path: Path, steps: int | None, pf: ParamFile | None,
                  progress: bool = True, max_s: float = 600.0) -> dict:
     """Plan and walk on an open session, writing the log; returns a result dict (never raises on a
@@ -311,7 +349,7 @@ def walk_session(s: Session, log_path: Path, steps: int | None, pf: ParamFile | 
     n_per_step = gait_vals[names.index("samples_per_step")]
     app = dict(zip(field_names("app"), s.request("GET_PARAMS", "GET_PARAMS app", group=2)[1]["values"]))
     every = max(1, int(app.get("log_every", 1)))
-    expected = (k * n_per_step + every - 1) // every
+    expected = (played_instants(gait_vals) + every - 1) // every
     meta = {"port": s.port_name, "firmware": fw_version(s.hello["firmware_version"]),
             "protocol": str(s.hello["protocol_version"]), "tick_hz": str(s.hello["tick_hz"]),
             "steps": str(k), "samples_per_step": str(n_per_step), "log_every": str(every),
@@ -319,6 +357,7 @@ def walk_session(s: Session, log_path: Path, steps: int | None, pf: ParamFile | 
             "gait_c_values": " ".join(map(str, gait_vals)),
             "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
     budget = _budget(s, gait_vals)
+    meta["cycles_unit"] = cycles_unit(s)[1]
     if budget:
         meta["budget_cycles"] = str(budget)
     log = CsvLog(log_path, meta)
@@ -336,6 +375,7 @@ def walk_session(s: Session, log_path: Path, steps: int | None, pf: ParamFile | 
                 bar.update(1)
 
     try:
+        s.request("TORQUE", "torque on", on=1)     # the walk needs the servos holding (START refuses otherwise)
         s.request("PLAN")
         _wait_state(s, {P_STATE["READY"]}, {P_STATE["IDLE"], P_STATE["ESTOP"], P_STATE["FAULT"]}, 30.0, "plan")
         s.request("START")
@@ -343,6 +383,7 @@ def walk_session(s: Session, log_path: Path, steps: int | None, pf: ParamFile | 
         bar = tqdm(total=expected, unit="rec", desc="walk", disable=None if progress else True, file=sys.stderr, leave=False)
         t_end = time.monotonic() + max_s
         events_seen = 0
+        seen: dict[str, dict] = {}
         done_states = {P_STATE["IDLE"], P_STATE["ESTOP"], P_STATE["FAULT"]}
         last_poll = 0.0
         while True:
@@ -351,30 +392,30 @@ def walk_session(s: Session, log_path: Path, steps: int | None, pf: ParamFile | 
                 ev = client.events[events_seen]
                 events_seen += 1
                 name = link.PROTOCOL.event_name(ev["code"])
-                if name in ("PLAN_LATE", "SERVO_FAULT", "LINK_LOST", "STORE_DEFAULTS", "TICK_LATE"):
-                    log.note("event", f"{name} detail {ev['detail']} value {ev['value']} t {ev['time_us']} us")
+                seen.setdefault(name, ev)
+                log.note("event", f"{name} detail {ev['detail']} value {ev['value']} t {ev['time_us']} us")
             if not s.alive:
                 raise serial.SerialException("the port closed")
             now = time.monotonic()
-            if now - last_poll > 0.1:
+            if now - last_poll >= POLL_S:          # STATUS polls also keep the link alive
                 last_poll = now
                 st = client.status()
                 if st["state"] in done_states:
-                    time.sleep(0.05)          # the last records may still be in flight
+                    time.sleep(0.05)          # the last records and events may still be in flight
                     drain()
-                    state = link.PROTOCOL.state_name(st["state"])
-                    if st["state"] == P_STATE["IDLE"]:
-                        end = f"walk done: {log.n} records, {st['plans_late']} plan(s) late"
-                    else:
-                        end = f"walk ended in state {state}" + (
-                            f" (servo {st['fault_id']} fault 0x{st['fault_code']:02X})" if st["fault_id"] else "")
-                        code = EXIT_FAILURE
+                    while events_seen < len(client.events):
+                        ev = client.events[events_seen]
+                        events_seen += 1
+                        name = link.PROTOCOL.event_name(ev["code"])
+                        seen.setdefault(name, ev)
+                        log.note("event", f"{name} detail {ev['detail']} value {ev['value']} t {ev['time_us']} us")
+                    end, code = _walk_end(st, seen, log)
                     break
                 if now > t_end:
                     client.request("STOP")
                     end, code = f"timed out after {max_s:g} s; STOP sent", EXIT_TIMEOUT
                     break
-            time.sleep(0.01)
+            time.sleep(0.005)
     except KeyboardInterrupt:
         drain()
         where = _where(log.last)
@@ -404,12 +445,46 @@ def walk_session(s: Session, log_path: Path, steps: int | None, pf: ParamFile | 
 TEENSY_CPU_MHZ = 72        # Teensy 3.1 core clock; LOG.cycles = planner slice time (us) x this
 
 
+POLL_S = 0.02      # STATUS poll period while walking (keeps the firmware's link supervision fed)
+
+
+def _walk_end(st: dict, seen: dict, log) -> tuple[str, int]:
+    """Why a walk ended (from the events it sent), and the exit code."""
+    link = _link()
+    state = link.PROTOCOL.state_name(st["state"])
+    late = f"{st['plans_late']} plan(s) late"
+    if "WALK_DONE" in seen:
+        return f"walk done: {log.n} records, {late}", 0
+    if "LINK_LOST" in seen:
+        return (f"the firmware lost the host link (no frame within {seen['LINK_LOST']['value']} ms) and stopped "
+                f"{_where(log.last)}", EXIT_LINK_LOST)
+    if "SERVO_FAULT" in seen or st["fault_id"]:
+        return (f"servo {st['fault_id']} fault 0x{st['fault_code']:02X}: walk stopped in state {state} "
+                f"{_where(log.last)}", EXIT_FAILURE)
+    if "ESTOP" in seen or st["state"] == link.PROTOCOL.state["ESTOP"]:
+        return f"emergency stop {_where(log.last)}", EXIT_FAILURE
+    if "STOPPED" in seen:
+        return f"stopped (STOP) {_where(log.last)}; {late}", EXIT_FAILURE
+    return f"walk ended in state {state} without WALK_DONE {_where(log.last)}", EXIT_FAILURE
+
+
+def cycles_unit(s: Session) -> tuple[float, str]:
+    """LOG.cycles per microsecond of real time, and their name: the Teensy counts CPU cycles
+    (72 MHz); the SITL counts host nanoseconds (firmware/sitl/sitl_main.c) while its clock runs
+    `speed` times faster than real time, so one simulated us is 1000 / speed host ns."""
+    if s.sitl is not None:
+        speed = float(getattr(s.sitl, "speed", 1.0) or 0.0)
+        return (1000.0 / speed if speed > 0 else 0.0), f"host ns (SITL at speed {speed:g})"
+    mhz = int(getattr(_link().PROTOCOL, "cpu_mhz", 0) or TEENSY_CPU_MHZ)
+    return float(mhz), f"CPU cycles ({mhz} MHz)"
+
+
 def _budget(s: Session, gait_vals: list[int]) -> int | None:
     """The planner's work budget per instant, in LOG.cycles units.
 
     Step k+1 is planned while step k plays, so on average each instant of the next step has one
-    instant period of CPU time: budget = T_us / samples_per_step x the CPU clock in MHz. A
-    firmware that reports its own budget (HELLO_REPLY.budget_cycles) wins."""
+    instant period of CPU time: budget = T_us / samples_per_step x LOG.cycles per us. A firmware
+    that reports its own budget (HELLO_REPLY.budget_cycles) wins; None for an unpaced SITL."""
     h = s.hello
     if "budget_cycles" in h:
         return int(h["budget_cycles"])
@@ -418,8 +493,8 @@ def _budget(s: Session, gait_vals: list[int]) -> int | None:
         t_us, n = gait_vals[names.index("T")], gait_vals[names.index("samples_per_step")]
     except (ValueError, IndexError):
         return None
-    mhz = int(getattr(_link().PROTOCOL, "cpu_mhz", 0) or TEENSY_CPU_MHZ)
-    return (t_us // max(n, 1)) * mhz if t_us > 0 else None
+    per_us, _ = cycles_unit(s)
+    return int(round((t_us // max(n, 1)) * per_us)) if t_us > 0 and per_us > 0 else None
 
 
 def _wait_state(s: Session, ok: set[int], bad: set[int], timeout_s: float, what: str) -> dict:

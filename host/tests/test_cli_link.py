@@ -113,9 +113,10 @@ class FakeFirmware:
             self._send("ACK", seq, **ack)
 
     def _stream(self):
+        from marcha.cli_link import played_instants
         names = [s.name for s in P.SPECS["gait"]]
         g = self.groups[0]
-        n_total = g[names.index("k")] * g[names.index("samples_per_step")]
+        n_total = played_instants(g)
         n_step = g[names.index("samples_per_step")]
         for i in range(n_total):
             if self.state != ST["WALKING"] or not self._alive:
@@ -131,6 +132,7 @@ class FakeFirmware:
             self.sent += 1
             time.sleep(self.period)
         self.state = ST["IDLE"]
+        self._send("EVENT", 0, code=PR.event["WALK_DONE"], detail=0, value=n_total // n_step, time_us=0)
 
 
 import csv as _csv
@@ -164,7 +166,9 @@ def test_walk_streams_every_record_to_csv(fake, tmp_path):
     log = tmp_path / "walk.csv"
     r = run("walk", "--port", d.name, "--steps", 2, "--log", log)
     assert r.exit_code == 0, r.output
-    n = 2 * d.groups[0][[s.name for s in P.SPECS["gait"]].index("samples_per_step")]
+    from marcha.cli_link import played_instants
+    n = played_instants(d.groups[0])
+    assert n == 150                                     # k = 2: 15 start samples + 100 + 1, in windows of 50
     wl = read_log(log)
     assert len(wl) == n and wl.columns["index"].tolist() == list(range(n)) and wl.notes == []
     assert wl.end.startswith(f"walk done: {n} records")
@@ -271,6 +275,6 @@ def test_demo_chain_on_a_port_leaves_log_plots_and_summary(fake, tmp_path):
     assert r.exit_code == 0, r.output
     assert sorted(p.name for p in (out / "plots").iterdir()) == [
         "cycles.png", "fitness_generations.png", "zmp_error.png", "zmp_floor.png"]
-    assert len(read_log(out / "walk_log.csv")) == 100
+    assert len(read_log(out / "walk_log.csv")) == 150
     assert (out / "params.toml").exists()
     assert "summary:" in r.output and "ZMP error after optimization:  mean 0.50 mm" in r.output
