@@ -29,13 +29,13 @@ Angle conversion (joint -> legacy degrees), per servo::
 
     legacy_deg = round(centre_deg + sign * joint_deg)
 
-By default ``centre_deg = 90 + zero_offset_deg`` and ``sign = dir`` from the servo calibration of
-``robot.toml`` (``[servos] right_zero_offset_deg``, ``right_dir``, ...: the servo angle from its
-centre at joint zero, and the direction), so legacy 90 is the servo's centre position and a joint
-moves its servo as on the marcha link. With the placeholder calibration (offsets 0, dirs +1)
-the legacy range covers each joint from -90 to +90 degrees, which holds every limit of
-``robot.toml`` except the deepest knee flexion (below -90 degrees is rejected, with the row and
-the range). A map file (``--map FILE``, TOML) overrides any servo::
+By default ``centre_deg = 90`` and ``sign = +1`` for every servo: legacy degrees are joint degrees
+plus 90, exactly as the marcha firmware reads them (``app_legacy_angle_bam`` in lib/app: joint =
+legacy - 90, then its own servo calibration and joint limits on the way to the bus). The legacy
+range then covers each joint from -90 to +90 degrees, which holds every limit of ``robot.toml``
+except the deepest knee flexion (below -90 degrees is rejected, with the row and the range). A
+firmware that forwards the legacy angle to the servo as is (the source's) needs the servos'
+mounting offsets and directions: a map file (``--map FILE``, TOML) sets any servo::
 
     [servo.13]          # right knee
     centre_deg = 150
@@ -123,14 +123,9 @@ class ServoMap:
 
 
 def default_map(robot: Robot = ROBOT) -> ServoMap:
-    """Legacy 90 = the servo's centre; offset and direction from robot.toml's calibration."""
-    centre, sign = {}, {}
-    for ids, offs, dirs in ((robot.right_ids, getattr(robot, "right_zero_offset_deg", None), getattr(robot, "right_dir", None)),
-                            (robot.left_ids, getattr(robot, "left_zero_offset_deg", None), getattr(robot, "left_dir", None))):
-        for j, sid in enumerate(ids):
-            centre[sid] = DEFAULT_CENTRE_DEG + (float(offs[j]) if offs else 0.0)
-            sign[sid] = int(dirs[j]) if dirs else 1
-    return ServoMap(centre, sign)
+    """Legacy = joint degrees + 90 for every servo (what the marcha firmware expects)."""
+    ids = servo_ids(robot)
+    return ServoMap({i: DEFAULT_CENTRE_DEG for i in ids}, {i: 1 for i in ids})
 
 
 def load_map(path: str | Path | None, robot: Robot = ROBOT) -> ServoMap:

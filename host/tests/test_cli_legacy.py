@@ -153,16 +153,10 @@ def test_legacy_dry_run_prints_updates(tmp_path):
     assert r.output.splitlines() == ["   0.0000  K90 L90", "   0.5000  K120 L60"]
 
 
-def test_default_map_follows_the_robot_calibration():
-    import dataclasses
-    from marcha.robot import ROBOT
-    r = dataclasses.replace(ROBOT, right_zero_offset_deg=(0.0, 0.0, 30.0, 0.0, 0.0), left_dir=(1, -1, 1, 1, 1))
-    m = lg.default_map(r)
-    assert m.centre_deg[13] == 120.0 and m.sign[13] == 1          # right knee: offset +30
-    assert m.centre_deg[12] == 90.0 and m.sign[12] == -1          # left hip pitch: reversed
-    tr = lg.parse_trajectory("time_s,13,12\n0,-100,20\n", servo_map=m, robot=r)
-    assert tr.ids == (12, 13)
-    np.testing.assert_allclose(tr.legacy_deg, [[70, 20]])
+def test_default_map_is_joint_plus_90_as_the_firmware_reads_it():
+    m = lg.default_map()
+    assert set(m.centre_deg.values()) == {90.0} and set(m.sign.values()) == {1}
+    assert sorted(m.centre_deg) == list(range(9, 19))
 
 
 def test_legacy_switch_needs_the_marcha_handshake(tmp_path):
