@@ -128,6 +128,18 @@ class Run:
     cycles: int = 0       # m4_block_cycles model (0 when capstone is not installed)
     cycles_by_function: Counter = field(default_factory=Counter)
 
+    def harness(self) -> tuple[int, int]:
+        """Instructions and modelled cycles spent in the harness's own functions (bench_*, out_*:
+        setting up inputs, copying outputs), which a case's own figure leaves out."""
+        own = [f for f in self.by_function if f.startswith(("bench_", "out_"))]
+        return (sum(self.by_function[f] for f in own), sum(self.cycles_by_function[f] for f in own))
+
+    def own_instructions(self) -> int:
+        return self.instructions - self.harness()[0]
+
+    def own_cycles(self) -> int:
+        return self.cycles - self.harness()[1]
+
     def seconds(self, cpi: float = CPI) -> float:
         return self.instructions * cpi / F_CPU_HZ
 
@@ -509,9 +521,10 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
     pose_runs = over_inputs("bench_pose")
     fit_runs = over_inputs("bench_fitness", "bench_fitness_setup")
     acc_runs = over_inputs("bench_accuracy")
-    # model_pose alone: the harness's own copying of the 48 outputs is not part of it
-    pose_counts = [r.instructions - r.by_function["bench_pose"] for r in pose_runs]
-    figures["pose_cycles"] = max(r.cycles - r.cycles_by_function["bench_pose"] for r in pose_runs)
+    # model_pose alone: the harness's own copying of the 48 outputs is not part of it (the
+    # stand-in fitness keeps its harness part: bench_fitness holds the stand-in itself)
+    pose_counts = [r.own_instructions() for r in pose_runs]
+    figures["pose_cycles"] = max(r.own_cycles() for r in pose_runs)
     figures["standin_cycles"] = max(r.cycles for r in fit_runs)
     figures["pose"] = max(pose_counts)
     figures["pose_mean"] = sum(pose_counts) / len(pose_counts)
@@ -519,6 +532,17 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
     figures["standin_mean"] = sum(r.instructions for r in fit_runs) / len(fit_runs)
     figures["stack"]["pose"] = max(r.stack_bytes for r in pose_runs)
     figures["stack"]["fitness stand-in"] = max(r.stack_bytes for r in fit_runs)
+    inc = {}
+    for case in ("pose_leg", "pose_translate"):
+        counts = []
+        for i in range(n_pose):
+            tgt.call("bench_incremental_setup", i)
+            r = tgt.call("bench_" + case, i)
+            check(case, i, r.out)
+            counts.append(r.own_instructions())
+        inc[case] = max(counts)
+    figures["n_checked_extra"] = figures.get("n_checked_extra", 0) + 2 * n_pose
+    figures.update({f"{k}_instr": v for k, v in inc.items()})
     ga = tgt.has("bench_ga_fitness")
     if ga:
         tgt.call("bench_ga_setup")
@@ -529,9 +553,9 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
             check("ga_fitness", i, r.out)
             ga_runs.append(r)
         # ga_fitness alone: the harness's copying of the terms is not part of it
-        ga_counts = [r.instructions - r.by_function["bench_ga_fitness"] for r in ga_runs]
+        ga_counts = [r.own_instructions() for r in ga_runs]
         figures["fitness"] = max(ga_counts)
-        figures["fitness_cycles"] = max(r.cycles - r.cycles_by_function["bench_ga_fitness"] for r in ga_runs)
+        figures["fitness_cycles"] = max(r.own_cycles() for r in ga_runs)
         figures["fitness_mean"] = sum(ga_counts) / len(ga_counts)
         figures["stack"]["ga_fitness"] = max(r.stack_bytes for r in ga_runs)
         profiled = max(ga_runs, key=lambda r: r.instructions)
@@ -546,6 +570,10 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
     p(f"  {'case':<52} {'mean':>10} {'worst':>12}   time (worst)")
     p(f"  {'model_pose (both legs, 11 centres, CoM)':<52} {figures['pose_mean']:>10,.0f} {figures['pose']:>12,}   "
       f"{fmt_t(figures['pose'], figures['pose_cycles'])}")
+    p(f"  {'  model_pose_leg (one leg + CoM, for a 1-leg mutation)':<52} {'':>10} {inc['pose_leg']:>12,}   "
+      f"{fmt_t(inc['pose_leg'])}")
+    p(f"  {'  model_pose_translate (hip genes only)':<52} {'':>10} {inc['pose_translate']:>12,}   "
+      f"{fmt_t(inc['pose_translate'])}")
     p(f"  {'fitness stand-in (pose + ZMP + 2 sole + ZMP dist)':<52} {figures['standin_mean']:>10,.0f} "
       f"{figures['standin']:>12,}   {fmt_t(figures['standin'], figures['standin_cycles'])}")
     if ga:
@@ -643,7 +671,7 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
             if len(r.out) != 27:
                 raise HarnessError(f"bench_gait_accuracy({n}) gave {len(r.out)} values, not 27")
             gerrs.append(accuracy_errors(r.out))
-        figures["n_checked_extra"] = n_gait
+        figures["n_checked_extra"] = figures.get("n_checked_extra", 0) + n_gait
         gacc = {k: max(e[k] for e in gerrs) for k in ("sole", "com", "zmp")}
         acc = {k: max(acc[k], gacc[k]) for k in acc}
         p(f"  accuracy vs the double-precision model over the whole default gait ({n_gait} samples, "

@@ -144,3 +144,39 @@ void bench_accuracy(uint32_t idx)
     out_put(zmp[0]);
     out_put(zmp[1]);
 }
+
+/* ---- incremental updates for the GA (model_pose_leg, model_pose_translate): one pose prepared
+ * (not counted), then only the mutated leg, or only a hip move, is applied (counted) */
+static model_pose_t inc_pose;
+
+void bench_incremental_setup(uint32_t idx)
+{
+    const model_pose_vector_t *v = &MODEL_POSE_VECTORS[idx % MODEL_POSE_VECTOR_COUNT];
+    vec3_um_t hip = hip_of(v);
+    model_pose(v->q_right, v->q_left, &hip, &inc_pose);
+}
+
+static void out_pose_summary(void)
+{
+    out_reset();
+    out_vec(&inc_pose.sole[0]);
+    out_vec(&inc_pose.sole[1]);
+    out_vec(&inc_pose.com);
+}
+
+void bench_pose_leg(uint32_t idx)
+{
+    /* the right leg takes the next input's angles */
+    const model_pose_vector_t *v = &MODEL_POSE_VECTORS[idx % MODEL_POSE_VECTOR_COUNT];
+    const model_pose_vector_t *w = &MODEL_POSE_VECTORS[(idx + 1u) % MODEL_POSE_VECTOR_COUNT];
+    vec3_um_t hip = hip_of(v);
+    model_pose_leg(MODEL_RIGHT, w->q_right, &hip, &inc_pose);
+    out_pose_summary();
+}
+
+void bench_pose_translate(uint32_t idx)
+{
+    vec3_um_t d = { 1500 + (int32_t)idx, -700, 250 };
+    model_pose_translate(&inc_pose, &d);
+    out_pose_summary();
+}

@@ -26,6 +26,11 @@ void bench_fitness(uint32_t idx);
 /* inputs and on-target sole points, CoM and ZMP of input idx, for the accuracy check */
 void bench_accuracy(uint32_t idx);
 
+/* incremental pose updates: prepare input idx's pose, then change one leg / move the hip */
+void bench_incremental_setup(uint32_t idx);
+void bench_pose_leg(uint32_t idx);
+void bench_pose_translate(uint32_t idx);
+
 /* bench_ga.c: the GA's cases; bench_ga_setup prepares (not counted) the references */
 void bench_ga_setup(void);
 uint32_t bench_ga_fitness_count(void);

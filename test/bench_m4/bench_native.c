@@ -28,6 +28,14 @@ int main(void)
         bench_accuracy(i);
         dump("accuracy", i);
     }
+    for (uint32_t i = 0; i < bench_pose_count(); ++i) {
+        bench_incremental_setup(i);
+        bench_pose_leg(i);
+        dump("pose_leg", i);
+        bench_incremental_setup(i);
+        bench_pose_translate(i);
+        dump("pose_translate", i);
+    }
     bench_ga_setup();
     for (uint32_t i = 0; i < bench_ga_fitness_count(); ++i) {
         bench_ga_fitness(i);

@@ -223,20 +223,23 @@ void model_pose_leg(model_side_t side, const uint32_t q_bam[MODEL_JOINTS], const
     pose_com(pose);
 }
 
+static inline void add_um(vec3_um_t *p, int32_t dx, int32_t dy, int32_t dz)
+{
+    p->x += dx;
+    p->y += dy;
+    p->z += dz;
+}
+
 void model_pose_translate(model_pose_t *pose, const vec3_um_t *delta_um)
 {
     /* every position is the hip plus hip-independent rounded terms, and the mass fractions sum
      * to exactly 2^30, so moving the hip moves every point and the CoM by exactly delta */
-    vec3_um_t *pts[] = { &pose->sole[0], &pose->sole[1], &pose->com };
-    for (int i = 0; i < 3; ++i) {
-        pts[i]->x += delta_um->x;
-        pts[i]->y += delta_um->y;
-        pts[i]->z += delta_um->z;
-    }
+    const int32_t dx = delta_um->x, dy = delta_um->y, dz = delta_um->z;
+    add_um(&pose->sole[0], dx, dy, dz);
+    add_um(&pose->sole[1], dx, dy, dz);
+    add_um(&pose->com, dx, dy, dz);
     for (int i = 0; i < MODEL_CENTRES; ++i) {
-        pose->centre[i].x += delta_um->x;
-        pose->centre[i].y += delta_um->y;
-        pose->centre[i].z += delta_um->z;
+        add_um(&pose->centre[i], dx, dy, dz);
     }
 }
 
