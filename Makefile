@@ -221,6 +221,7 @@ firmware-m4: $(FW_M4)/marcha_fw.elf
 # ---------------------------------------------------------------- main job and generators
 demo: setup
 	$(VENV)/bin/marcha pose
+	$(MAKE) -s sitl-walk
 
 gen: setup
 	$(PY) -m marcha.codegen

@@ -472,6 +472,8 @@ def cycles_unit(s: Session) -> tuple[float, str]:
     """LOG.cycles per microsecond of real time, and their name: the Teensy counts CPU cycles
     (72 MHz); the SITL counts host nanoseconds (firmware/sitl/sitl_main.c) while its clock runs
     `speed` times faster than real time, so one simulated us is 1000 / speed host ns."""
+    if "cycles_per_us" in s.hello:           # a firmware that says what it counts
+        return float(s.hello["cycles_per_us"]), "device cycles"
     if s.sitl is not None:
         speed = float(getattr(s.sitl, "speed", 1.0) or 0.0)
         return (1000.0 / speed if speed > 0 else 0.0), f"host ns (SITL at speed {speed:g})"

@@ -1,0 +1,159 @@
+"""The host commands end to end against the real SITL firmware (build/native/marcha_sitl) over its pty.
+
+Each test starts its own SITL (marcha.sitl.Sitl, built by `make sitl` if needed) with a fresh
+EEPROM file and a fast simulated clock, and runs the `marcha` commands on its pty path exactly as
+a user would (`--port /dev/pts/N`), or lets `--port sitl` start one.
+"""
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from marcha import params as P
+from marcha.cli import main
+from marcha.link import PROTOCOL
+from marcha.logplot import read_log
+from marcha.sitl import Sitl, build
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+SPEED = 8.0                 # simulated seconds per real second
+GAIT_NAMES = [s.name for s in P.SPECS["gait"]]
+
+
+@pytest.fixture(scope="module")
+def binary():
+    return build()
+
+
+@pytest.fixture
+def sitl(binary, tmp_path):
+    s = Sitl(binary=binary, eeprom=tmp_path / "eeprom.bin", speed=SPEED).start()
+    yield s
+    s.stop()
+
+
+def run(*args, env=None):
+    return CliRunner(env=env).invoke(main, [str(a) for a in args])
+
+
+def test_info_handshake_params_and_status(sitl):
+    r = run("info", "--port", sitl.path)
+    assert r.exit_code == 0, r.output
+    assert f"protocol {PROTOCOL.version} (host speaks {PROTOCOL.version}), servo tick 100 Hz" in r.output
+    assert "parameter store: blank, defaults loaded" in r.output          # a fresh EEPROM file
+    assert "state IDLE, torque off" in r.output
+    hc = next(s for s in P.SPECS["gait"] if s.name == "Hc")
+    line = next(l for l in r.output.splitlines() if l.strip().startswith("Hc "))
+    assert line.split()[1:] == [f"{hc.default:g}", "mm"]                  # the firmware's default = the definition's
+
+
+def test_upload_reads_back_verified_and_persists_across_a_restart(binary, tmp_path):
+    ee = tmp_path / "ee.bin"
+    p = tmp_path / "p.toml"
+    p.write_text("[gait]\nLp = 50.0\nk = 3\n[ga]\npop = 16\n[app]\nlog_every = 2\n")
+    with Sitl(binary=binary, eeprom=ee, speed=SPEED) as s:
+        r = run("upload", p, "--port", s.path, "--persist")
+        assert r.exit_code == 0, r.output
+        for g, n in (("gait", len(P.SPECS["gait"])), ("ga", len(P.SPECS["ga"])), ("app", 3)):
+            assert f"[{g}] {n} values uploaded and verified" in r.output
+    with Sitl(binary=binary, eeprom=ee, speed=SPEED) as s:                 # power cycle
+        r = run("info", "--port", s.path)
+        assert r.exit_code == 0 and "parameter store: ok" in r.output
+        vals = {l.split()[0]: l.split()[1] for l in r.output.splitlines() if l.startswith("  ")}
+        assert vals["Lp"] == "50" and vals["k"] == "3" and vals["pop"] == "16" and vals["log_every"] == "2"
+
+
+def test_bad_file_sends_nothing_to_the_firmware(sitl, tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[gait]\nEp = 80.0\n")
+    r = run("upload", bad, "--port", sitl.path)
+    assert r.exit_code == 1
+    assert r.stderr.strip() == f"Error: {bad}: gait.Ep = 80 mm is not allowed: allowed range 0..60 mm (value outside its range)"
+    c = sitl.client()
+    c.hello()
+    st = c.status()
+    assert st["rx_errors"] == 0 and st["log_seq"] == 0
+    assert c.get_params(0) == [s.to_c(s.default) for s in P.SPECS["gait"]]
+
+
+def test_firmware_nack_is_reported_with_its_reason(sitl):
+    assert run("estop", "--port", sitl.path).exit_code == 0
+    r = run("walk", "--port", sitl.path, "--steps", 2, "--log", "/dev/null")
+    assert r.exit_code == 5, r.output
+    assert r.stderr.strip().startswith("Error: torque on: NACK TORQUE rejected: STATE (state ESTOP)")
+    assert run("clear", "--port", sitl.path).exit_code == 0
+    r = run("torque", "on", "--port", sitl.path)
+    assert r.exit_code == 0, r.output
+
+
+def test_walk_logs_every_record_and_plots(sitl, tmp_path):
+    log = tmp_path / "walk.csv"
+    r = run("walk", "--port", sitl.path, "--steps", 2, "--log", log)
+    assert r.exit_code == 0, r.output
+    wl = read_log(log)
+    assert len(wl) == 150 and wl.columns["index"].tolist() == list(range(150)) and wl.notes == []
+    assert wl.end == "walk done: 150 records, 0 plan(s) late"
+    r = run("plot", log, "--out", tmp_path / "png")
+    assert r.exit_code == 0, r.output
+    assert len(list((tmp_path / "png").glob("*.png"))) == 4
+    assert "ZMP inside the support polygon:" in r.output
+
+
+def test_dropped_link_mid_walk_keeps_the_records(sitl, tmp_path):
+    log = tmp_path / "cut.csv"
+    p = subprocess.Popen([sys.executable, "-m", "marcha.cli", "walk", "--port", sitl.path, "--steps", "4",
+                          "--log", str(log)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and p.poll() is None:
+        if log.exists() and sum(1 for l in log.read_text().splitlines() if l[:1].isdigit()) >= 40:
+            break
+        time.sleep(0.01)
+    sitl.proc.kill()                                   # the firmware dies: the pty hangs up
+    out, err = p.communicate(timeout=30)
+    assert p.returncode == 7, err
+    wl = read_log(log)
+    n = len(wl)
+    assert 40 <= n < 250 and wl.columns["index"].tolist() == list(range(n))
+    assert wl.end.startswith(f"link lost after record {n - 1} (step ")
+    assert err.strip().splitlines()[-1].startswith(f"Error: link lost after record {n - 1}")
+    assert f"({n} of 250 records)" in out
+
+
+def test_port_sitl_starts_one_for_the_command_and_stops_it(tmp_path):
+    env = {"MARCHA_SITL_SPEED": str(SPEED), "MARCHA_SITL_EEPROM": str(tmp_path / "ee.bin")}
+    r = run("info", "--port", "sitl", env=env)
+    assert r.exit_code == 0, r.output
+    assert r.output.startswith("port sitl (/dev/pts/")
+    log = tmp_path / "w.csv"
+    r = run("walk", "--port", "sitl", "--steps", 2, "--log", log, env=env)
+    assert r.exit_code == 0, r.output
+    wl = read_log(log)
+    assert len(wl) == 150 and wl.meta["cycles_unit"] == f"host ns (SITL at speed {SPEED:g})"
+    assert float(wl.meta["budget_cycles"]) == 20000 * 1000 / SPEED      # 20 ms instants, in real host ns
+    out = subprocess.run(["pgrep", "-f", str(tmp_path / "ee.bin")], capture_output=True, text=True).stdout
+    assert out.strip() == ""                                            # no SITL left behind
+
+
+def test_legacy_moves_the_simulated_servos(sitl, tmp_path):
+    from marcha.robot import ROBOT
+    traj = tmp_path / "t.csv"
+    traj.write_text("time_s,right_hip_pitch,left_hip_pitch,right_knee\n0,0,0,0\n0.1,20,-20,-40\n")
+    time.sleep(0.3)                                     # the boot pose is on the bus
+    before = sitl.positions()
+    r = run("legacy", "--port", sitl.path, "--rate", 20, traj)
+    assert r.exit_code == 0, r.output
+    assert "firmware: 9 legacy lines accepted, 0 rejected; state IDLE" in r.output
+    time.sleep(0.3)
+    after = sitl.positions()
+
+    def goal(sid, joint_deg):                           # AX-18A: 1024 positions over 300 degrees, centre 512
+        side, j = ("right", ROBOT.right_ids.index(sid)) if sid in ROBOT.right_ids else ("left", ROBOT.left_ids.index(sid))
+        off = getattr(ROBOT, f"{side}_zero_offset_deg")[j]
+        d = getattr(ROBOT, f"{side}_dir")[j]
+        return 512 + (off + d * joint_deg) * 1024 / 300
+    for sid, q in ((11, 20), (12, -20), (13, -40)):
+        assert abs(after[sid][1] - goal(sid, q)) <= 1.0, (sid, after[sid], goal(sid, q))
+    assert before[9][1] == after[9][1]                  # servos without a column did not move
