@@ -706,3 +706,146 @@ GENERATED_FILES = {
     "lib/host_link/src/host_link_msgs.c": gen_c_source,
     "test/vectors/host_link_vectors.h": gen_vectors,
 }
+
+
+# ------------------------------------------------------------------ docs/protocol.md
+_DOC_HEAD = """# marcha host link protocol
+
+<!-- {note} -->
+
+The host tool (or any client) talks to the firmware, on the Teensy over USB serial or to the SITL
+over its pseudo-terminal, with small framed binary messages. The message layouts below are the
+ONE definition in `host/marcha/data/protocol.toml`; the C side (`lib/host_link/include/host_link_msgs.h`,
+`lib/host_link/src/host_link_msgs.c`) and this page are generated from it, and `host/marcha/link.py`
+reads it at run time. C and Python share the test vectors `test/vectors/host_link_vectors.h`.
+
+## Framing
+
+```
+COBS( type u8 | seq u8 | len u8 | payload[len] | crc16 u16 big-endian ) 0x00
+```
+
+- **COBS** (consistent overhead byte stuffing) removes every zero byte from the frame; `0x00` ends
+  a frame. A receiver that lost sync waits for the next `0x00`; a run of `0x00` is harmless (the
+  host may send one to flush a half-received frame).
+- **type**: message type (table below; bit 7 set = device to host).
+- **seq**: sequence number chosen by the sender (the host increments it per command); replies
+  (ACK, NACK, HELLO_REPLY, PARAMS, STATUS) name the command they answer in `ref_seq` / their own `seq`.
+- **len**: payload length, at most {max_payload} bytes. Must equal the decoded size minus 5.
+- **crc16**: {crc} (poly 0x1021, init 0xFFFF, not reflected, no final xor; check value of
+  `123456789` = 0x29B1) over type, seq, len and the payload. Python computes it with the standard
+  library's `binascii.crc_hqx(data, 0xFFFF)`; COBS comes from the `cobs` package.
+- Integers are little-endian, packed without padding; lengths in um, times in us, angles in bam32
+  (2^32 = one turn) unless a field says otherwise.
+- The largest frame on the wire is `HL_MAX_WIRE` = {max_wire} bytes (`lib/host_link/include/host_link_config.h`).
+
+## Session
+
+1. The host sends `HELLO` with protocol version {version}. The device answers `HELLO_REPLY` (its
+   version, firmware version, the number of values of each parameter group, the tick rate and the
+   parameter store status), or `NACK VERSION` with its own version in `value`. Every command but
+   `ESTOP` is refused with `NACK NOT_CONNECTED` before a successful `HELLO`; `ESTOP` is always obeyed.
+2. Parameters: `GET_PARAMS group` -> `PARAMS`; `SET_PARAMS group count values[]` replaces the whole
+   group. The device validates the group as a whole (ranges and the cross-field rules of
+   `host/marcha/data/params.toml` through `gait_params_check`), stores the whole record in EEPROM,
+   then ACKs. On any failure it answers `NACK PARAM` (field = parameter index, value, min, max) or
+   `NACK STORE`, and **nothing changes** (RAM and EEPROM keep the previous set).
+   Groups: {groups}. Values are int32 on the wire (u32 fields such as the GA seed carry their bit
+   pattern). A 32-bit field that does not fit its C type is a range error.
+3. `PLAN` (state IDLE or READY) plans the first step -> PLANNING -> READY. `START` (READY, torque on)
+   plays it while the next step is planned in slices between servo ticks; each played instant
+   sends one `LOG` record (every `log_every`-th). `STOP` ramps to the standing pose from the next
+   tick; `ESTOP` switches the torque off at the next tick and latches until `CLEAR`.
+4. Link supervision: while PLANNING, READY or WALKING, no valid frame for `link_timeout_ms` (app
+   parameter, 0 = off) sends `EVENT LINK_LOST` and stops (a walk ramps to standing, then IDLE). A
+   host keeps the link alive with any frame, e.g. `GET_STATUS`.
+5. `LEGACY` switches the byte stream to the source's line protocol (spec section 4): per servo one
+   byte `ID + 64`, the goal angle as 1..3 ASCII digits (0..180 degrees; 90 = the joint's zero
+   pose), `\\n`. The angle is clamped to the joint limits and sent with every servo tick (the last
+   angles are re-sent while idle). A malformed line (unknown ID, not digits, > 180, too long) is
+   counted in `STATUS.legacy_rejected` and moves nothing. A `0x00` byte returns to framed messages.
+   The SITL can also boot in legacy mode (`--legacy`).
+
+## Rejections (NACK)
+
+Every bad frame and every refused command is answered with `NACK {{ref_type, ref_seq, reason,
+field, value, min, max}}`; for frame errors (CRC, FRAMING, LENGTH of the frame itself) `ref_type`
+and `ref_seq` are the decoder's best guess. The device's `STATUS.rx_errors` counts bad frames.
+
+| reason | code | meaning |
+|---|---|---|
+{nack_rows}
+
+## States
+
+| state | code |
+|---|---|
+{state_rows}
+
+## Events (`EVENT.code`)
+
+| event | code |
+|---|---|
+{event_rows}
+
+## App parameter group
+
+| index | name | unit | default | range | meaning |
+|---|---|---|---|---|---|
+{app_rows}
+
+## Messages
+"""
+
+
+def gen_protocol_doc(proto: Protocol | None = None) -> str:
+    p = proto or PROTOCOL
+    raw = tomllib.loads(PROTOCOL_FILE.read_text(encoding="utf-8"))
+
+    def comments(section: str) -> dict[str, str]:
+        """the inline comments of a [section] of protocol.toml (meaning of each code)"""
+        out, inside = {}, False
+        for line in PROTOCOL_FILE.read_text(encoding="utf-8").splitlines():
+            if line.startswith("["):
+                inside = line.strip() == f"[{section}]"
+                continue
+            if inside and "=" in line:
+                k, rest = line.split("=", 1)
+                out[k.strip()] = rest.split("#", 1)[1].strip() if "#" in rest else ""
+        return out
+
+    def rows(section: str, values: dict[str, int], with_doc: bool) -> str:
+        c = comments(section)
+        if with_doc:
+            return "\n".join(f"| {k} | {v} | {c.get(k, '')} |" for k, v in values.items())
+        return "\n".join(f"| {k} | {v} |" for k, v in values.items())
+    del raw
+    text = _DOC_HEAD.format(note=HEADER_NOTE.replace("do not edit", "edit protocol.toml and run `make gen`"),
+                            max_payload=p.max_payload, crc="CRC-16/CCITT-FALSE", version=p.version,
+                            max_wire=HEADER_SIZE + p.max_payload + CRC_SIZE + 1 + 1,
+                            groups=", ".join(f"{i} = {g}" for i, g in enumerate(p.param_groups)),
+                            nack_rows=rows("nack", p.nack, True), state_rows=rows("state", p.state, False),
+                            event_rows=rows("event", p.event, True),
+                            app_rows="\n".join(f"| {i} | `{a['name']}` | {a['unit']} | {a['default']} | "
+                                               f"{a['min']}..{a['max']} | {a['doc']} |"
+                                               for i, a in enumerate(p.app_params)))
+    out = [text]
+    for m in p.messages:
+        out.append(f"### 0x{m.id:02X} {m.name} ({'host -> device' if m.dir == 'h2d' else 'device -> host'})\n")
+        out.append(f"{m.doc}. Payload {m.fixed_size}" + (f"..{m.max_size}" if m.max_size != m.fixed_size else "")
+                   + " bytes.\n")
+        if m.fields:
+            out.append("| field | type | range | meaning |\n|---|---|---|---|")
+            for f in m.fields:
+                rng = ""
+                if f.min is not None or f.max is not None:
+                    lo, hi = _limits(f)
+                    rng = f"{lo}..{hi}"
+                if f.is_array:
+                    rng = f"`{f.count}` elements, at most {f.max_count}"
+                out.append(f"| `{f.name}` | {f.type} | {rng} | {f.doc} |")
+            out.append("")
+    return "\n".join(out).rstrip("\n") + "\n"
+
+
+GENERATED_FILES["docs/protocol.md"] = gen_protocol_doc

@@ -125,7 +125,9 @@ def optimize(params_file, out_dir, no_plots) -> None:
     if not no_plots:
         files += plots(out, g, refs, run, before, after, np.concatenate([sqr[:, :4], sql[:, :4]], 1), qr, ql)
     mode = ", ".join(n for n, f in (("elitism", ga.elitism), ("warm start", ga.warm_start), ("IK", ga.ik),
-                                   ("flat ankle", ga.flat_ankle), ("non-uniform", ga.nonuniform)) if f) or "faithful"
+                                   ("flat ankle", ga.flat_ankle), ("non-uniform", ga.nonuniform), ("predict", ga.predict),
+                                   (f"track {ga.track} mm", ga.track), (f"w_tilt {ga.w_tilt}", ga.w_tilt),
+                                   (f"w_smooth {ga.w_smooth}", ga.w_smooth)) if f) or "faithful"
     click.echo(f"GA: pop {ga.pop}, g_max {ga.gens}, W {ga.W}, depth {ga.depth}, Pc {ga.Pc}, Pm {ga.Pm}, "
                f"lambda {ga.lam}, threshold {ga.threshold} mm, seed {ga.seed}; {mode}")
     click.echo(f"gait: {len(refs)} instants, {ps.gait.k} steps, {ps.gait.samples_per_step} samples per step")

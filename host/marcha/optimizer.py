@@ -36,6 +36,7 @@ FLAG_WARM_START = 0x02
 FLAG_NONUNIFORM = 0x04
 FLAG_FLAT_ANKLE = 0x08
 FLAG_IK = 0x10          # analytic-IK mode: only the hip genes are searched; legs by IK
+FLAG_PREDICT = 0x20     # warm genes extrapolated at constant velocity from the last two instants
 
 
 # ---------------------------------------------------------------- unit conversions
@@ -65,6 +66,18 @@ def q16(x: float) -> int:
 
 
 # ---------------------------------------------------------------- parameters
+# The source's algorithm (spec 3) in the [ga] fields: every project improvement off, the bands
+# as the params file's first defaults (1 deg and 1 mm per unit of depth), a 5 mm gate.
+FAITHFUL = {"ik": 0, "elitism": 0, "warm_start": 0, "predict": 0, "track": 0.0, "flat_ankle": 0,
+            "nonuniform": 0, "w_tilt": 0.0, "w_smooth": 0.0, "band_hip": 1.0, "band_hip_z": 1.0,
+            "threshold": 5.0}
+
+
+def faithful_params(**kw):
+    """params.GaParams of the source's GA (FAITHFUL) plus ``kw``."""
+    return params.make("ga", {**FAITHFUL, **kw})
+
+
 def ga_params(**kw):
     """A validated params.GaParams ([ga] of data/params.toml) from the defaults plus ``kw``."""
     return params.make("ga", kw)
@@ -73,7 +86,7 @@ def ga_params(**kw):
 def flags_of(ga) -> int:
     return ((FLAG_ELITISM if ga.elitism else 0) | (FLAG_WARM_START if ga.warm_start else 0)
             | (FLAG_NONUNIFORM if ga.nonuniform else 0) | (FLAG_FLAT_ANKLE if ga.flat_ankle else 0)
-            | (FLAG_IK if ga.ik else 0))
+            | (FLAG_IK if ga.ik else 0) | (FLAG_PREDICT if ga.predict else 0))
 
 
 def ga_fixed(ga) -> "GaFixed":
@@ -87,7 +100,8 @@ def ga_fixed(ga) -> "GaFixed":
                    lambda_q16=q16(ga.lam), conv_q16=q16(ga.conv),
                    nonuniform_b=ga.nonuniform_b, flags=flags_of(ga), w_foot_q16=q16(ga.W),
                    w_tilt_um=w_tilt_um, gate_um=int(um_from_mm(ga.threshold)),
-                   band=(bj,) * JOINT_GENES + (bh, bh, bz), w_smooth_q16=q16(ga.w_smooth))
+                   band=(bj,) * JOINT_GENES + (bh, bh, bz), w_smooth_q16=q16(ga.w_smooth),
+                   track_um=int(um_from_mm(ga.track)))
 
 
 @dataclass(frozen=True)
@@ -106,14 +120,16 @@ class GaFixed:
     gate_um: int
     band: tuple
     w_smooth_q16: int = 0
+    track_um: int = 0
 
     def check(self) -> int:
         """0 when valid, else the 1-based index of the bad field (as ga_params_check)."""
         checks = [2 <= self.pop <= POP_MAX, 1 <= self.gens <= GEN_MAX, 0 <= self.pc_q16 <= Q16,
                   0 <= self.pm_q16 <= Q16, 0 <= self.lambda_q16 <= Q16, 0 <= self.conv_q16 <= Q16,
-                  0 <= self.nonuniform_b <= 16, self.flags & ~0x1F == 0,
+                  0 <= self.nonuniform_b <= 16, self.flags & ~0x3F == 0,
                   0 <= self.w_foot_q16 <= 64 << 16, 0 <= self.w_tilt_um <= 10_000_000,
-                  self.gate_um >= -1, all(b >= 0 for b in self.band), 0 <= self.w_smooth_q16 <= 10 << 16]
+                  self.gate_um >= -1, all(b >= 0 for b in self.band), 0 <= self.w_smooth_q16 <= 10 << 16,
+                  0 <= self.track_um <= 20000]
         for i, ok in enumerate(checks):
             if not ok:
                 return i + 1
@@ -198,7 +214,7 @@ def leg_angles(genes: np.ndarray, flags: int) -> tuple[np.ndarray, np.ndarray]:
     for s in (0, 1):
         q = np.zeros((g.shape[0], 5))
         q[:, :4] = rad_from_bam(g[:, 4 * s:4 * s + 4])
-        if flags & FLAG_FLAT_ANKLE:
+        if flags & (FLAG_FLAT_ANKLE | FLAG_IK):     # IK mode: its joint genes are the IK's q1..q4
             q[:, 4] = -q[:, 0]
         out.append(q)
     return out[0], out[1]
@@ -237,7 +253,8 @@ def fitness_batch(ref: InstantRef, fp: GaFixed, genes, form: str = "corrected"):
     sin_tilt = np.clip(np.hypot(normals[..., 0], normals[..., 1]), 0.0, 1.0)
     f_mm = zerr + (fp.w_foot_q16 / Q16) * d.sum(1) / 2.0 + (fp.w_tilt_um / 1000.0) * sin_tilt.sum(1) / 2.0
     if fp.w_smooth_q16 and ref.prev_hip is not None:
-        f_mm = f_mm + (fp.w_smooth_q16 / Q16) * np.linalg.norm(hip - ref.prev_hip, axis=1)
+        d2 = ((hip - ref.prev_hip) ** 2).sum(1)          # mm^2: quadratic, so small moves are cheap
+        f_mm = f_mm + (fp.w_smooth_q16 / Q16) * d2
     f_um = np.floor(f_mm * 1000.0).astype(np.int64)
     return f_um, Terms(zmp, zerr, d, np.degrees(np.arcsin(sin_tilt)), soles)
 
@@ -263,6 +280,11 @@ def leg_geometry(robot: Robot = ROBOT) -> LegGeometry:
 
 
 LEG = leg_geometry()
+# The knee is kept IK_KNEE_MARGIN_DEG short of the leg's reach peak (q3 about -23 deg), where the
+# IK is singular (a um of reach turns the knee by 0.1 mrad and the knee would jump between
+# instants); a target beyond is clamped to the margin and the fitness sees the foot distance.
+IK_KNEE_MARGIN_DEG = 10.0
+IK_COS_MARGIN = math.cos(math.radians(IK_KNEE_MARGIN_DEG))
 
 
 def ik_right(target, geo: LegGeometry = LEG) -> np.ndarray:
@@ -280,7 +302,7 @@ def ik_right(target, geo: LegGeometry = LEG) -> np.ndarray:
     dx, dz = t[:, 0] - geo.o2[0], h - geo.o2[1]
     l1, l2 = np.hypot(*geo.v1), np.hypot(*geo.v2)
     beta0 = np.arctan2(geo.v2[1], geo.v2[0]) - np.arctan2(geo.v1[1], geo.v1[0])
-    c = np.clip((dx * dx + dz * dz - l1 * l1 - l2 * l2) / (2 * l1 * l2), -1.0, 1.0)
+    c = np.clip((dx * dx + dz * dz - l1 * l1 - l2 * l2) / (2 * l1 * l2), -1.0, IK_COS_MARGIN)
     # knee flexion branch: the hip-ankle distance peaks at b = -beta0 (about -23 deg); the walking
     # branch is the more flexed one, continuous down to the knee's limit
     b = -np.arccos(c) - beta0
@@ -328,6 +350,15 @@ def gene_ranges(reff: dict, fp: GaFixed) -> tuple[np.ndarray, np.ndarray]:
             lo[g], hi[g] = max(a, llo[g]), min(b, lhi[g])
     lo[HIP_X:] = reff["hip_um"] - band[HIP_X:]
     hi[HIP_X:] = reff["hip_um"] + band[HIP_X:]
+    return lo, hi
+
+
+def track_ranges(lo, hi, warm, track_um: int):
+    """Tracking band (as ga_run_instant): hip genes within warm +- track, inside ref +- band."""
+    lo, hi = lo.copy(), hi.copy()
+    for g in range(HIP_X, GENES):
+        w = min(max(int(warm[g]), int(lo[g])), int(hi[g]))
+        lo[g], hi[g] = max(int(lo[g]), w - track_um), min(int(hi[g]), w + track_um)
     return lo, hi
 
 
@@ -474,6 +505,8 @@ def run_instant(ref: InstantRef, fp: GaFixed, seed: int, warm=None, form: str = 
     """One instant: gate, then the GA (as ga_run_instant)."""
     reff = ref.fixed()
     lo, hi = gene_ranges(reff, fp)
+    if fp.track_um and warm is not None:
+        lo, hi = track_ranges(lo, hi, warm, fp.track_um)
     start = reference_genes(reff, lo, hi)
     res = run_custom(lambda g: fitness_batch(ref, fp, g, form), fp, seed, lo, hi, start, warm)
     if fp.flags & FLAG_IK:    # report the joints the hip implies
@@ -482,11 +515,21 @@ def run_instant(ref: InstantRef, fp: GaFixed, seed: int, warm=None, form: str = 
     return res
 
 
+def predicted_genes(done: list, flags: int):
+    """Warm genes for the next instant (as ga_replan): the previous best, or with FLAG_PREDICT
+    its constant-velocity extrapolation 2 g[i-1] - g[i-2]."""
+    if not done:
+        return None
+    if flags & FLAG_PREDICT and len(done) >= 2:
+        return 2 * done[-1].genes - done[-2].genes
+    return done[-1].genes
+
+
 def replan(refs: list[InstantRef], fp: GaFixed, run_seed: int, progress=None) -> list[GaResult]:
     """Every instant in order, instant i warm-starting from i-1 when the flag is set (ga_replan)."""
     out: list[GaResult] = []
     for i, ref in enumerate(refs):
-        warm = out[-1].genes if out else None
+        warm = predicted_genes(out, fp.flags)
         if warm is not None and fp.w_smooth_q16:
             ref = replace(ref, prev_hip=warm[HIP_X:] / 1000.0)
         out.append(run_instant(ref, fp, instant_seed(run_seed, i), warm))
@@ -662,7 +705,11 @@ def smooth_joints(q: np.ndarray, harmonics: int, samples_per_cycle: float) -> np
     n = q.shape[0]
     h = int(round(harmonics * n / samples_per_cycle))
     h = min(max(h, 0), (n - 1) // 2)
-    return np.stack([smooth_fourier(q[:, k], h) for k in range(q.shape[1])], 1)
+    # the hip x advances over the walk: fit the deviation from the straight line between the
+    # first and the last sample (zero for a trajectory that is periodic over the walk)
+    ramp = q[:1] + (q[-1:] - q[:1]) * (np.arange(n)[:, None] / max(n - 1, 1))
+    d = q - ramp
+    return ramp + np.stack([smooth_fourier(d[:, k], h) for k in range(q.shape[1])], 1)
 
 
 def format_summary(s: dict) -> str:

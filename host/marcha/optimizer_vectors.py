@@ -25,7 +25,7 @@ SYN_SEEDS = (1, 99, 20261213)
 
 
 def syn_params() -> list[tuple[str, op.GaFixed]]:
-    base = op.ga_fixed(op.ga_params(pop=12, gens=13, threshold=1.0))
+    base = op.ga_fixed(op.faithful_params(pop=12, gens=13, threshold=1.0))
     return [
         ("faithful", base),
         ("elitism_warm", op.replace(base, flags=op.FLAG_ELITISM | op.FLAG_WARM_START)),
@@ -56,11 +56,11 @@ def syn_ranges(fp: op.GaFixed):
 
 
 def model_case_params() -> list[tuple[str, op.GaFixed]]:
-    faithful = op.ga_fixed(op.ga_params(pop=12, gens=13, threshold=2.0))
-    ours = op.ga_fixed(op.ga_params(pop=12, gens=13, threshold=2.0, elitism=1, warm_start=1,
-                                    flat_ankle=1, w_tilt=1.0, W=2.0))
-    ik = op.ga_fixed(op.ga_params(pop=12, gens=13, threshold=2.0, elitism=1, warm_start=1, ik=1,
-                                  band_hip=8.0, band_hip_z=0.0, w_smooth=0.5))
+    faithful = op.ga_fixed(op.faithful_params(pop=12, gens=13, threshold=2.0))
+    ours = op.ga_fixed(op.faithful_params(pop=12, gens=13, threshold=2.0, elitism=1, warm_start=1,
+                                          flat_ankle=1, w_tilt=1.0, W=2.0))
+    ik = op.ga_fixed(op.faithful_params(pop=12, gens=13, threshold=2.0, elitism=1, warm_start=1, ik=1,
+                                        band_hip=8.0, band_hip_z=0.0, w_smooth=0.05, predict=1, track=3.0))
     return [("faithful", faithful), ("ours", ours), ("ik", ik)]
 
 
@@ -78,7 +78,7 @@ def _ints(v) -> str:
 def _fixed_c(fp: op.GaFixed) -> str:
     return (f"{{ {fp.pop}u, {fp.gens}u, {fp.pc_q16}u, {fp.pm_q16}u, {fp.lambda_q16}u, {fp.conv_q16}u, "
             f"{fp.nonuniform_b}u, {fp.flags}u, {fp.w_foot_q16}u, {fp.w_tilt_um}u, {fp.gate_um}, "
-            f"{{ {_ints(fp.band)} }}, {fp.w_smooth_q16}u }}")
+            f"{{ {_ints(fp.band)} }}, {fp.w_smooth_q16}u, {fp.track_um} }}")
 
 
 def gen_optimizer_vectors() -> str:
@@ -241,6 +241,8 @@ def gen_ik_constants() -> str:
 #define GA_IK_L2_UM ({l2})
 #define GA_IK_L1SQ_PLUS_L2SQ_UM2 ({l1sq + l2sq}LL)   /* from the rounded V1, V2 (consistent) */
 #define GA_IK_2L1L2_UM2 ({int(round(2 * math.sqrt(l1sq * l2sq)))}LL)
+/* knee margin {op.IK_KNEE_MARGIN_DEG:g} deg short of the reach peak: cos(margin) * 2 L1 L2 */
+#define GA_IK_NUM_MAX ({int(math.floor(op.IK_COS_MARGIN * round(2 * math.sqrt(l1sq * l2sq))))}LL)
 #define GA_IK_ANKLE_H_UM ({um(g.ankle_h)})      /* ankle pitch axis above the level sole point */
 #define GA_IK_BETA0_BAM ({int(round(beta0 / (2 * math.pi) * 2 ** 32)) % 2 ** 32}u)   /* angle(v2) - angle(v1) */
 

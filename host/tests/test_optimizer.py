@@ -44,7 +44,7 @@ def test_pose_batch_matches_model():
 def test_ik_places_the_sole_exactly_and_level():
     rs = np.random.default_rng(2)
     for _ in range(50):
-        q = np.radians([rs.uniform(-15, 15), rs.uniform(-30, 50), rs.uniform(-100, -30), 0, 0])
+        q = np.radians([rs.uniform(-15, 15), rs.uniform(-30, 50), rs.uniform(-100, -34), 0, 0])
         q[3], q[4] = -(q[1] + q[2]), -q[0]
         if not -30 <= math.degrees(q[3]) <= 45:
             continue
@@ -60,7 +60,7 @@ def small_refs():
 
 @pytest.mark.parametrize("kw", [{}, {"elitism": 1, "warm_start": 1}, {"nonuniform": 1}, {"flat_ankle": 1, "w_tilt": 2.0}])
 def test_ga_stays_in_bands_and_limits_and_never_worsens(kw):
-    fp = op.ga_fixed(op.ga_params(pop=8, gens=6, threshold=0.0, **kw))
+    fp = op.ga_fixed(op.faithful_params(pop=8, gens=6, threshold=0.0, **kw))
     llo, lhi = op.joint_limits_bam()
     for i, ref in enumerate(small_refs()):
         reff = ref.fixed()
@@ -75,17 +75,17 @@ def test_ga_stays_in_bands_and_limits_and_never_worsens(kw):
 
 def test_gate_skips_stable_instants():
     ref = small_refs()[2]
-    fp = op.ga_fixed(op.ga_params(pop=8, gens=6, threshold=0.0))
+    fp = op.ga_fixed(op.faithful_params(pop=8, gens=6, threshold=0.0))
     r = op.run_instant(ref, fp, 1)
     assert not r.skipped and r.evals > 1
     ref_err_mm = math.floor(op.fitness_batch(ref, fp, [op.reference_genes(ref.fixed(), *op.gene_ranges(ref.fixed(), fp))])[1].zmp_err[0] * 1000) / 1000
-    gated = op.ga_fixed(op.ga_params(pop=8, gens=6, threshold=ref_err_mm))
+    gated = op.ga_fixed(op.faithful_params(pop=8, gens=6, threshold=ref_err_mm))
     r = op.run_instant(ref, gated, 1)
     assert r.skipped and r.evals == 1 and r.fitness_um == r.ref_fitness_um
 
 
 def test_determinism_for_a_fixed_seed():
-    fp = op.ga_fixed(op.ga_params(pop=8, gens=6, threshold=0.0, elitism=1, warm_start=1))
+    fp = op.ga_fixed(op.faithful_params(pop=8, gens=6, threshold=0.0, elitism=1, warm_start=1))
     a = op.replan(small_refs(), fp, 7)
     b = op.replan(small_refs(), fp, 7)
     c = op.replan(small_refs(), fp, 8)
@@ -94,7 +94,7 @@ def test_determinism_for_a_fixed_seed():
 
 
 def test_elitism_makes_the_best_monotone_per_generation():
-    fp = op.ga_fixed(op.ga_params(pop=8, gens=8, threshold=0.0, conv=0.0, elitism=1))
+    fp = op.ga_fixed(op.faithful_params(pop=8, gens=8, threshold=0.0, conv=0.0, elitism=1))
     r = op.run_instant(small_refs()[3], fp, 11)
     assert r.history == sorted(r.history, reverse=True)
     assert r.gens_run == 8
@@ -115,7 +115,7 @@ def test_bad_ga_parameters_are_rejected_with_field_and_range():
         op.ga_params(pop=40)
     assert "pop" in str(e.value) and "32" in str(e.value)
     with pytest.raises(params.ParamError) as e:
-        op.ga_params(Pc=1.5)
+        op.faithful_params(Pc=1.5)
     assert "Pc" in str(e.value)
 
 

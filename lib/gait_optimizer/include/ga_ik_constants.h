@@ -18,6 +18,8 @@
 #define GA_IK_L2_UM (76079)
 #define GA_IK_L1SQ_PLUS_L2SQ_UM2 (11565385034LL)   /* from the rounded V1, V2 (consistent) */
 #define GA_IK_2L1L2_UM2 (11565380140LL)
+/* knee margin 10 deg short of the reach peak: cos(margin) * 2 L1 L2 */
+#define GA_IK_NUM_MAX (11389676028LL)
 #define GA_IK_ANKLE_H_UM (32700)      /* ankle pitch axis above the level sole point */
 #define GA_IK_BETA0_BAM (277135825u)   /* angle(v2) - angle(v1) */
 

@@ -42,7 +42,9 @@ extern "C" {
                                    * off: q5 = 0 as in the source */
 #define GA_FLAG_IK 0x10u          /* analytic-IK mode (ours): only the hip genes are searched; each
                                    * leg is placed on its reference foot, sole level, by ga_leg_ik */
-#define GA_FLAGS_ALL 0x1Fu
+#define GA_FLAG_PREDICT 0x20u     /* ga_replan: warm genes extrapolated at constant velocity,
+                                   * 2 g[i-1] - g[i-2] (ours) */
+#define GA_FLAGS_ALL 0x3Fu
 
 /* One instant's reference: everything the fitness needs, prepared once per instant. */
 typedef struct {
@@ -69,8 +71,10 @@ typedef struct {
     int32_t gate_um;              /* stability gate: skip an instant whose reference ZMP error is
                                    * within this (um); negative: optimize every instant */
     int32_t band[GA_GENES];       /* exploration half-widths: joints bam32, hip um; >= 0 */
-    uint32_t w_smooth_q16;        /* continuity: um of fitness per um of hip distance to the previous
-                                   * instant's best (0..10 << 16) */
+    uint32_t w_smooth_q16;        /* continuity: mm of fitness per mm^2 of squared hip distance to
+                                   * the warm (previous or predicted) best (0..10 << 16) */
+    int32_t track_um;             /* tracking band: with warm genes, the hip genes also stay within
+                                   * warm +- track_um (0: off; 0..20000) */
 } ga_params_t;
 
 /* Terms of one fitness evaluation. */
@@ -113,15 +117,16 @@ int32_t ga_rng_range(uint32_t *state, int32_t lo, int32_t hi);
 /* ------------------------------------------------------------------ GA */
 /* Checks params: 0 when valid, else the 1-based index of the first bad field in the
  * order pop, gens, pc, pm, lambda, conv, nonuniform_b, flags, w_foot, w_tilt, gate, band,
- * w_smooth. */
+ * w_smooth, track. */
 int ga_params_check(const ga_params_t *p);
 
-/* Joint angles of one leg (q1..q5, bam32) from the 4 genes of that leg under the flags. */
+/* Joint angles of one leg (q1..q5, bam32) from the 4 genes of that leg under the flags
+ * (q5 = -q1 with GA_FLAG_FLAT_ANKLE or GA_FLAG_IK, else 0). */
 void ga_leg_angles(const int32_t genes4[4], uint8_t flags, uint32_t q_bam[MODEL_JOINTS]);
 
 /* The fitness of spec 3 (minimized), um:
  *   F = |ZMP_ref - ZMP(c)| + W (d_R + d_L)/2 + w_tilt (sin tilt_R + sin tilt_L)/2
- *       [+ w_smooth |hip - prev_hip| when ref->has_prev].
+ *       [+ w_smooth |hip - prev_hip|^2 / 1 mm when ref->has_prev].
  * One model_pose and one model_zmp_apply (plus two ga_leg_ik in GA_FLAG_IK mode, where the
  * joint genes are ignored); terms may be NULL. This is the function whose Cortex-M4 cost is
  * budgeted (3,000 instructions per evaluation). */
@@ -157,15 +162,17 @@ int ga_run_custom(ga_fitness_fn fit, const void *ctx, const ga_params_t *p, uint
 uint32_t ga_instant_seed(uint32_t run_seed, uint32_t instant);
 
 /* Replan instants first..first+count-1 of a step (or a whole gait) into results[], in slices
- * as the caller likes: instant i warm-starts from results[i-1] when i > 0. Returns the number
- * of instants done, or -1 on bad params or a range outside n. */
+ * as the caller likes: instant i warm-starts from results[i-1] when i > 0 (with
+ * GA_FLAG_PREDICT and i > 1: from 2 results[i-1] - results[i-2]). Returns the number of
+ * instants done, or -1 on bad params or a range outside n. */
 int ga_replan(const ga_instant_ref_t *refs, uint16_t n, uint16_t first, uint16_t count,
               const ga_params_t *p, uint32_t run_seed, ga_workspace_t *ws, ga_result_t *results);
 
 /* Closed-form leg IK (GA_FLAG_IK): joints q1..q5 (bam32) of one leg that put its sole point at
  * foot (world, um) with the sole level (q5 = -q1, q4 = -(q2 + q3)) for a hip at hip (um);
- * flexed-knee branch; saturated to the joint limits (an unreachable foot gets the nearest pose,
- * and the fitness sees the distance). */
+ * flexed-knee branch, kept GA_IK knee margin (10 deg) short of the reach peak where the IK is
+ * singular; saturated to the joint limits (an unreachable foot gets the nearest pose, and the
+ * fitness sees the distance). */
 void ga_leg_ik(model_side_t side, const vec3_um_t *hip, const vec3_um_t *foot, uint32_t q_bam[MODEL_JOINTS]);
 
 /* atan2(y, x) as bam32 (CORDIC, about 1e-6 rad); atan2(0, 0) = 0. */

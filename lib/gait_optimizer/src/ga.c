@@ -22,6 +22,7 @@ int ga_params_check(const ga_params_t *p)
         if (p->band[g] < 0) return 12;
     }
     if (p->w_smooth_q16 > (10u << 16)) return 13;
+    if (p->track_um < 0 || p->track_um > 20000) return 14;
     return 0;
 }
 
@@ -254,6 +255,13 @@ int ga_run_instant(const ga_instant_ref_t *ref, const ga_params_t *p, uint32_t s
     if (ga_params_check(p) != 0) return -1;
     int32_t lo[GA_GENES], hi[GA_GENES], start[GA_GENES];
     ga_gene_ranges(ref, p, lo, hi);
+    if (p->track_um != 0 && warm != 0) {   /* tracking band around the warm hip */
+        for (uint32_t g = GA_GENE_HIP_X; g < GA_GENES; ++g) {
+            int32_t w = clamp32(warm[g], lo[g], hi[g]);
+            if ((int64_t)w - p->track_um > lo[g]) lo[g] = w - p->track_um;
+            if ((int64_t)w + p->track_um < hi[g]) hi[g] = w + p->track_um;
+        }
+    }
     ga_reference_genes(ref, lo, hi, start);
     ga_instant_ref_t r = *ref;
     r.has_prev = 0u;
@@ -280,6 +288,12 @@ int ga_replan(const ga_instant_ref_t *refs, uint16_t n, uint16_t first, uint16_t
     if (ga_params_check(p) != 0 || (uint32_t)first + count > n) return -1;
     for (uint32_t i = first; i < (uint32_t)first + count; ++i) {
         const int32_t *warm = i > 0u ? results[i - 1u].genes : 0;
+        int32_t pred[GA_GENES];
+        if ((p->flags & GA_FLAG_PREDICT) != 0u && i > 1u) {
+            for (uint32_t g = 0; g < GA_GENES; ++g)
+                pred[g] = clamp32(2 * (int64_t)results[i - 1u].genes[g] - results[i - 2u].genes[g], INT32_MIN, INT32_MAX);
+            warm = pred;
+        }
         if (ga_run_instant(&refs[i], p, ga_instant_seed(run_seed, i), warm, ws, &results[i]) != 0)
             return -1;
     }

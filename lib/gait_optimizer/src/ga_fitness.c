@@ -11,8 +11,9 @@ void ga_leg_angles(const int32_t genes4[4], uint8_t flags, uint32_t q_bam[MODEL_
     for (int j = 0; j < 4; ++j) {
         q_bam[j] = (uint32_t)genes4[j];
     }
-    /* q5: 0 as in the source, or -q1 so that hip roll does not roll the sole */
-    q_bam[4] = (flags & GA_FLAG_FLAT_ANKLE) != 0u ? (uint32_t)0u - (uint32_t)genes4[0] : 0u;
+    /* q5: 0 as in the source, or -q1 so that hip roll does not roll the sole (also in IK mode,
+     * whose joint genes are the IK's q1..q4) */
+    q_bam[4] = (flags & (GA_FLAG_FLAT_ANKLE | GA_FLAG_IK)) != 0u ? (uint32_t)0u - (uint32_t)genes4[0] : 0u;
 }
 
 int32_t ga_fitness(const ga_instant_ref_t *ref, const ga_params_t *p, const int32_t genes[GA_GENES],
@@ -43,8 +44,10 @@ int32_t ga_fitness(const ga_instant_ref_t *ref, const ga_params_t *p, const int3
     int64_t f = (int64_t)zerr + (int64_t)(((uint64_t)p->w_foot_q16 * ((uint64_t)d[0] + d[1])) >> 17) +
                 (int64_t)(((uint64_t)p->w_tilt_um * ((uint64_t)tilt[0] + tilt[1])) >> 31);
     if (ref->has_prev && p->w_smooth_q16 != 0u) {
-        uint32_t dh = fx_norm3(hip.x - ref->prev_hip_um.x, hip.y - ref->prev_hip_um.y, hip.z - ref->prev_hip_um.z);
-        f += (int64_t)(((uint64_t)p->w_smooth_q16 * dh) >> 16);
+        int64_t dx = (int64_t)hip.x - ref->prev_hip_um.x, dy = (int64_t)hip.y - ref->prev_hip_um.y;
+        int64_t dz = (int64_t)hip.z - ref->prev_hip_um.z;
+        uint64_t d2_mum = (uint64_t)(dx * dx + dy * dy + dz * dz) / 1000u;   /* um^2 / 1000 = um per mm */
+        f += (int64_t)(((uint64_t)p->w_smooth_q16 * d2_mum) >> 16);
     }
     if (terms != 0) {
         terms->zmp_um[0] = zmp[0];

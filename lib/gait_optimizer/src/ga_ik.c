@@ -58,7 +58,7 @@ static void ik_right(int64_t tx, int64_t ty, int64_t tz, int32_t q[MODEL_JOINTS]
     const int64_t dx = tx - GA_IK_O2_X_UM, dz = h - GA_IK_O2_Z_UM;
     const int64_t den = GA_IK_2L1L2_UM2;
     int64_t num = dx * dx + dz * dz - GA_IK_L1SQ_PLUS_L2SQ_UM2;
-    if (num > den) num = den;
+    if (num > GA_IK_NUM_MAX) num = GA_IK_NUM_MAX;   /* knee margin: cos <= cos(10 deg) */
     if (num < -den) num = -den;
     const int64_t c = ((num << 28) / den) << 2;                  /* cos, Q30 */
     const int64_t s = (int64_t)fx_isqrt64((uint64_t)(((int64_t)1 << 60) - c * c));   /* sin >= 0, Q30 */

@@ -59,7 +59,9 @@ typedef struct {
     int32_t w_tilt_um_per_deg;  /* w_tilt: sole-tilt penalty: mm of fitness per degree of the mean tilt of the two soles from level [0..50 mm/deg, x1000] */
     uint16_t ik;  /* ik: analytic-IK mode: search only the hip genes; each leg is placed on its reference foot, sole level, by IK [0..1 switch, x1] */
     int32_t band_hip_z_um;  /* band_hip_z: band unit of the hip z gene (per unit of depth); band_hip applies to x and y [0..20 mm, x1000] */
-    int32_t w_smooth_q16;  /* w_smooth: continuity penalty: mm of fitness per mm of hip displacement from the previous instant's best [0..10 1, x65536] */
+    int32_t w_smooth_q16;  /* w_smooth: continuity penalty: mm of fitness per mm^2 of squared hip distance to the previous (or predicted) best [0..10 1, x65536] */
+    uint16_t predict;  /* predict: 1: warm start and continuity anchor extrapolate the last two instants' best at constant velocity [0..1 switch, x1] */
+    int32_t track_um;  /* track: tracking band: with a warm start, the hip genes also stay within +- track of the warm (predicted) hip (0: off) [0..20 mm, x1000] */
 } gait_ga_params_t;
 
 /* field indices (the order of data/params.toml; GAIT_GA_P_* for the [ga] group) */
@@ -112,11 +114,13 @@ enum {
     GAIT_GA_P_IK = 19,
     GAIT_GA_P_BAND_HIP_Z = 20,
     GAIT_GA_P_W_SMOOTH = 21,
-    GAIT_GA_P_COUNT = 22
+    GAIT_GA_P_PREDICT = 22,
+    GAIT_GA_P_TRACK = 23,
+    GAIT_GA_P_COUNT = 24
 };
 
 #define GAIT_PARAMS_DEFAULT_INIT { 60000, 20000, 6u, 1000000, 700000, 300000, 212000, 0, 30000, 35360, 40000, -8000, 50u, 50000, 45416, -19, 13894, 34366, 13500, 72549, -2949, 38993 }
-#define GAIT_GA_PARAMS_DEFAULT_INIT { 12u, 12u, 32768, 393216, 1000, 1000, 52429, 6554, 26214, 5000, 20261213u, 10u, 3277, 0u, 2u, 0u, 0u, 0u, 0, 0u, 1000, 0 }
+#define GAIT_GA_PARAMS_DEFAULT_INIT { 12u, 12u, 32768, 393216, 1000, 8000, 52429, 6554, 26214, 1000, 20261213u, 10u, 3277, 0u, 2u, 1u, 1u, 0u, 0, 1u, 0, 0, 1u, 0 }
 
 typedef enum { PARAM_I32 = 0, PARAM_U16 = 1, PARAM_U32 = 2 } param_type_t;
 

@@ -51,4 +51,6 @@ const param_desc_t GAIT_GA_PARAM_DESC[GAIT_GA_P_COUNT] = {
     { "ik", "ik", (uint16_t)offsetof(gait_ga_params_t, ik), PARAM_U16, 0, 1 },
     { "band_hip_z", "band_hip_z_um", (uint16_t)offsetof(gait_ga_params_t, band_hip_z_um), PARAM_I32, 0, 20000 },
     { "w_smooth", "w_smooth_q16", (uint16_t)offsetof(gait_ga_params_t, w_smooth_q16), PARAM_I32, 0, 655360 },
+    { "predict", "predict", (uint16_t)offsetof(gait_ga_params_t, predict), PARAM_U16, 0, 1 },
+    { "track", "track_um", (uint16_t)offsetof(gait_ga_params_t, track_um), PARAM_I32, 0, 20000 },
 };

@@ -218,7 +218,7 @@ typedef struct {
     uint16_t legacy_rejected; /* legacy lines rejected (nothing moved) */
 } hl_status_t;
 
-/* LOG (d2h): one played planning instant; lengths um, angles none */
+/* LOG (d2h): one played planning instant (lengths um, times us) */
 #define HL_MSG_LOG 0x86u
 #define HL_LOG_MIN_SIZE 61u
 #define HL_LOG_MAX_SIZE 61u
