@@ -645,7 +645,7 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
           f"{', '.join(INDIRECT_TARGETS)}): " + ", ".join(f"{e.removeprefix('bench_')} {b[0]:,} B"
                                                           for e, b in bounds.items()))
         p(f"    deepest: {' -> '.join(chain)} = {n:,} B" +
-          (f" (+ {', '.join(unknown)}: libgcc, no frame size, counted 0; the painted figure includes them)"
+          (f" (+ {', '.join(unknown)}: libgcc/newlib helpers, no frame size, counted 0; the painted figure includes them)"
            if unknown else ""))
         figures["static_stack"] = max(b[0] for b in bounds.values())
     if obj_dir:
