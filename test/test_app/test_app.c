@@ -273,6 +273,9 @@ static void test_corrupt_store_falls_back_to_defaults_with_warning(void)
     TEST_ASSERT_EQUAL_UINT8(2, app.store_status);
     TEST_ASSERT_EQUAL_INT32(8, app.params.values[HL_GROUP_GAIT][P_INST]);
     TEST_ASSERT_GREATER_OR_EQUAL(0, find_event(HL_EVENT_STORE_DEFAULTS, 0));
+    n_got = 0;
+    hello();   /* a host connecting later gets the warning too */
+    TEST_ASSERT_GREATER_OR_EQUAL(0, find_event(HL_EVENT_STORE_DEFAULTS, 0));
 }
 
 static void test_handshake_required_and_version_checked(void)

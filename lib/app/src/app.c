@@ -499,6 +499,8 @@ static void handle_frame(app_t *a, const hl_frame_t *f)
         m.hello_reply.tick_hz = (uint16_t)(1000000u / APP_TICK_US);
         m.hello_reply.store_status = a->store_status;
         send_msg(a, HL_MSG_HELLO_REPLY, f->seq, &m);
+        /* the boot warning may have gone to nobody: repeat it to every host that connects */
+        if (a->store_status == 2u) send_event(a, HL_EVENT_STORE_DEFAULTS, 0, a->store_status);
         return;
     }
     if (!a->connected) {
