@@ -177,6 +177,7 @@ def summary(log: WalkLog, polygons: list[np.ndarray] | None = None, budget_cycle
     s["steps"] = int(log.columns["step"].max()) + 1
     cyc = log.columns["cycles"]
     s["cycles_max"] = int(cyc.max())
+    s["cycles_unit"] = log.meta.get("cycles_unit", "cycles")
     s["cycles_mean"] = float(cyc.mean())
     if budget_cycles:
         s["budget_cycles"] = float(budget_cycles)
@@ -198,11 +199,12 @@ def format_summary(s: dict) -> list[str]:
     if "inside_after" in s:
         lines.append(f"ZMP inside the support polygon: {100 * s['inside_before']:.1f} % before, "
                      f"{100 * s['inside_after']:.1f} % after")
+    unit = s.get("cycles_unit", "cycles")
     if "budget_cycles" in s:
         lines.append(f"worst replanning work per instant: {s['cycles_max']} of a budget of "
-                     f"{s['budget_cycles']:.0f} ({100 * s['cycles_max_share']:.1f} %)")
+                     f"{s['budget_cycles']:.0f} {unit} ({100 * s['cycles_max_share']:.2f} %)")
     else:
-        lines.append(f"worst replanning work per instant: {s['cycles_max']} cycles (no budget in the log)")
+        lines.append(f"worst replanning work per instant: {s['cycles_max']} {unit} (no budget in the log)")
     return lines
 
 
@@ -279,14 +281,17 @@ def plot_log(log: WalkLog, out_dir: str | Path, polygons: list[np.ndarray] | Non
 
     # 4. cycles against the budget
     fig, ax = plt.subplots(figsize=(9, 4))
-    ax.plot(t, log.columns["cycles"], color="tab:gray", lw=1, label="cycles used")
+    ax.plot(t, log.columns["cycles"], color="tab:gray", lw=1, label="planner work used")
     if budget_cycles:
         ax.axhline(budget_cycles, color="tab:red", ls="--", label=f"budget ({budget_cycles:.0f})")
     late = (log.columns["flags"] & FLAG_PLAN_LATE) != 0
     if late.any():
         ax.plot(t[late], log.columns["cycles"][late], "rx", label="plan late")
+    cmax = float(log.columns["cycles"].max())
+    if budget_cycles and cmax > 0 and budget_cycles / cmax > 20:
+        ax.set_yscale("log")                 # the budget dwarfs the work: keep both readable
     ax.set_xlabel("time (s)")
-    ax.set_ylabel(log.meta.get("cycles_unit", "cycles"))
+    ax.set_ylabel(log.meta.get("cycles_unit", "cycles") + " per instant")
     ax.set_title(f"Replanning work per instant: {title}")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)

@@ -65,7 +65,7 @@ def test_plot_writes_four_pngs_and_prints_summary(tmp_path):
         b = f.read_bytes()
         assert b[:8] == b"\x89PNG\r\n\x1a\n" and len(b) > 10_000
     assert "ZMP error before optimization: mean 5.00 mm, max 5.00 mm" in r.output
-    assert "worst replanning work per instant: 1590 of a budget of 2000 (79.5 %)" in r.output
+    assert "worst replanning work per instant: 1590 of a budget of 2000 cycles (79.50 %)" in r.output
 
 
 def test_cut_log_is_parseable_and_bad_logs_are_rejected(tmp_path):
