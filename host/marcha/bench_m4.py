@@ -560,6 +560,21 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
         figures["stack"]["ga_fitness"] = max(r.stack_bytes for r in ga_runs)
         profiled = max(ga_runs, key=lambda r: r.instructions)
         profiled_label = f"ga_fitness (input {ga_runs.index(profiled)} of {len(ga_runs)})"
+        if tgt.has("bench_ga_fitness_ik"):
+            ik_runs = []
+            for i in range(n_fit):
+                r = tgt.call("bench_ga_fitness_ik", i)
+                check("ga_fitness_ik", i, r.out)
+                ik_runs.append(r)
+            n_fit *= 2
+            ik_counts = [r.own_instructions() for r in ik_runs]
+            figures["fitness_ik"] = max(ik_counts)
+            figures["fitness_ik_mean"] = sum(ik_counts) / len(ik_counts)
+            figures["fitness_ik_cycles"] = max(r.own_cycles() for r in ik_runs)
+            figures["stack"]["ga_fitness_ik"] = max(r.stack_bytes for r in ik_runs)
+            if figures["fitness_ik"] > figures["fitness"]:
+                profiled = max(ik_runs, key=lambda r: r.instructions)
+                profiled_label = f"ga_fitness in IK mode (input {ik_runs.index(profiled)} of {len(ik_runs)})"
     else:
         figures["fitness"], figures["fitness_mean"] = figures["standin"], figures["standin_mean"]
         figures["fitness_cycles"] = figures["standin_cycles"]
@@ -579,13 +594,18 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
     if ga:
         p(f"  {'fitness: ga_fitness (+ sole tilt terms)':<52} {figures['fitness_mean']:>10,.0f} "
           f"{figures['fitness']:>12,}   {fmt_t(figures['fitness'], figures['fitness_cycles'])}")
+        if "fitness_ik" in figures:
+            p(f"  {'fitness: ga_fitness, IK mode (+ 2 x ga_leg_ik)':<52} {figures['fitness_ik_mean']:>10,.0f} "
+              f"{figures['fitness_ik']:>12,}   {fmt_t(figures['fitness_ik'], figures['fitness_ik_cycles'])}")
     else:
         p(f"  {'fitness: ga_fitness':<52} {'not measured: lib/gait_optimizer missing':>40}")
 
     # later cases (GA instant, whole step, smoothing, servo tick) when their code exists
     budget_step_instr = BUDGET_STEP_S * F_CPU_HZ / CPI
     for sym, label in (("bench_ga_instant", "GA instant (pop 12, 12 gen, no early stop)"),
+                       ("bench_ga_instant_ik", "GA instant, IK mode (hip genes only)"),
                        ("bench_replan_step", "replan one step (50 instants, all unstable)"),
+                       ("bench_replan_step_ik", "replan one step, IK mode"),
                        ("bench_fourier", "Fourier smoothing (8 joints x 100 samples, 10 harm.)"),
                        ("bench_servo_tick", "servo tick encoding (SYNC_WRITE of 10 goals)")):
         if not tgt.has(sym):
@@ -599,11 +619,10 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
         figures[sym.removeprefix("bench_") + "_cycles"] = r.cycles
         figures["stack"][sym.removeprefix("bench_")] = r.stack_bytes
         extra = ""
-        if sym == "bench_ga_instant":
+        if sym.startswith("bench_ga_instant"):
             extra = f"  ({r.out[-2]} evaluations)"
-        if sym == "bench_replan_step":
+        if sym.startswith("bench_replan_step"):
             extra = f"  ({r.out[-15]} evaluations)"
-            figures["replan_evals"] = r.out[-15]
         p(f"  {label:<52} {'':>10} {r.instructions:>12,}   {fmt_t(r.instructions, r.cycles)}{extra}")
 
     # profile
@@ -635,7 +654,9 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
     bounds = {}
     if obj_dir and any(obj_dir.rglob("*.ci")):
         entry_of = {"pose": "bench_pose", "fitness stand-in": "bench_fitness", "ga_fitness": "bench_ga_fitness",
-                    "ga_instant": "bench_ga_instant", "replan_step": "bench_replan_step", "fourier": "bench_fourier",
+                    "ga_fitness_ik": "bench_ga_fitness_ik", "ga_instant": "bench_ga_instant",
+                    "ga_instant_ik": "bench_ga_instant_ik", "replan_step": "bench_replan_step",
+                    "replan_step_ik": "bench_replan_step_ik", "fourier": "bench_fourier",
                     "servo_tick": "bench_servo_tick"}
         entries = [entry_of[k] for k in figures["stack"] if k in entry_of]
         bounds = static_stack_bounds(obj_dir, entries)
@@ -686,7 +707,8 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
     p("")
     if nat:
         n_checked = 3 * n_pose + (n_fit if ga else 0) + figures.get("n_checked_extra", 0) + sum(
-            1 for k in ("ga_instant", "replan_step", "fourier", "servo_tick") if k in figures)
+            1 for k in ("ga_instant", "ga_instant_ik", "replan_step", "replan_step_ik", "fourier", "servo_tick")
+            if k in figures)
         if figures["mismatches"]:
             for case, idx, want, got in figures["mismatches"][:5]:
                 p(f"  MISMATCH {case}[{idx}]: native {want} vs Cortex-M4 {got}")
@@ -699,16 +721,25 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
     # budgets
     p("")
     p("  budget lines (issue 8):")
-    p(f"    fitness evaluation <= {BUDGET_FITNESS_INSTR:,} instructions: worst {figures['fitness']:,}"
-      f"{'' if ga else ' (STAND-IN: no GA yet)'}  {verdict(figures['fitness'] <= BUDGET_FITNESS_INSTR)}")
+    fit_worst = max(figures["fitness"], figures.get("fitness_ik", 0))
+    figures["fitness_worst"] = fit_worst
+    modes = " (worst of joint-gene and IK modes)" if "fitness_ik" in figures else ""
+    p(f"    fitness evaluation <= {BUDGET_FITNESS_INSTR:,} instructions: worst {fit_worst:,}{modes}"
+      f"{'' if ga else ' (STAND-IN: no GA yet)'}  {verdict(fit_worst <= BUDGET_FITNESS_INSTR)}")
     if "replan_step" in figures:
-        s = figures["replan_step"] * CPI / F_CPU_HZ
-        p(f"    replan one step <= {BUDGET_STEP_S:.2f} s at 72 MHz (CPI {CPI}): {figures['replan_step']:,} instr = "
+        key = max((k for k in ("replan_step", "replan_step_ik") if k in figures), key=lambda k: figures[k])
+        figures["replan_worst"] = figures[key]
+        s = figures[key] * CPI / F_CPU_HZ
+        which = " (IK mode)" if key.endswith("_ik") else ""
+        p(f"    replan one step <= {BUDGET_STEP_S:.2f} s at 72 MHz (CPI {CPI}): {figures[key]:,} instr{which} = "
           f"{s:.3f} s  {verdict(s <= BUDGET_STEP_S)}")
-        if figures.get("replan_step_cycles"):
-            sc = figures["replan_step_cycles"] / F_CPU_HZ
+        ckey = max((k for k in ("replan_step_cycles", "replan_step_ik_cycles") if figures.get(k)),
+                   key=lambda k: figures[k], default=None)
+        if ckey:
+            sc = figures[ckey] / F_CPU_HZ
+            which = " (IK mode)" if "_ik" in ckey else ""
             p(f"    replan one step <= {BUDGET_STEP_S:.2f} s at 72 MHz (conservative cycle model): "
-              f"{figures['replan_step_cycles']:,} cycles = {sc:.3f} s  {verdict(sc <= BUDGET_STEP_S)}")
+              f"{figures[ckey]:,} cycles{which} = {sc:.3f} s  {verdict(sc <= BUDGET_STEP_S)}")
     else:
         est = 50 * 12 * 13 * figures["fitness"]
         p(f"    replan one step <= {BUDGET_STEP_S:.2f} s at 72 MHz: NOT MEASURED (no GA yet); fitness-only estimate "

@@ -37,6 +37,9 @@ uint32_t bench_ga_fitness_count(void);
 void bench_ga_fitness(uint32_t idx);   /* ga_fitness of OPT_FIT[idx] */
 void bench_ga_instant(uint32_t idx);   /* one instant, pop 12, 12 generations, no early stop */
 void bench_replan_step(uint32_t idx);  /* 50 instants, all optimized */
+void bench_ga_fitness_ik(uint32_t idx);    /* the same three in analytic-IK mode (GA_FLAG_IK) */
+void bench_ga_instant_ik(uint32_t idx);
+void bench_replan_step_ik(uint32_t idx);
 void bench_fourier(uint32_t idx);      /* smoothing of the 8 joint trajectories (100 samples, 10 harmonics) */
 
 /* bench_servo.c: one servo tick's encoding (joint map + SYNC_WRITE of 10 goals) */

@@ -14,7 +14,9 @@ static ga_instant_ref_t refs[OPT_MODEL_N];
 static ga_instant_ref_t step_refs[BENCH_STEP_INSTANTS];
 static ga_result_t step_results[BENCH_STEP_INSTANTS];
 static ga_workspace_t ws;
-static ga_params_t worst;
+static ga_params_t worst;     /* the source's joint-gene GA (OPT_MODEL[0], "faithful") */
+static ga_params_t worst_ik;  /* the same in analytic-IK mode (GA_FLAG_IK: hip genes searched, legs by IK) */
+static ga_params_t fit_ik;    /* OPT_FIT_CASE's parameters in IK mode */
 static int32_t smooth_out[OPT_SMOOTH_N];
 
 void bench_ga_setup(void)
@@ -46,6 +48,10 @@ void bench_ga_setup(void)
     worst.gens = 12u;
     worst.conv_q16 = 0u;   /* no early stop */
     worst.gate_um = -1;    /* every instant unstable: optimize all */
+    worst_ik = worst;
+    worst_ik.flags |= GA_FLAG_IK;
+    fit_ik = OPT_MODEL[OPT_FIT_CASE].p;
+    fit_ik.flags |= GA_FLAG_IK;
 }
 
 /* inputs 0..5: the optimizer's fitness vectors (genes near reference 3); 6..17: the same genes
@@ -53,11 +59,11 @@ void bench_ga_setup(void)
  * square-root path (the data-dependent worst case) */
 uint32_t bench_ga_fitness_count(void) { return OPT_FIT_N + OPT_MODEL_N; }
 
-void bench_ga_fitness(uint32_t idx)
+static void ga_fitness_case(uint32_t idx, const ga_params_t *p)
 {
     ga_terms_t t;
     const ga_instant_ref_t *ref = idx < OPT_FIT_N ? &refs[OPT_FIT_REF] : &refs[(idx - OPT_FIT_N) % OPT_MODEL_N];
-    int32_t f = ga_fitness(ref, &OPT_MODEL[OPT_FIT_CASE].p, OPT_FIT[idx % OPT_FIT_N].genes, &t);
+    int32_t f = ga_fitness(ref, p, OPT_FIT[idx % OPT_FIT_N].genes, &t);
     bench_out_n = 0u;
     bench_out[bench_out_n++] = f;
     bench_out[bench_out_n++] = t.zmp_um[0];
@@ -67,6 +73,9 @@ void bench_ga_fitness(uint32_t idx)
     bench_out[bench_out_n++] = t.tilt_q30[0];
     bench_out[bench_out_n++] = t.tilt_q30[1];
 }
+
+void bench_ga_fitness(uint32_t idx) { ga_fitness_case(idx, &OPT_MODEL[OPT_FIT_CASE].p); }
+void bench_ga_fitness_ik(uint32_t idx) { ga_fitness_case(idx, &fit_ik); }
 
 static void out_result(const ga_result_t *r)
 {
@@ -80,18 +89,21 @@ static void out_result(const ga_result_t *r)
     }
 }
 
-void bench_ga_instant(uint32_t idx)
+static void ga_instant_case(uint32_t idx, const ga_params_t *p)
 {
     ga_result_t r;
-    int rc = ga_run_instant(&refs[idx % OPT_MODEL_N], &worst, 1234u + idx, 0, &ws, &r);
+    int rc = ga_run_instant(&refs[idx % OPT_MODEL_N], p, 1234u + idx, 0, &ws, &r);
     bench_out_n = 0u;
     bench_out[bench_out_n++] = rc;
     out_result(&r);
 }
 
-void bench_replan_step(uint32_t idx)
+void bench_ga_instant(uint32_t idx) { ga_instant_case(idx, &worst); }
+void bench_ga_instant_ik(uint32_t idx) { ga_instant_case(idx, &worst_ik); }
+
+static void replan_case(uint32_t idx, const ga_params_t *p)
 {
-    int rc = ga_replan(step_refs, (uint16_t)BENCH_STEP_INSTANTS, 0u, (uint16_t)BENCH_STEP_INSTANTS, &worst,
+    int rc = ga_replan(step_refs, (uint16_t)BENCH_STEP_INSTANTS, 0u, (uint16_t)BENCH_STEP_INSTANTS, p,
                        4242u + idx, &ws, step_results);
     bench_out_n = 0u;
     bench_out[bench_out_n++] = rc;
@@ -105,6 +117,9 @@ void bench_replan_step(uint32_t idx)
     bench_out[bench_out_n++] = evals;
     out_result(&step_results[BENCH_STEP_INSTANTS - 1u]);
 }
+
+void bench_replan_step(uint32_t idx) { replan_case(idx, &worst); }
+void bench_replan_step_ik(uint32_t idx) { replan_case(idx, &worst_ik); }
 
 void bench_fourier(uint32_t idx)
 {

@@ -41,6 +41,14 @@ int main(void)
         bench_ga_fitness(i);
         dump("ga_fitness", i);
     }
+    for (uint32_t i = 0; i < bench_ga_fitness_count(); ++i) {
+        bench_ga_fitness_ik(i);
+        dump("ga_fitness_ik", i);
+    }
+    bench_ga_instant_ik(0u);
+    dump("ga_instant_ik", 0u);
+    bench_replan_step_ik(0u);
+    dump("replan_step_ik", 0u);
     bench_ga_instant(0u);
     dump("ga_instant", 0u);
     bench_replan_step(0u);
