@@ -53,6 +53,7 @@ def pose(q_text: str) -> None:
 from .cli_host import register as _register_host; _register_host(main)  # issue 7: host commands
 from .plan_cmd import plan_cmd as _plan; main.add_command(_plan)  # issue 3: marcha plan
 from .optimize_cmd import optimize as _optimize; main.add_command(_optimize)  # issue 4: marcha optimize
+from .sweep_cmd import sweep as _sweep; main.add_command(_sweep)  # issue 4: marcha sweep
 
 
 if __name__ == "__main__":

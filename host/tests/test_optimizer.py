@@ -136,3 +136,16 @@ def test_optimize_command_rejects_a_bad_field(tmp_path):
     f.write_text("[ga]\nPm = 2.0\n")
     res = CliRunner().invoke(main, ["optimize", "--params", str(f), "--out", str(tmp_path / "o")])
     assert res.exit_code != 0 and "Pm" in res.output
+
+
+def test_sweep_command_prints_the_source_grid_and_the_anchor(tmp_path):
+    f = tmp_path / "p.toml"
+    f.write_text("[gait]\nk = 2\nsamples_per_step = 10\nT = 1.0\nTss = 0.7\nTsd = 0.3\n")
+    res = CliRunner().invoke(main, ["sweep", "--params", str(f), "--budget", "25", "--stride", "6"])
+    assert res.exit_code == 0, res.output
+    out = res.output
+    assert "0.141677" in out and "0.115480" in out          # the source's figures beside ours
+    assert "faithful GA" in out and "CMA-ES, 11 genes" in out and "GA ours, whole gait" in out
+    # every anchor row reports its evaluations within the budget
+    rows = [l for l in out.splitlines() if l.startswith(("GA ", "CMA-ES"))]
+    assert len(rows) == 5 and all(float(l.split()[-1]) <= 25.0 for l in rows)
