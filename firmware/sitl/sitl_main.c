@@ -43,24 +43,20 @@ static uint8_t tx_ring[SITL_TX_RING];
 static uint32_t tx_head, tx_tail;   /* free-running; used = head - tail */
 
 /* ------------------------------------------------------------------ clock */
-/* The simulated clock is lib/dxl_sim's (bus transactions take their line time on it). Paced at
- * --speed simulated us per real us, it follows real time (so planning work costs simulated time),
- * but it never passes the application's next tick deadline on its own: ticks are never late in
- * simulation; the world waits for the application instead. */
+/* The simulated clock is lib/dxl_sim's: bus transactions take their line time on it. While the
+ * application works (inside app_poll) it advances with the host's real time, 1:1, so planning
+ * slices cost what they cost on this machine, but never past the next tick deadline on its own
+ * (ticks are never late in simulation: the world waits for the application). While the
+ * application waits, the clock runs --speed times faster than real time (0: jumps at once). */
 static double speed = 1.0;
-static uint64_t real0;
-static uint32_t sim0;
+static int in_poll;
+static uint64_t last_real;
 
 static uint64_t real_us(void)
 {
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return (uint64_t)ts.tv_sec * 1000000u + (uint64_t)ts.tv_nsec / 1000u;
-}
-
-static uint32_t paced_target(void)
-{
-    return sim0 + (uint32_t)((double)(real_us() - real0) * speed);
 }
 
 static uint32_t sitl_cycles(void *ctx)
@@ -74,11 +70,15 @@ static uint32_t sitl_cycles(void *ctx)
 static uint32_t sitl_now(void *ctx)
 {
     (void)ctx;
-    uint32_t now = dxl_sim_now_us(&sim);
-    if (speed > 0.0 && app.next_tick_us != 0) {
-        uint32_t target = paced_target();
-        if ((int32_t)(target - app.next_tick_us) > 0) target = app.next_tick_us;
-        if ((int32_t)(target - now) > 0) dxl_sim_advance(&sim, target - now);
+    if (in_poll) {
+        uint64_t r = real_us();
+        uint32_t d = (uint32_t)(r - last_real);
+        last_real = r;
+        uint32_t now = dxl_sim_now_us(&sim);
+        int32_t to_tick = (int32_t)(app.next_tick_us - now);
+        if (app.next_tick_us != 0 && to_tick >= 0 && d > (uint32_t)to_tick) d = (uint32_t)to_tick;
+        if (app.next_tick_us != 0 && to_tick < 0) d = 0;
+        if (d) dxl_sim_advance(&sim, d);
     }
     return dxl_sim_now_us(&sim);
 }
@@ -275,27 +275,24 @@ int main(int argc, char **argv)
     app_init(&app, &ports);
     if (legacy) app_enter_legacy(&app);
 
-    real0 = real_us();
-    sim0 = dxl_sim_now_us(&sim);
     for (;;) {
+        in_poll = 1;
+        last_real = real_us();
         uint32_t wait = app_poll(&app);
+        in_poll = 0;
         link_flush();
         if (!use_stdio) control_poll();
         if (wait == 0) continue;
         if (speed <= 0.0) {   /* unpaced: jump to the next deadline */
             dxl_sim_advance(&sim, wait);
-            real0 = real_us();
-            sim0 = dxl_sim_now_us(&sim);
             continue;
         }
-        int32_t ahead = (int32_t)(dxl_sim_now_us(&sim) + wait - paced_target());   /* sim us until real catches up */
-        if (ahead <= 0) {
-            dxl_sim_advance(&sim, wait);   /* real time is already past the deadline */
-            continue;
-        }
-        int ms = (int)((double)ahead / speed / 1000.0);
+        uint64_t t0 = real_us();
+        double ms = (double)wait / speed / 1000.0;
         struct pollfd pf[2] = { { link_in, POLLIN, 0 }, { STDIN_FILENO, POLLIN, 0 } };
-        poll(pf, use_stdio ? 1 : 2, ms > 5 ? 5 : ms);
+        poll(pf, use_stdio ? 1 : 2, ms > 5.0 ? 5 : (int)ms);
+        double slept = (double)(real_us() - t0) * speed;
+        dxl_sim_advance(&sim, slept >= (double)wait ? wait : (uint32_t)slept);
     }
     (void)slave;
     return 0;

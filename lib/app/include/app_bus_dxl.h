@@ -14,7 +14,7 @@
 extern "C" {
 #endif
 
-#define APP_DXL_BUDGET_US 4000u     /* bus time per 10 ms tick: SYNC_WRITE + reads */
+#define APP_DXL_BUDGET_US 1500u     /* bus time per 10 ms tick: SYNC_WRITE + reads (leaves 8.5 ms for a plan slice) */
 #define APP_DXL_MISSED_READS 3u
 
 typedef struct {

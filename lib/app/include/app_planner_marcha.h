@@ -27,8 +27,9 @@ typedef struct {
     uint16_t n;                   /* samples per window */
     uint16_t windows;
     uint16_t step, done;          /* window being planned, instants done */
-    int32_t warm[GA_GENES];
-    uint8_t has_warm;
+    int32_t warm[GA_GENES];       /* best genes of the last instant planned */
+    int32_t warm_prev[GA_GENES];  /* and of the one before (GA_FLAG_PREDICT) */
+    uint8_t has_warm;             /* how many of the two are valid */
     ga_workspace_t ws;
 } app_marcha_planner_t;
 

@@ -61,7 +61,10 @@ void app_ga_fixed(const gait_ga_params_t *u, ga_params_t *o)
     o->conv_q16 = (uint32_t)u->conv_q16;
     o->nonuniform_b = (uint8_t)u->nonuniform_b;
     o->flags = (uint8_t)((u->elitism ? GA_FLAG_ELITISM : 0u) | (u->warm_start ? GA_FLAG_WARM_START : 0u) |
-                         (u->nonuniform ? GA_FLAG_NONUNIFORM : 0u) | (u->flat_ankle ? GA_FLAG_FLAT_ANKLE : 0u));
+                         (u->nonuniform ? GA_FLAG_NONUNIFORM : 0u) | (u->flat_ankle ? GA_FLAG_FLAT_ANKLE : 0u) |
+                         (u->ik ? GA_FLAG_IK : 0u) | (u->predict ? GA_FLAG_PREDICT : 0u));
+    o->w_smooth_q16 = (uint32_t)u->w_smooth_q16;
+    o->track_um = u->track_um;
     o->w_foot_q16 = (uint32_t)u->w_q16;
     /* um/deg -> um per unit sin(tilt): x 180/pi = 57.29578 */
     o->w_tilt_um = (uint32_t)((int64_t)u->w_tilt_um_per_deg * 5729578 / 100000);
@@ -70,8 +73,10 @@ void app_ga_fixed(const gait_ga_params_t *u, ga_params_t *o)
     int64_t joint_mdeg_q16 = (int64_t)u->depth_q16 * u->band_joint_mdeg;
     int32_t bj = (int32_t)((joint_mdeg_q16 * 4294967296LL / 360000) >> 16);
     int32_t bh = (int32_t)(((int64_t)u->depth_q16 * u->band_hip_um) >> 16);
+    int32_t bz = (int32_t)(((int64_t)u->depth_q16 * u->band_hip_z_um) >> 16);
     for (uint8_t g = 0; g < GA_JOINT_GENES; g++) o->band[g] = bj;
-    o->band[GA_GENE_HIP_X] = o->band[GA_GENE_HIP_Y] = o->band[GA_GENE_HIP_Z] = bh;
+    o->band[GA_GENE_HIP_X] = o->band[GA_GENE_HIP_Y] = bh;
+    o->band[GA_GENE_HIP_Z] = bz;
 }
 
 /* ------------------------------------------------------------------ port functions */
@@ -181,9 +186,14 @@ static void fill_pose(const app_marcha_planner_t *pl, const ga_instant_ref_t *r,
                       app_instant_t *out)
 {
     uint32_t q[2][MODEL_JOINTS];
-    ga_leg_angles(&genes[0], pl->ga.flags, q[MODEL_RIGHT]);
-    ga_leg_angles(&genes[4], pl->ga.flags, q[MODEL_LEFT]);
     vec3_um_t hip = { genes[GA_GENE_HIP_X], genes[GA_GENE_HIP_Y], genes[GA_GENE_HIP_Z] };
+    if (pl->ga.flags & GA_FLAG_IK) {   /* as the fitness: the legs follow the hip onto the feet */
+        ga_leg_ik(MODEL_RIGHT, &hip, &r->foot_um[MODEL_RIGHT], q[MODEL_RIGHT]);
+        ga_leg_ik(MODEL_LEFT, &hip, &r->foot_um[MODEL_LEFT], q[MODEL_LEFT]);
+    } else {
+        ga_leg_angles(&genes[0], pl->ga.flags, q[MODEL_RIGHT]);
+        ga_leg_angles(&genes[4], pl->ga.flags, q[MODEL_LEFT]);
+    }
     model_pose_t pose;
     model_pose(q[MODEL_RIGHT], q[MODEL_LEFT], &hip, &pose);
     for (uint8_t j = 0; j < MODEL_JOINTS; j++) {
@@ -206,7 +216,10 @@ static int p_slice(void *ctx, app_instant_t *out)
     sample_of(pl, pl->step, pl->done, &s);
     instant_ref(&s, &r);
     uint32_t n = (uint32_t)pl->step * pl->n + pl->done;
-    if (ga_run_instant(&r, &pl->ga, ga_instant_seed(pl->gau.seed, n), pl->has_warm ? pl->warm : 0, &pl->ws, &res) != 0)
+    int32_t warm[GA_GENES];
+    for (uint8_t g = 0; g < GA_GENES; g++)   /* GA_FLAG_PREDICT: constant-velocity guess, as ga_replan */
+        warm[g] = (pl->ga.flags & GA_FLAG_PREDICT) && pl->has_warm > 1u ? 2 * pl->warm[g] - pl->warm_prev[g] : pl->warm[g];
+    if (ga_run_instant(&r, &pl->ga, ga_instant_seed(pl->gau.seed, n), pl->has_warm ? warm : 0, &pl->ws, &res) != 0)
         return -1;
     app_instant_t *in = &out[pl->done];
     /* before: the reference pose's ZMP */
@@ -225,8 +238,11 @@ static int p_slice(void *ctx, app_instant_t *out)
     in->cycles = 0;
     in->flags = (uint8_t)((res.skipped ? APP_INST_GATE_KEPT : APP_INST_OPTIMIZED) |
                           (s.phase == GAIT_PHASE_START || s.phase == GAIT_PHASE_END ? APP_INST_START_STOP : 0u));
-    for (uint8_t g = 0; g < GA_GENES; g++) pl->warm[g] = res.genes[g];
-    pl->has_warm = 1;
+    for (uint8_t g = 0; g < GA_GENES; g++) {
+        pl->warm_prev[g] = pl->warm[g];
+        pl->warm[g] = res.genes[g];
+    }
+    if (pl->has_warm < 2u) pl->has_warm++;
     return ++pl->done;
 }
 
