@@ -36,7 +36,7 @@ def demo(out_dir: str, steps: int, params_file: str | None, port: str, timeout_s
     with session(port, timeout_s) as s:
         where = f"SITL on {s.sitl.path}" if s.sitl else port
         click.echo(f"demo: {where}, firmware handshake ok (protocol {s.hello['protocol_version']})")
-        for line in upload_file(s, pf, persist=False):
+        for line in upload_file(s, pf):
             click.echo(f"demo: {line}")
         r = walk_session(s, log_path, steps, None, progress=True)
     click.echo(f"demo: log {log_path} ({r['records']} of {r['expected']} records): {r['end']}")

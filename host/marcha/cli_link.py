@@ -237,7 +237,7 @@ def _format_servos(rows: dict) -> str:
 
 
 # ---------------------------------------------------------------- upload
-def upload_file(s: Session, pf: ParamFile, persist: bool) -> list[str]:
+def upload_file(s: Session, pf: ParamFile) -> list[str]:
     """Send every group of a validated file, read each back and compare; returns report lines."""
     wire = pf.wire_values()
     lines = []
@@ -252,27 +252,23 @@ def upload_file(s: Session, pf: ParamFile, persist: bool) -> list[str]:
                 diff.append(f"sent {len(vals)} values, read {len(back)}")
             raise CliError(f"verify [{g}] failed: " + "; ".join(diff[:3]), EXIT_FAILURE)
         lines.append(f"[{g}] {len(vals)} values uploaded and verified")
-    if persist:
-        if "STORE_PARAMS" in _link().PROTOCOL.by_name:
-            s.request("STORE_PARAMS", "persist")
-            lines.append("stored in EEPROM")
-        else:
-            lines.append("stored in EEPROM (the firmware stores every accepted SET_PARAMS)")
+    lines.append("kept in the parameter store (EEPROM): the firmware stores every accepted set before its ACK "
+                 "and answers NACK STORE when it cannot")
     return lines
 
 
 @click.command("upload", epilog=EXIT_CODES_DOC)
 @click.argument("params_file", metavar="PARAMS", type=click.Path(dir_okay=False))
 @port_options
-@click.option("--persist", is_flag=True, help="keep the parameters across a power cycle (EEPROM)")
-def upload(params_file: str, port: str | None, timeout_s: float, persist: bool) -> None:
+def upload(params_file: str, port: str | None, timeout_s: float) -> None:
     """Validate PARAMS (TOML or JSON), upload it, read it back and verify.
 
-    Every field is checked before the port is opened; on any error nothing is sent.
+    Every field is checked before the port is opened; on any error nothing is sent. The firmware
+    keeps an accepted set in its EEPROM parameter store (it survives a power cycle).
     """
     pf = load_param_file(params_file)       # raises before anything is opened
     with session(port, timeout_s) as s:
-        for line in upload_file(s, pf, persist):
+        for line in upload_file(s, pf):
             click.echo(line)
     click.echo(f"{params_file}: uploaded")
 
@@ -336,7 +332,7 @@ def walk_session(s: Session, log_path: Path, steps: int | None, pf: ParamFile | 
     from . import params as P
     P_STATE = link.PROTOCOL.state
     if pf is not None:
-        upload_file(s, pf, persist=False)
+        upload_file(s, pf)
     gait_vals = list(s.request("GET_PARAMS", "GET_PARAMS gait", group=0)[1]["values"])
     names = field_names("gait")
     if steps is not None:
