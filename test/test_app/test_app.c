@@ -3,6 +3,9 @@
 #include <string.h>
 
 #include "app.h"
+#include "app_bus_dxl.h"
+#include "app_planner_marcha.h"
+#include "dxl_sim.h"
 #include "robot_model_constants.h"
 #include "unity.h"
 
@@ -549,6 +552,126 @@ static void test_legacy_mode_moves_one_servo_and_rejects_malformed_lines(void)
     TEST_ASSERT_EQUAL_UINT16(9, status().legacy_rejected);
 }
 
+/* ------------------------------------------------------------------ the real adapters */
+static dxl_sim_t sim;
+static app_bus_dxl_t dxl;
+static app_marcha_planner_t mplan;
+static uint32_t sim_now(void *c) { (void)c; return dxl_sim_now_us(&sim); }
+
+static void init_real(void)
+{
+    dxl_sim_init(&sim, 1000000);
+    for (uint8_t j = 0; j < MODEL_JOINTS; j++) {
+        dxl_sim_add_servo(&sim, MODEL_SERVO_ID_RIGHT[j]);
+        dxl_sim_add_servo(&sim, MODEL_SERVO_ID_LEFT[j]);
+    }
+    app_ports_t p = ports;
+    p.clock.now_us = sim_now;
+    app_bus_dxl_init(&dxl, dxl_sim_port(&sim), &p.bus);
+    app_marcha_planner_init(&mplan, &p.planner);
+    n_got = 0;
+    app_init(&app, &p);
+}
+
+/* run on the simulated bus clock for dt us: the app polls, the world waits for it */
+static void run_sim_us(uint32_t dt)
+{
+    uint32_t end = dxl_sim_now_us(&sim) + dt;
+    while ((int32_t)(dxl_sim_now_us(&sim) - end) < 0) {
+        uint32_t wait = app_poll(&app);
+        if (wait == 0) {
+            dxl_sim_advance(&sim, 50);   /* a slice costs simulated time too */
+            continue;
+        }
+        uint32_t left = end - dxl_sim_now_us(&sim);
+        dxl_sim_advance(&sim, wait < left ? wait : left);
+    }
+}
+
+static void test_real_bus_one_sync_write_per_tick_at_100_hz(void)
+{
+    init_real();
+    hello();
+    torque_on();
+    uint32_t t0 = app.ticks, s0 = dxl.sched.ticks;
+    run_sim_us(1000000);
+    TEST_ASSERT_UINT32_WITHIN(1, 100, app.ticks - t0);
+    TEST_ASSERT_EQUAL_UINT32(app.ticks - t0, dxl.sched.ticks - s0);   /* one schedule tick = one SYNC_WRITE each */
+    TEST_ASSERT_EQUAL_UINT32(0, dxl.sched.over_budget);
+    TEST_ASSERT_LESS_OR_EQUAL_UINT32(APP_DXL_BUDGET_US, dxl.last.bus_us);
+    /* the servos hold the standing pose the application sends, through the joint map */
+    for (uint8_t j = 0; j < DXL_JOINTS; j++) {
+        uint16_t want = dxl_joint_to_position(&dxl.map, j, (uint32_t)app.goal[j]);
+        TEST_ASSERT_EQUAL_INT32(want, dxl_sim_get(&sim, dxl.map.joint[j].id, DXL_AX_GOAL_POSITION));
+        TEST_ASSERT_EQUAL_INT32(1, dxl_sim_get(&sim, dxl.map.joint[j].id, DXL_AX_TORQUE_ENABLE));
+    }
+}
+
+static void test_real_planner_validates_with_the_shared_definition(void)
+{
+    init_real();
+    hello();
+    hl_msg_t m;
+    m.set_params.group = HL_GROUP_GAIT;
+    m.set_params.count = app.params.count[HL_GROUP_GAIT];
+    memcpy(m.set_params.values, app.params.values[HL_GROUP_GAIT], sizeof m.set_params.values);
+    m.set_params.values[GAIT_P_SAMPLES_PER_STEP] = 100;   /* valid for the gait, too many for the plan buffer */
+    m.set_params.values[GAIT_P_T] = 1000000;
+    host_send(HL_MSG_SET_PARAMS, &m);
+    app_poll(&app);
+    const hl_nack_t *n = &last_of(HL_MSG_NACK)->nack;
+    TEST_ASSERT_EQUAL_UINT8(HL_NACK_PARAM, n->reason);
+    TEST_ASSERT_EQUAL_UINT8(GAIT_P_SAMPLES_PER_STEP, n->field);
+    TEST_ASSERT_EQUAL_INT32((int32_t)APP_MAX_INSTANTS, n->max);
+    memcpy(m.set_params.values, app.params.values[HL_GROUP_GAIT], sizeof m.set_params.values);
+    m.set_params.values[GAIT_P_TSS] += 1000;              /* Tss + Tsd != T: a cross-field rule */
+    host_send(HL_MSG_SET_PARAMS, &m);
+    app_poll(&app);
+    TEST_ASSERT_EQUAL_UINT8(HL_NACK_PARAM, last_of(HL_MSG_NACK)->nack.reason);
+    TEST_ASSERT_EQUAL_INT(2, count_type(HL_MSG_NACK, 0));
+}
+
+static void test_real_planner_plans_a_window_of_the_gait_reference(void)
+{
+    init_real();
+    hello();
+    torque_on();
+    send_empty(HL_MSG_PLAN);
+    for (int i = 0; i < 500 && app.state != HL_STATE_READY; i++) run_sim_us(APP_TICK_US);
+    TEST_ASSERT_EQUAL_UINT8(HL_STATE_READY, app.state);
+    TEST_ASSERT_EQUAL_UINT16(mplan.gait.samples_per_step, app.n_inst);
+    TEST_ASSERT_EQUAL_UINT32((uint32_t)gait_sample_period_us(&mplan.gait), app.inst_us);
+    for (uint16_t i = 0; i < app.n_inst; i++) {
+        gait_sample_t gs;
+        TEST_ASSERT_EQUAL_INT(0, gait_sample_at(&mplan.gait, i, &gs));
+        const app_instant_t *in = &app.buf[0][i];
+        TEST_ASSERT_EQUAL_INT32(gs.zmp_um[0], in->zmp_ref_um[0]);
+        TEST_ASSERT_EQUAL_INT32(gs.zmp_um[1], in->zmp_ref_um[1]);
+        TEST_ASSERT_TRUE(in->flags & (APP_INST_OPTIMIZED | APP_INST_GATE_KEPT));
+        int32_t q[APP_JOINTS];
+        memcpy(q, in->q_bam, sizeof q);
+        TEST_ASSERT_EQUAL_UINT8(0, app_clamp_joints(q));          /* the plan is inside the joint limits */
+        TEST_ASSERT_GREATER_THAN_INT32(100000, in->com_um[2]);    /* the CoM is above the floor */
+    }
+}
+
+static void test_real_bus_silent_servo_is_a_fault(void)
+{
+    init_real();
+    hello();
+    torque_on();
+    send_empty(HL_MSG_PLAN);
+    for (int i = 0; i < 500 && app.state != HL_STATE_READY; i++) run_sim_us(APP_TICK_US);
+    send_empty(HL_MSG_START);
+    run_sim_us(100000);
+    TEST_ASSERT_EQUAL_UINT8(HL_STATE_WALKING, app.state);
+    dxl_sim_fault(&sim, 15, DXL_SIM_FAULT_SILENT, DXL_SIM_FOREVER);
+    run_sim_us(500000);   /* one read per tick: servo 15 is asked every 10 ticks, three misses */
+    TEST_ASSERT_EQUAL_UINT8(HL_STATE_FAULT, app.state);
+    TEST_ASSERT_EQUAL_UINT8(15, app.fault_id);
+    TEST_ASSERT_EQUAL_UINT8(DXL_E_NO_REPLY, app.fault_code);
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -566,5 +689,9 @@ int main(void)
     RUN_TEST(test_servo_fault_stops_the_walk_and_reports_it);
     RUN_TEST(test_joint_limits_clamp_every_goal);
     RUN_TEST(test_legacy_mode_moves_one_servo_and_rejects_malformed_lines);
+    RUN_TEST(test_real_bus_one_sync_write_per_tick_at_100_hz);
+    RUN_TEST(test_real_planner_validates_with_the_shared_definition);
+    RUN_TEST(test_real_planner_plans_a_window_of_the_gait_reference);
+    RUN_TEST(test_real_bus_silent_servo_is_a_fault);
     return UNITY_END();
 }
