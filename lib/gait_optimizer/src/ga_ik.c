@@ -4,6 +4,11 @@
 #include "gait_optimizer.h"
 #include "ga_ik_constants.h"
 
+/* CORDIC vectoring in 32-bit arithmetic for GA_CORDIC_ITER steps, then the residual angle
+ * atan(y/x) ~ y/x (|y/x| < 2^-13 there, so the error is below 1e-12 rad) by one division. */
+#define GA_CORDIC_ITER 14u
+#define GA_BAM_PER_RAD 683565276LL      /* 2^32 / (2 pi) */
+
 uint32_t ga_atan2_bam(int64_t y, int64_t x)
 {
     if (x == 0 && y == 0) return 0u;
@@ -13,31 +18,35 @@ uint32_t ga_atan2_bam(int64_t y, int64_t x)
         y = -y;
         angle = 0x80000000u;
     }
-    /* scale so the larger magnitude is near 2^40: keeps 30+ bits through the iterations */
+    /* scale the larger magnitude into [2^28, 2^29): the iterations' gain (1.65 x sqrt 2) stays
+     * below 2^31 */
     uint64_t m = (uint64_t)(x > (y < 0 ? -y : y) ? x : (y < 0 ? -y : y));
-    while (m < ((uint64_t)1 << 40)) {
-        x <<= 1;
-        y <<= 1;
+    while (m < ((uint64_t)1 << 28)) {
+        x *= 2;
+        y *= 2;
         m <<= 1;
     }
-    while (m >= ((uint64_t)1 << 41)) {
-        x >>= 1;
-        y >>= 1;
+    while (m >= ((uint64_t)1 << 29)) {
+        x /= 2;
+        y /= 2;
         m >>= 1;
     }
-    for (uint32_t i = 0; i < GA_CORDIC_STEPS; ++i) {
-        int64_t xs = x >> i, ys = y >> i;
-        if (y > 0) {
-            x += ys;
-            y -= xs;
+    int32_t xs32 = (int32_t)x, ys32 = (int32_t)y;
+    for (uint32_t i = 0; i < GA_CORDIC_ITER; ++i) {
+        int32_t xs = xs32 >> i, ys = ys32 >> i;
+        if (ys32 > 0) {
+            xs32 += ys;
+            ys32 -= xs;
             angle += GA_CORDIC_ATAN_BAM[i];
         } else {
-            x -= ys;
-            y += xs;
+            xs32 -= ys;
+            ys32 += xs;
             angle -= GA_CORDIC_ATAN_BAM[i];
         }
     }
-    return angle;
+    int64_t r = (int64_t)ys32 * GA_BAM_PER_RAD;
+    r = r >= 0 ? (r + xs32 / 2) / xs32 : -((-r + xs32 / 2) / xs32);
+    return angle + (uint32_t)(int32_t)r;
 }
 
 static int32_t clamp_joint(int32_t q, uint32_t j)
