@@ -155,7 +155,7 @@ def test_link_loss_brings_the_walk_to_a_stop(sitl):
     assert E["STOPPED"] in events(c)
 
 
-@pytest.mark.parametrize("kind", ["silent", "overload"])
+@pytest.mark.parametrize("kind", ["silent", "overload", "overheat"])
 def test_servo_fault_stops_the_walk_and_is_reported(sitl, kind):
     s = sitl(speed=5.0)
     c = connect(s, k=6)
@@ -232,3 +232,22 @@ def test_firmware_sources_link_for_cortex_m4_without_soft_float(tmp_path):
     size = subprocess.run(["arm-none-eabi-size", str(elf)], check=True, capture_output=True, text=True).stdout
     text, data, bss = map(int, size.splitlines()[1].split()[:3])
     assert text < 256 * 1024 and data + bss < 32 * 1024     # Teensy 3.1: 256 KB flash, half of 64 KB RAM
+
+
+def test_stdio_mode_answers_the_handshake(binary, tmp_path):
+    import subprocess
+    from marcha.link import FrameDecoder, unpack
+    hello = encode_frame(PROTOCOL.by_name["HELLO"].id, 1, pack("HELLO", protocol_version=PROTOCOL.version))
+    p = subprocess.Popen([str(binary), "--stdio", "--speed", "0", "--eeprom", str(tmp_path / "e.bin")],
+                         stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+    try:
+        p.stdin.write(hello)
+        p.stdin.flush()
+        dec, names, deadline = FrameDecoder(), [], time.monotonic() + 5
+        while "HELLO_REPLY" not in names and time.monotonic() < deadline:
+            for f in dec.feed(p.stdout.read1(256)):
+                names.append(unpack(f.type, f.payload)[0])
+        assert names[0] == "EVENT" and "HELLO_REPLY" in names
+    finally:
+        p.kill()
+        p.wait()
