@@ -21,12 +21,13 @@ ST = PR.state
 
 class FakeFirmware:
     def __init__(self, drop_after: int | None = None, silent: bool = False, nack: dict | None = None,
-                 record_period_s: float = 0.002):
+                 record_period_s: float = 0.002, ignore: tuple[str, ...] = ()):
         self.master, self.slave = os.openpty()
         tty.setraw(self.slave)
         self.name = os.ttyname(self.slave)    # the host opens it by name; we keep our slave fd open
         self.drop_after, self.silent, self.nack = drop_after, silent, nack or {}
         self.period = record_period_s
+        self.ignore = ignore
         self.groups = {0: [s.to_c(s.default) for s in P.SPECS["gait"]],
                        1: [s.to_c(s.default) for s in P.SPECS["ga"]],
                        2: [a["default"] for a in PR.app_params]}
@@ -71,7 +72,7 @@ class FakeFirmware:
                     continue
                 name, f = link.unpack(fr.type, fr.payload)
                 self.received.append(name)
-                if not self.silent:
+                if not self.silent and name not in self.ignore:
                     self._handle(name, fr.seq, f)
 
     def _handle(self, name, seq, f):
@@ -278,3 +279,11 @@ def test_demo_chain_on_a_port_leaves_log_plots_and_summary(fake, tmp_path):
     assert len(read_log(out / "walk_log.csv")) == 150
     assert (out / "params.toml").exists()
     assert "summary:" in r.output and "ZMP error after optimization:  mean 0.50 mm" in r.output
+
+
+def test_request_timeout_after_the_handshake(fake):
+    d = fake(ignore=("GET_STATUS",))
+    r = run("stop", "--port", d.name, "--timeout", 0.3)
+    assert r.exit_code == 6
+    assert r.stderr.strip() == "Error: GET_STATUS: no reply from the device within 0.3 s"
+    assert d.received == ["HELLO", "STOP", "GET_STATUS"]
