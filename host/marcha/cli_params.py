@@ -138,8 +138,11 @@ def _num(v: Any) -> str:
     return str(v) if isinstance(v, int) else f"{v:g}"
 
 
-def to_toml(pf: ParamFile, header: str | None = None) -> str:
-    """A parameter file as commented TOML (every field, its unit, range and meaning)."""
+def to_toml(pf: ParamFile, header: str | None = None, app_commented: bool = False) -> str:
+    """A parameter file as commented TOML (every field, its unit, range and meaning).
+
+    app_commented: write the [app] table as comments, so the file also suits the offline commands
+    (`marcha plan/optimize/sweep` read [gait] and [ga] only); uncomment it to upload it."""
     from . import params as P
     lines = []
     if header:
@@ -152,9 +155,12 @@ def to_toml(pf: ParamFile, header: str | None = None) -> str:
             unit = "" if s.unit == "1" else f" {s.unit}"
             lines.append(f"{s.name + ' = ' + val:<30} # {_num(s.min)}..{_num(s.max)}{unit}: {s.description}")
         lines.append("")
-    lines.append("[app]")
+    c = "# " if app_commented else ""
+    if app_commented:
+        lines.append("# The firmware application group: for `marcha upload` only (uncomment to set it).")
+    lines.append(f"{c}[app]")
     for a in app_specs():
-        lines.append(f"{a['name'] + ' = ' + str(pf.app[a['name']]):<30} # {a['min']}..{a['max']} {a.get('unit', '')}: "
+        lines.append(f"{c}{a['name'] + ' = ' + str(pf.app[a['name']]):<30} # {a['min']}..{a['max']} {a.get('unit', '')}: "
                      f"{a.get('doc', '')}".rstrip())
     return "\n".join(lines) + "\n"
 
@@ -165,7 +171,7 @@ Units: mm, s, deg, % as noted; ranges inclusive. Upload with `marcha upload FILE
 
 
 def defaults_toml() -> str:
-    return to_toml(defaults_param_file(), DEFAULTS_HEADER)
+    return to_toml(defaults_param_file(), DEFAULTS_HEADER, app_commented=True)
 
 
 @click.command("params")

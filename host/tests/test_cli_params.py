@@ -28,7 +28,10 @@ def test_defaults_output_parses_to_every_definition_default():
         assert list(d[g]) == [s.name for s in P.SPECS[g]]
         for s in P.SPECS[g]:
             assert d[g][s.name] == s.default and type(d[g][s.name]) is (int if s.integer else float), s.name
-    assert d["app"] == {a["name"]: a["default"] for a in PROTOCOL.app_params}
+    assert "app" not in d                               # commented out: plan/optimize read the same file
+    app = tomllib.loads("\n".join(l[2:] for l in r.output.splitlines() if l.startswith("# ") and " = " in l
+                                   or l == "# [app]"))
+    assert app["app"] == {a["name"]: a["default"] for a in PROTOCOL.app_params}
     pf = load_param_file(EXAMPLES / "default.toml")
     assert pf.params == P.default_params()
     # the wire integers of the defaults are the C defaults (what the firmware boots with)
@@ -81,3 +84,9 @@ def test_params_needs_exactly_one_mode(tmp_path):
     assert r.exit_code == 2 and "exactly one of --defaults or --check" in r.output
     r = CliRunner().invoke(main, ["params", "--check", str(tmp_path / "missing.toml")])
     assert r.exit_code == 1 and "cannot read" in r.output
+
+
+def test_examples_suit_the_offline_commands_too():
+    for name in ("default.toml", "short_steps.toml"):
+        ps = P.load_params(EXAMPLES / name)                   # marcha plan/optimize's reader
+        assert ps == load_param_file(EXAMPLES / name).params
