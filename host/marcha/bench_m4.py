@@ -600,6 +600,26 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
     else:
         p(f"  {'fitness: ga_fitness':<52} {'not measured: lib/gait_optimizer missing':>40}")
 
+    if tgt.has("bench_atan2_ga") and tgt.has("bench_atan2_fx"):
+        per = {}
+        for which in ("ga", "fx"):
+            runs = [tgt.call(f"bench_atan2_{which}", i) for i in range(8)]
+            for i, r in enumerate(runs):
+                check(f"atan2_{which}", i, r.out)
+            per[which] = max(r.own_instructions() for r in runs)
+            per[which + "_out"] = [r.out[0] & 0xFFFFFFFF for r in runs]
+        figures["n_checked_extra"] = figures.get("n_checked_extra", 0) + 16
+        diff = max(abs(((a - b + 2 ** 31) % 2 ** 32) - 2 ** 31) for a, b in zip(per["ga_out"], per["fx_out"]))
+        figures.update(atan2_ga=per["ga"], atan2_fx=per["fx"])
+        p(f"  {'  atan2: ga_atan2_bam (CORDIC, used by the IK)':<52} {'':>10} {per['ga']:>12,}   per call, worst of 8")
+        p(f"  {'  atan2: fx_atan2_bam (lib/fixmath, table)':<52} {'':>10} {per['fx']:>12,}   per call, worst of 8; "
+          f"the two agree within {diff} bam")
+        if "fitness_ik" in figures:
+            n_calls = 10  # ga_leg_ik: 5 atan2 per leg
+            est = figures["fitness_ik"] - n_calls * (per["ga"] - per["fx"])
+            figures["fitness_ik_with_fx_atan2"] = est
+            p(f"  {'  IK fitness with fx_atan2_bam (estimate: 10 calls)':<52} {'':>10} {est:>12,}")
+
     # later cases (GA instant, whole step, smoothing, servo tick) when their code exists
     budget_step_instr = BUDGET_STEP_S * F_CPU_HZ / CPI
     for sym, label in (("bench_ga_instant", "GA instant (pop 12, 12 gen, no early stop)"),

@@ -286,6 +286,10 @@ GENERATED.update(_optimizer_vectors.GENERATED)
 from . import cli_params as _cli_params  # noqa: E402
 GENERATED["host/examples/default.toml"] = _cli_params.defaults_toml
 
+# fixmath atan table and atan2 vectors (issue 8: on-target cost)
+from . import fixmath_tables as _fixmath_tables  # noqa: E402
+GENERATED.update(_fixmath_tables.GENERATED)
+
 
 def stale_files(root: Path = REPO) -> list[str]:
     """Generated files whose committed content differs from what the generators give now."""

@@ -40,6 +40,8 @@ void bench_replan_step(uint32_t idx);  /* 50 instants, all optimized */
 void bench_ga_fitness_ik(uint32_t idx);    /* the same three in analytic-IK mode (GA_FLAG_IK) */
 void bench_ga_instant_ik(uint32_t idx);
 void bench_replan_step_ik(uint32_t idx);
+void bench_atan2_ga(uint32_t idx);     /* ga_atan2_bam (CORDIC) of input idx (0..7) */
+void bench_atan2_fx(uint32_t idx);     /* fx_atan2_bam (table) of the same */
 void bench_fourier(uint32_t idx);      /* smoothing of the 8 joint trajectories (100 samples, 10 harmonics) */
 
 /* bench_servo.c: one servo tick's encoding (joint map + SYNC_WRITE of 10 goals) */

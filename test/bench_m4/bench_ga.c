@@ -137,3 +137,22 @@ void bench_fourier(uint32_t idx)
         bench_out[bench_out_n++] = smooth_out[i];
     }
 }
+
+/* atan2 as the IK needs it (um-scale and Q30-scale arguments): the GA's CORDIC and fixmath's
+ * table version, on the same inputs, to show what the IK mode would gain */
+static const int64_t ATAN2_IN[8][2] = {
+    { -190000, -35360 }, { 162000, 41090 }, { 1003741824, -201326592 }, { -88000, 120000 },
+    { 5, -3 }, { -1073741824, 1 }, { 123456789012LL, -98765432109LL }, { 20000, 150000 },
+};
+
+void bench_atan2_ga(uint32_t idx)
+{
+    bench_out_n = 0u;
+    bench_out[bench_out_n++] = (int32_t)ga_atan2_bam(ATAN2_IN[idx % 8u][0], ATAN2_IN[idx % 8u][1]);
+}
+
+void bench_atan2_fx(uint32_t idx)
+{
+    bench_out_n = 0u;
+    bench_out[bench_out_n++] = (int32_t)fx_atan2_bam(ATAN2_IN[idx % 8u][0], ATAN2_IN[idx % 8u][1]);
+}

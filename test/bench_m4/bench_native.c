@@ -49,6 +49,12 @@ int main(void)
     dump("ga_instant_ik", 0u);
     bench_replan_step_ik(0u);
     dump("replan_step_ik", 0u);
+    for (uint32_t i = 0; i < 8u; ++i) {
+        bench_atan2_ga(i);
+        dump("atan2_ga", i);
+        bench_atan2_fx(i);
+        dump("atan2_fx", i);
+    }
     bench_ga_instant(0u);
     dump("ga_instant", 0u);
     bench_replan_step(0u);

@@ -1,8 +1,10 @@
 /* fixmath: table sine/cosine, Q30 multiply, integer square roots. */
 #include <stdint.h>
+#include <stdio.h>
 
 #include "fixmath.h"
 #include "unity.h"
+#include "vectors/fixmath_vectors.h"
 
 void setUp(void) {}
 void tearDown(void) {}
@@ -121,6 +123,33 @@ static void test_isqrt_newton_is_exact(void)
     }
 }
 
+/* fx_atan2_bam against Python's math.atan2 (test/vectors/fixmath_vectors.h): every octant, the
+ * axes and diagonals, magnitudes 1 .. 2^62; 1e-7 rad = 68 bam */
+static void test_atan2_matches_double_precision(void)
+{
+    int32_t worst = 0;
+    for (unsigned i = 0; i < FX_ATAN2_VECTOR_COUNT; ++i) {
+        const fx_atan2_vector_t *v = &FX_ATAN2_VECTORS[i];
+        int32_t d = (int32_t)(fx_atan2_bam(v->y, v->x) - v->atan2_bam);
+        if (d < 0) {
+            d = -d;
+        }
+        if (d > worst) {
+            worst = d;
+        }
+        TEST_ASSERT_INT32_WITHIN(68, 0, d);
+    }
+    TEST_ASSERT_EQUAL_UINT32(0u, fx_atan2_bam(0, 0));
+    TEST_ASSERT_EQUAL_UINT32(FX_BAM_90, fx_atan2_bam(12345, 0));
+    TEST_ASSERT_EQUAL_UINT32(FX_BAM_180, fx_atan2_bam(0, -7));
+    TEST_ASSERT_EQUAL_UINT32(FX_BAM_180 + FX_BAM_90, fx_atan2_bam(-1, 0));
+    TEST_ASSERT_EQUAL_UINT32(FX_BAM_90 / 2u, fx_atan2_bam(INT64_MAX, INT64_MAX));
+    TEST_ASSERT_EQUAL_UINT32(FX_BAM_180 + FX_BAM_90 + FX_BAM_90 / 2u, fx_atan2_bam(INT64_MIN + 1, INT64_MAX));
+    char msg[64];
+    snprintf(msg, sizeof msg, "max |atan2 - double| = %ld bam", (long)worst);
+    TEST_MESSAGE(msg);
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -132,5 +161,6 @@ int main(void)
     RUN_TEST(test_norms);
     RUN_TEST(test_sincos_equals_sin_and_cos);
     RUN_TEST(test_isqrt_newton_is_exact);
+    RUN_TEST(test_atan2_matches_double_precision);
     return UNITY_END();
 }

@@ -33,6 +33,15 @@ static inline int32_t fx_cos_q30(uint32_t angle_bam) { return fx_sin_q30(angle_b
 /* both at once, bit-identical to fx_sin_q30 / fx_cos_q30 */
 void fx_sincos_q30(uint32_t angle_bam, int32_t *sin_q30, int32_t *cos_q30);
 
+/* generated table: atan(i / FX_ATAN_TABLE_SIZE) as bam32, i = 0..FX_ATAN_TABLE_SIZE (0..45 deg) */
+#define FX_ATAN_TABLE_BITS 10
+#define FX_ATAN_TABLE_SIZE (1u << FX_ATAN_TABLE_BITS)
+extern const uint32_t fx_atan_table_bam[FX_ATAN_TABLE_SIZE + 1];
+
+/* atan2(y, x) as bam32 (any int64 inputs; atan2(0, 0) = 0), within 1e-7 rad: octant
+ * reduction, one Newton reciprocal (no division instruction), table with interpolation */
+uint32_t fx_atan2_bam(int64_t y, int64_t x);
+
 /* a * b / 2^30 rounded to nearest; b is Q30, a any scale */
 static inline int32_t fx_mul_q30(int32_t a, int32_t b)
 {

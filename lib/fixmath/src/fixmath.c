@@ -88,3 +88,46 @@ uint32_t fx_norm3(int32_t x, int32_t y, int32_t z)
     return fx_isqrt64((uint64_t)((int64_t)x * x) + (uint64_t)((int64_t)y * y) +
                       (uint64_t)((int64_t)z * z));
 }
+
+/* atan2 without CORDIC: the M4 has no 64/32 divide, and a bit-serial CORDIC on 64-bit values
+ * costs ~1,200 instructions, so the ratio min/max comes from a Newton reciprocal (three steps
+ * of r <- r (2 - d r) from the 48/17 - 32/17 d seed, 1/17 -> 3e-3 -> 1e-5 -> 2e-10) and the
+ * arctangent of it from a 1024-interval table (~50 instructions in all). */
+uint32_t fx_atan2_bam(int64_t y, int64_t x)
+{
+    if (x == 0 && y == 0) {
+        return 0u;
+    }
+    const uint64_t ax = x < 0 ? (uint64_t)0u - (uint64_t)x : (uint64_t)x;
+    const uint64_t ay = y < 0 ? (uint64_t)0u - (uint64_t)y : (uint64_t)y;
+    const int swap = ay > ax; /* second octant: atan(x/y) = 90 deg - atan(y/x) */
+    uint64_t n = swap ? ax : ay, d = swap ? ay : ax; /* 0 <= n <= d, d > 0 */
+    const uint32_t k = (uint32_t)__builtin_clzll(d);
+    d <<= k;
+    n <<= k;
+    const uint32_t dd = (uint32_t)(d >> 32); /* d' = dd / 2^32 in [1/2, 1) */
+    const uint32_t nn = (uint32_t)(n >> 32);
+    /* r ~ 1/d' in Q30 */
+    uint32_t r = 3031741650u - (uint32_t)(((uint64_t)dd * 2021161080u) >> 32); /* 48/17, 32/17 */
+    for (int i = 0; i < 3; ++i) {
+        uint32_t p = (uint32_t)(((uint64_t)dd * r) >> 32); /* d' r, Q30 */
+        r = (uint32_t)(((uint64_t)r * ((1u << 31) - p)) >> 30);
+    }
+    uint64_t t = ((uint64_t)nn * r) >> 30; /* n / d, Q32, in [0, 1] */
+    if (t > 0xFFFFFFFFu) {
+        t = 0xFFFFFFFFu;
+    }
+    const uint32_t frac_bits = 32u - FX_ATAN_TABLE_BITS;
+    const uint32_t i = (uint32_t)t >> frac_bits;
+    const int64_t frac = (int64_t)((uint32_t)t & ((1u << frac_bits) - 1u));
+    const int32_t a0 = (int32_t)fx_atan_table_bam[i];
+    const int32_t a1 = (int32_t)fx_atan_table_bam[i + 1u];
+    uint32_t a = (uint32_t)(a0 + (int32_t)(((int64_t)(a1 - a0) * frac + ((int64_t)1 << (frac_bits - 1u))) >> frac_bits));
+    if (swap) {
+        a = FX_BAM_90 - a;
+    }
+    if (x < 0) {
+        a = FX_BAM_180 - a;
+    }
+    return y < 0 ? (uint32_t)0u - a : a;
+}
