@@ -237,14 +237,55 @@ def _format_servos(rows: dict) -> str:
 
 
 # ---------------------------------------------------------------- upload
+def set_group(s: Session, group: int, vals: list[int], what: str) -> None:
+    """SET_PARAMS; a NACK naming a field is reported in the field's user units."""
+    link = _link()
+    g = GROUP_ORDER[group]
+    try:
+        s.client.request("SET_PARAMS", group=group, count=len(vals), values=vals)
+        return
+    except link.Nack as e:
+        f = e.fields
+        reason = link.PROTOCOL.reason_name(f["reason"])
+        names = field_names(g)
+        if f["reason"] in (link.PROTOCOL.nack["RANGE"], link.PROTOCOL.nack["PARAM"]) and f["field"] < len(names):
+            name = names[f["field"]]
+            v, lo, hi, unit = _user(g, f["field"], f["value"]), _user(g, f["field"], f["min"]), \
+                _user(g, f["field"], f["max"]), _unit(g, f["field"])
+            raise CliError(f"{what}: NACK {reason}: the firmware rejected {g}.{name} = {v}{unit} "
+                           f"(allowed {lo}..{hi}{unit}); nothing changed", EXIT_NACK) from None
+        raise CliError(f"{what}: NACK {e}", EXIT_NACK) from None
+    except link.LinkError as e:
+        raise CliError(f"{what}: {e} within {s.client.timeout:g} s", EXIT_TIMEOUT) from None
+    except (serial.SerialException, OSError) as e:
+        raise CliError(f"{what}: link lost: {e}", EXIT_LINK_LOST) from None
+
+
+def _user(group: str, index: int, c: int) -> str:
+    if group == "app":
+        return str(c)
+    from . import params as P
+    sp = P.SPECS[group][index]
+    v = sp.from_c(c)
+    return f"{round(v, max(0, int(math.floor(math.log10(sp.c_scale))))):g}" if isinstance(v, float) else str(v)
+
+
+def _unit(group: str, index: int) -> str:
+    if group == "app":
+        u = _link().PROTOCOL.app_params[index].get("unit", "")
+    else:
+        from . import params as P
+        u = P.SPECS[group][index].unit
+    return "" if u in ("", "1") else f" {u}"
+
+
 def upload_file(s: Session, pf: ParamFile) -> list[str]:
     """Send every group of a validated file, read each back and compare; returns report lines."""
     wire = pf.wire_values()
     lines = []
     for i, g in enumerate(GROUP_ORDER):
         vals = wire[g]
-        request(s.client, "SET_PARAMS", f"upload [{g}]", names=field_names(g), group=i, count=len(vals),
-                values=vals)
+        set_group(s, i, vals, f"upload [{g}]")
         back = list(s.request("GET_PARAMS", f"read back [{g}]", group=i)[1]["values"])
         if back != vals:
             diff = [f"{n}: sent {a}, read {b}" for n, a, b in zip(field_names(g), vals, back) if a != b]
@@ -340,7 +381,7 @@ def walk_session(s: Session, log_path: Path, steps: int | None, pf: ParamFile | 
         if not k_spec.min <= steps <= k_spec.max:
             raise CliError(f"--steps {steps} is outside {k_spec.min}..{k_spec.max} (gait.k)")
         gait_vals[names.index("k")] = k_spec.to_c(steps)
-        request(s.client, "SET_PARAMS", "set gait.k", names=names, group=0, count=len(gait_vals), values=gait_vals)
+        set_group(s, 0, gait_vals, "set gait.k")
     k = gait_vals[names.index("k")]
     n_per_step = gait_vals[names.index("samples_per_step")]
     app = dict(zip(field_names("app"), s.request("GET_PARAMS", "GET_PARAMS app", group=2)[1]["values"]))

@@ -204,7 +204,8 @@ def test_nack_names_the_field_value_and_range(fake, tmp_path):
     d = fake(nack={"SET_PARAMS": ("PARAM", 0, 500000, 0, 120000)})
     r = run("upload", _default(), "--port", d.name)
     assert r.exit_code == 5, r.output
-    assert r.stderr.strip() == "Error: upload [gait]: NACK SET_PARAMS rejected: PARAM: Lp = 500000 outside 0..120000"
+    assert r.stderr.strip() == ("Error: upload [gait]: NACK PARAM: the firmware rejected gait.Lp = 500 mm "
+                                "(allowed 0..120 mm); nothing changed")
 
 
 def _default():

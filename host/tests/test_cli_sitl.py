@@ -161,3 +161,16 @@ def test_legacy_moves_the_simulated_servos(sitl, tmp_path):
     for sid, q in ((11, 20), (12, -20), (13, -40)):
         assert abs(after[sid][1] - goal(sid, q)) <= 1.0, (sid, after[sid], goal(sid, q))
     assert before[9][1] == after[9][1]                  # servos without a column did not move
+
+
+def test_firmware_rejects_a_set_the_host_allows_and_nothing_changes(sitl, tmp_path):
+    # the host definition allows up to 500 samples per step; the firmware plans at most 64 (APP_MAX_INSTANTS)
+    p = tmp_path / "n100.toml"
+    p.write_text("[gait]\nsamples_per_step = 100\n")
+    r = run("upload", p, "--port", sitl.path)
+    assert r.exit_code == 5, r.output
+    assert r.stderr.strip() == ("Error: upload [gait]: NACK PARAM: the firmware rejected gait.samples_per_step = "
+                                "100 samples (allowed 4..64 samples); nothing changed")
+    c = sitl.client()
+    c.hello()
+    assert c.get_params(0) == [s.to_c(s.default) for s in P.SPECS["gait"]]
