@@ -90,9 +90,9 @@ uint32_t fx_norm3(int32_t x, int32_t y, int32_t z)
 }
 
 /* atan2 without CORDIC: the M4 has no 64/32 divide, and a bit-serial CORDIC on 64-bit values
- * costs ~1,200 instructions, so the ratio min/max comes from a Newton reciprocal (three steps
- * of r <- r (2 - d r) from the 48/17 - 32/17 d seed, 1/17 -> 3e-3 -> 1e-5 -> 2e-10) and the
- * arctangent of it from a 1024-interval table (~50 instructions in all). */
+ * costs ~1,400 instructions, so the ratio min/max comes from a Newton reciprocal (three steps
+ * of r <- r (2 - d r) from the seed 45/16 - 15/8 d, which needs only shifts: relative error
+ * 1/16 -> 4e-3 -> 1.5e-5 -> 2e-10) and its arctangent from a 1024-interval table. */
 uint32_t fx_atan2_bam(int64_t y, int64_t x)
 {
     if (x == 0 && y == 0) {
@@ -101,16 +101,20 @@ uint32_t fx_atan2_bam(int64_t y, int64_t x)
     const uint64_t ax = x < 0 ? (uint64_t)0u - (uint64_t)x : (uint64_t)x;
     const uint64_t ay = y < 0 ? (uint64_t)0u - (uint64_t)y : (uint64_t)y;
     const int swap = ay > ax; /* second octant: atan(x/y) = 90 deg - atan(y/x) */
-    uint64_t n = swap ? ax : ay, d = swap ? ay : ax; /* 0 <= n <= d, d > 0 */
-    const uint32_t k = (uint32_t)__builtin_clzll(d);
-    d <<= k;
-    n <<= k;
-    const uint32_t dd = (uint32_t)(d >> 32); /* d' = dd / 2^32 in [1/2, 1) */
-    const uint32_t nn = (uint32_t)(n >> 32);
-    /* r ~ 1/d' in Q30 */
-    uint32_t r = 3031741650u - (uint32_t)(((uint64_t)dd * 2021161080u) >> 32); /* 48/17, 32/17 */
+    const uint64_t n = swap ? ax : ay, d = swap ? ay : ax; /* 0 <= n <= d, d > 0 */
+    uint32_t dd, nn; /* d' = dd / 2^32 in [1/2, 1) and n scaled alike */
+    if ((d >> 32) == 0u) { /* 32-bit operands (um, Q30): 32-bit shifts only */
+        const uint32_t k = (uint32_t)__builtin_clz((uint32_t)d);
+        dd = (uint32_t)d << k;
+        nn = (uint32_t)n << k;
+    } else {
+        const uint32_t k = (uint32_t)__builtin_clz((uint32_t)(d >> 32)); /* 0..31 */
+        dd = (uint32_t)((d << k) >> 32);
+        nn = (uint32_t)((n << k) >> 32);
+    }
+    uint32_t r = 3019898880u - ((dd >> 1) - (dd >> 5)); /* ~1/d' in Q30: 45/16 - (15/32) dd */
     for (int i = 0; i < 3; ++i) {
-        uint32_t p = (uint32_t)(((uint64_t)dd * r) >> 32); /* d' r, Q30 */
+        const uint32_t p = (uint32_t)(((uint64_t)dd * r) >> 32); /* d' r, Q30 */
         r = (uint32_t)(((uint64_t)r * ((1u << 31) - p)) >> 30);
     }
     uint64_t t = ((uint64_t)nn * r) >> 30; /* n / d, Q32, in [0, 1] */

@@ -155,6 +155,13 @@ CHAIN_INLINE void pose_leg_impl(model_side_t side, const uint32_t q[MODEL_JOINTS
                 ch.c_q30 = -ch.s_q30;
                 ch.s_q30 = c;
             }
+        } else if (row->joint == 0u) {
+            /* another constant row (the leg has one, -33.8 deg): rotate (cos, sin) by the row's
+             * generated cos/sin, four multiplies instead of two table interpolations */
+            const int32_t cr = row->cos_q30, sr = y_sign * row->sin_q30;
+            const int32_t c = ch.c_q30, s = ch.s_q30;
+            ch.c_q30 = round_q30((int64_t)c * cr - (int64_t)s * sr);
+            ch.s_q30 = round_q30((int64_t)s * cr + (int64_t)c * sr);
         } else {
             fx_sincos_q30(ch.phi_bam, &ch.s_q30, &ch.c_q30);
         }
