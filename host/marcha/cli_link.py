@@ -470,7 +470,8 @@ def walk_session(s: Session, log_path: Path, steps: int | None, pf: ParamFile | 
         end, code = f"{e.message} {_where(log.last)}", e.exit_code
     except (link.LinkError, serial.SerialException, OSError) as e:
         drain()
-        end, code = f"link lost {_where(log.last)}: {e}", EXIT_LINK_LOST
+        why = "the port closed" if not s.alive else f"{e}"
+        end, code = f"link lost {_where(log.last)}: {why}", EXIT_LINK_LOST
     finally:
         if bar is not None:
             bar.close()
