@@ -643,6 +643,7 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
             extra = f"  ({r.out[-2]} evaluations)"
         if sym.startswith("bench_replan_step"):
             extra = f"  ({r.out[-15]} evaluations)"
+            figures[sym.removeprefix("bench_") + "_evals"] = r.out[-15]
         p(f"  {label:<52} {'':>10} {r.instructions:>12,}   {fmt_t(r.instructions, r.cycles)}{extra}")
 
     # profile
@@ -722,6 +723,12 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
     else:
         source = "the model poses (no lib/gait yet)"
     figures["accuracy_um"] = acc
+
+    if "replan_step_ik" in figures and "atan2_fx" in figures:
+        est = figures["replan_step_ik"] - figures["replan_step_ik_evals"] * 10 * (figures["atan2_ga"] - figures["atan2_fx"])
+        figures["replan_step_ik_with_fx_atan2"] = est
+        p(f"  {'  replan one step, IK mode, with fx_atan2_bam (est.)':<52} {'':>10} {est:>12,}   "
+          f"{fmt_t(est)}")
 
     # native check
     p("")
