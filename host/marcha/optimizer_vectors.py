@@ -61,14 +61,21 @@ def model_case_params() -> list[tuple[str, op.GaFixed]]:
                                           flat_ankle=1, w_tilt=1.0, W=2.0))
     ik = op.ga_fixed(op.faithful_params(pop=12, gens=13, threshold=2.0, elitism=1, warm_start=1, ik=1,
                                         band_hip=8.0, band_hip_z=0.0, w_smooth=0.05, predict=1, track=3.0))
-    return [("faithful", faithful), ("ours", ours), ("ik", ik)]
+    defaults = op.ga_fixed(op.params.GaParams())
+    return [("faithful", faithful), ("ours", ours), ("ik", ik), ("defaults", defaults)]
 
 
 MODEL_RUN_SEED = 4242
 
 
+GAIT_STRIDE = 12
+
+
 def model_refs():
-    return op.sway_refs(n=12, sway_mm=25.0, zmp_gain=1.6)
+    """The 12-instant sway reference, then every GAIT_STRIDE-th instant of the default gait."""
+    from . import gait, params
+    g = gait.reference(params.GaitParams())
+    return op.sway_refs(n=12, sway_mm=25.0, zmp_gain=1.6) + op.refs_from_gait(g)[::GAIT_STRIDE]
 
 
 def _ints(v) -> str:

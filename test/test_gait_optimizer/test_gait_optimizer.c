@@ -149,7 +149,10 @@ static void test_model_ga_matches_python_per_instant(void)
         int64_t sum = 0;
         for (int i = 0; i < OPT_MODEL_N; ++i) {
             TEST_ASSERT_EQUAL_UINT8(v->skipped[i], res[i].skipped);
-            TEST_ASSERT_INT32_WITHIN(FIT_TOL_UM, v->ref_fitness[i], res[i].ref_fitness_um);
+            /* with a warm start the starting pose is the previous instant's best, itself within
+             * the agreement bound; without, it is the reference pose (model tolerance) */
+            TEST_ASSERT_INT32_WITHIN((v->p.flags & GA_FLAG_WARM_START) != 0u ? ZMP_AGREE_UM : FIT_TOL_UM,
+                                     v->ref_fitness[i], res[i].ref_fitness_um);
             int32_t d = res[i].terms.zmp_err_um - v->zmp_err[i];
             d = d < 0 ? -d : d;
             agree += d <= ZMP_AGREE_UM;
@@ -292,7 +295,7 @@ static void test_params_rejected_with_field_index(void)
     TEST_ASSERT_EQUAL_INT(12, ga_params_check(&p));
     ga_result_t r;
     TEST_ASSERT_EQUAL_INT(-1, ga_run_instant(&refs[0], &p, 1u, 0, &ws, &r));
-    TEST_ASSERT_EQUAL_INT(-1, ga_replan(refs, OPT_MODEL_N, 10, 3, &OPT_MODEL[0].p, 1u, &ws, res));
+    TEST_ASSERT_EQUAL_INT(-1, ga_replan(refs, OPT_MODEL_N, OPT_MODEL_N - 2, 3, &OPT_MODEL[0].p, 1u, &ws, res));
 }
 
 static void test_atan2_matches_python(void)
