@@ -90,18 +90,21 @@ def flags_of(ga) -> int:
 
 
 def ga_fixed(ga) -> "GaFixed":
-    """The C ga_params_t of a params.GaParams (user units -> um, bam32, Q16)."""
-    bj = int(bam_from_deg(ga.depth * ga.band_joint))
-    bh = int(um_from_mm(ga.depth * ga.band_hip))
-    bz = int(um_from_mm(ga.depth * ga.band_hip_z))
-    # w_tilt: mm per degree -> um per unit sin(tilt) (sin x ~ x for the small tilts concerned)
-    w_tilt_um = int(round(ga.w_tilt * 1000.0 * 180.0 / math.pi))
-    return GaFixed(pop=ga.pop, gens=ga.gens, pc_q16=q16(ga.Pc), pm_q16=q16(ga.Pm),
-                   lambda_q16=q16(ga.lam), conv_q16=q16(ga.conv),
-                   nonuniform_b=ga.nonuniform_b, flags=flags_of(ga), w_foot_q16=q16(ga.W),
-                   w_tilt_um=w_tilt_um, gate_um=int(um_from_mm(ga.threshold)),
-                   band=(bj,) * JOINT_GENES + (bh, bh, bz), w_smooth_q16=q16(ga.w_smooth),
-                   track_um=int(um_from_mm(ga.track)))
+    """The C ga_params_t of a params.GaParams, from its C integers (params.toml c_scale) with the
+    integer arithmetic of ga_params_from_gait (lib/gait_optimizer/src/ga_params_map.c)."""
+    c = ga.c_values()
+
+    def rnd(a: int, b: int) -> int:
+        return (a + b // 2) // b
+    bj = rnd(c["depth_q16"] * c["band_joint_mdeg"] * 65536, 360000)
+    bh = rnd(c["depth_q16"] * c["band_hip_um"], 65536)
+    bz = rnd(c["depth_q16"] * c["band_hip_z_um"], 65536)
+    return GaFixed(pop=c["pop"], gens=c["gens"], pc_q16=c["pc_q16"], pm_q16=c["pm_q16"],
+                   lambda_q16=c["lambda_q16"], conv_q16=c["conv_q16"], nonuniform_b=c["nonuniform_b"],
+                   flags=flags_of(ga), w_foot_q16=c["w_q16"],
+                   w_tilt_um=rnd(c["w_tilt_um_per_deg"] * 5729578, 100000),   # x 180/pi: per unit sine
+                   gate_um=c["threshold_um"], band=(bj,) * JOINT_GENES + (bh, bh, bz),
+                   w_smooth_q16=c["w_smooth_q16"], track_um=c["track_um"])
 
 
 @dataclass(frozen=True)

@@ -201,6 +201,17 @@ def gen_optimizer_vectors() -> str:
     for y, x in ((1, 1), (0, 5), (3, 0), (-7, -2), (-250000, 190000), (123456789, -98765), (-1, 1000000), (0, -4)):
         out.append(f"    {{ {y}LL, {x}LL, {int(round(math.atan2(y, x) / (2 * math.pi) * 2 ** 32)) % 2 ** 32}u }},")
     out.append("};\n")
+    # [ga] of params.toml -> ga_params_t (ga_params_from_gait)
+    variants = [op.params.GaParams(), op.faithful_params(), op.ga_params(depth=3.7, band_joint=2.3, band_hip=4.1,
+                                                                          band_hip_z=0.7, w_tilt=1.7, nonuniform=1)]
+    out.append(f"#define OPT_MAP_N {len(variants)}")
+    out.append("typedef struct { gait_ga_params_t u; ga_params_t p; } opt_map_vector_t;")
+    out.append("static const opt_map_vector_t OPT_MAP[OPT_MAP_N] = {")
+    for ga in variants:
+        c = ga.c_values()
+        init = ", ".join(str(c[spec.c_name]) for spec in op.params.SPECS["ga"])
+        out.append(f"    {{ {{ {init} }},\n      {_fixed_c(op.ga_fixed(ga))} }},")
+    out.append("};\n")
     # smoothing
     n, h = 100, 10
     i = np.arange(n)

@@ -298,6 +298,32 @@ static void test_params_rejected_with_field_index(void)
     TEST_ASSERT_EQUAL_INT(-1, ga_replan(refs, OPT_MODEL_N, OPT_MODEL_N - 2, 3, &OPT_MODEL[0].p, 1u, &ws, res));
 }
 
+static void test_params_mapping_matches_python(void)
+{
+    for (int i = 0; i < OPT_MAP_N; ++i) {
+        ga_params_t p;
+        memset(&p, 0xA5, sizeof p);
+        TEST_ASSERT_EQUAL_INT(PARAM_OK, gait_ga_params_check(&OPT_MAP[i].u, 0));
+        ga_params_from_gait(&OPT_MAP[i].u, &p);
+        const ga_params_t *e = &OPT_MAP[i].p;
+        TEST_ASSERT_EQUAL_UINT32(e->pop, p.pop);
+        TEST_ASSERT_EQUAL_UINT32(e->gens, p.gens);
+        TEST_ASSERT_EQUAL_UINT32(e->pc_q16, p.pc_q16);
+        TEST_ASSERT_EQUAL_UINT32(e->pm_q16, p.pm_q16);
+        TEST_ASSERT_EQUAL_UINT32(e->lambda_q16, p.lambda_q16);
+        TEST_ASSERT_EQUAL_UINT32(e->conv_q16, p.conv_q16);
+        TEST_ASSERT_EQUAL_UINT32(e->nonuniform_b, p.nonuniform_b);
+        TEST_ASSERT_EQUAL_UINT32(e->flags, p.flags);
+        TEST_ASSERT_EQUAL_UINT32(e->w_foot_q16, p.w_foot_q16);
+        TEST_ASSERT_EQUAL_UINT32(e->w_tilt_um, p.w_tilt_um);
+        TEST_ASSERT_EQUAL_INT32(e->gate_um, p.gate_um);
+        for (uint32_t g = 0; g < GA_GENES; ++g) TEST_ASSERT_EQUAL_INT32(e->band[g], p.band[g]);
+        TEST_ASSERT_EQUAL_UINT32(e->w_smooth_q16, p.w_smooth_q16);
+        TEST_ASSERT_EQUAL_INT32(e->track_um, p.track_um);
+        TEST_ASSERT_EQUAL_INT(0, ga_params_check(&p));
+    }
+}
+
 static void test_atan2_matches_python(void)
 {
     for (int i = 0; i < OPT_ATAN_N; ++i) {
@@ -368,6 +394,7 @@ int main(void)
     RUN_TEST(test_gate_skips_stable_instants);
     RUN_TEST(test_determinism_for_a_fixed_seed);
     RUN_TEST(test_params_rejected_with_field_index);
+    RUN_TEST(test_params_mapping_matches_python);
     RUN_TEST(test_atan2_matches_python);
     RUN_TEST(test_leg_ik_matches_python_and_places_the_foot);
     RUN_TEST(test_smoothing_preserves_a_pure_harmonic);

@@ -15,6 +15,7 @@
 
 #include <stdint.h>
 
+#include "gait_params.h"
 #include "robot_model.h"
 
 #ifdef __cplusplus
@@ -119,6 +120,10 @@ int32_t ga_rng_range(uint32_t *state, int32_t lo, int32_t hi);
  * order pop, gens, pc, pm, lambda, conv, nonuniform_b, flags, w_foot, w_tilt, gate, band,
  * w_smooth, track. */
 int ga_params_check(const ga_params_t *p);
+
+/* The [ga] group of data/params.toml (lib/gait_params' gait_ga_params_t, already checked by
+ * gait_ga_params_check) as ga_params_t; the same integer mapping as marcha.optimizer.ga_fixed. */
+void ga_params_from_gait(const gait_ga_params_t *u, ga_params_t *o);
 
 /* Joint angles of one leg (q1..q5, bam32) from the 4 genes of that leg under the flags
  * (q5 = -q1 with GA_FLAG_FLAT_ANKLE or GA_FLAG_IK, else 0). */
