@@ -36,10 +36,6 @@ typedef struct {
 /* Fill port with the functions and ctx = pl (defaults loaded). */
 void app_marcha_planner_init(app_marcha_planner_t *pl, app_planner_port_t *port);
 
-/* The fixed-point GA parameters of the user's (validated) GA parameters: bands = depth x band
- * unit (joints bam32, hip um), w_tilt in um per unit sin(tilt). Twin of marcha.optimizer.ga_fixed. */
-void app_ga_fixed(const gait_ga_params_t *u, ga_params_t *out);
-
 #ifdef __cplusplus
 }
 #endif

@@ -49,36 +49,6 @@ static int report(const param_error_t *pe, hl_field_error_t *err)
     return 1;
 }
 
-void app_ga_fixed(const gait_ga_params_t *u, ga_params_t *o)
-{
-    uint8_t *z = (uint8_t *)o;   /* fields this mapping does not know stay 0 (off) */
-    for (size_t k = 0; k < sizeof *o; k++) z[k] = 0;
-    o->pop = (uint8_t)u->pop;
-    o->gens = (uint8_t)u->gens;
-    o->pc_q16 = (uint32_t)u->pc_q16;
-    o->pm_q16 = (uint32_t)u->pm_q16;
-    o->lambda_q16 = (uint32_t)u->lambda_q16;
-    o->conv_q16 = (uint32_t)u->conv_q16;
-    o->nonuniform_b = (uint8_t)u->nonuniform_b;
-    o->flags = (uint8_t)((u->elitism ? GA_FLAG_ELITISM : 0u) | (u->warm_start ? GA_FLAG_WARM_START : 0u) |
-                         (u->nonuniform ? GA_FLAG_NONUNIFORM : 0u) | (u->flat_ankle ? GA_FLAG_FLAT_ANKLE : 0u) |
-                         (u->ik ? GA_FLAG_IK : 0u) | (u->predict ? GA_FLAG_PREDICT : 0u));
-    o->w_smooth_q16 = (uint32_t)u->w_smooth_q16;
-    o->track_um = u->track_um;
-    o->w_foot_q16 = (uint32_t)u->w_q16;
-    /* um/deg -> um per unit sin(tilt): x 180/pi = 57.29578 */
-    o->w_tilt_um = (uint32_t)((int64_t)u->w_tilt_um_per_deg * 5729578 / 100000);
-    o->gate_um = u->threshold_um;
-    /* depth (Q16) x band unit: joints mdeg -> bam32 (2^32 / 360000 per mdeg), hip um */
-    int64_t joint_mdeg_q16 = (int64_t)u->depth_q16 * u->band_joint_mdeg;
-    int32_t bj = (int32_t)((joint_mdeg_q16 * 4294967296LL / 360000) >> 16);
-    int32_t bh = (int32_t)(((int64_t)u->depth_q16 * u->band_hip_um) >> 16);
-    int32_t bz = (int32_t)(((int64_t)u->depth_q16 * u->band_hip_z_um) >> 16);
-    for (uint8_t g = 0; g < GA_JOINT_GENES; g++) o->band[g] = bj;
-    o->band[GA_GENE_HIP_X] = o->band[GA_GENE_HIP_Y] = bh;
-    o->band[GA_GENE_HIP_Z] = bz;
-}
-
 /* ------------------------------------------------------------------ port functions */
 static int p_validate(void *ctx, uint8_t group, const int32_t *v, uint8_t count, hl_field_error_t *err)
 {
@@ -102,7 +72,7 @@ static int p_validate(void *ctx, uint8_t group, const int32_t *v, uint8_t count,
     if (unpack_group(GAIT_GA_PARAM_DESC, GAIT_GA_P_COUNT, v, &u, err)) return 1;
     if (gait_ga_params_check(&u, &pe) != PARAM_OK) return report(&pe, err);
     ga_params_t f;
-    app_ga_fixed(&u, &f);
+    ga_params_from_gait(&u, &f);
     int bad = ga_params_check(&f);
     if (bad != 0) {   /* a combination the fixed-point GA cannot take (e.g. a band overflowing) */
         err->field = 255u;
@@ -138,7 +108,7 @@ static int p_configure(void *ctx, const ps_record_t *rec)
     if (unpack_group(GAIT_PARAM_DESC, GAIT_P_COUNT, rec->values[HL_GROUP_GAIT], &pl->gait, &err)) return -1;
     if (unpack_group(GAIT_GA_PARAM_DESC, GAIT_GA_P_COUNT, rec->values[HL_GROUP_GA], &pl->gau, &err)) return -1;
     if (gait_params_check(&pl->gait, 0) != PARAM_OK || gait_ga_params_check(&pl->gau, 0) != PARAM_OK) return -1;
-    app_ga_fixed(&pl->gau, &pl->ga);
+    ga_params_from_gait(&pl->gau, &pl->ga);
     pl->total = gait_sample_count(&pl->gait);
     pl->n = pl->gait.samples_per_step;
     pl->windows = (uint16_t)((pl->total + pl->n - 1u) / pl->n);
@@ -284,7 +254,7 @@ void app_marcha_planner_init(app_marcha_planner_t *pl, app_planner_port_t *port)
     const gait_ga_params_t u = GAIT_GA_PARAMS_DEFAULT_INIT;
     pl->gait = g;
     pl->gau = u;
-    app_ga_fixed(&pl->gau, &pl->ga);
+    ga_params_from_gait(&pl->gau, &pl->ga);
     pl->total = gait_sample_count(&pl->gait);
     pl->n = pl->gait.samples_per_step;
     pl->windows = (uint16_t)((pl->total + pl->n - 1u) / pl->n);
