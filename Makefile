@@ -114,21 +114,21 @@ m4: $(M4_OBJS)
 # host/marcha/bench_m4.py, which counts instructions, checks the native twin's outputs and
 # prints PASS/FAIL per budget line (fails only when the harness is broken).
 BENCH_M4 := $(BUILD)/bench_m4
-BENCH_M4_SRCS := $(filter-out test/bench_m4/bench_native.c,$(wildcard test/bench_m4/*.c)) $(LIB_SRCS)
+BENCH_M4_SRCS := $(filter-out test/bench_m4/bench_native.c,$(wildcard test/bench_m4/*.c)) $(LIB_SRCS) firmware/marcha_fw.c
 BENCH_M4_OBJS := $(patsubst %.c,$(BENCH_M4)/obj/%.o,$(BENCH_M4_SRCS))
 BENCH_M4_LDFLAGS := -mcpu=cortex-m4 -mthumb -mfloat-abi=soft -nostartfiles --specs=nano.specs \
                     -Wl,--gc-sections -Wl,-T,test/bench_m4/mk20dx256.ld -Wl,-Map,$(BENCH_M4)/bench.map
 
-$(BENCH_M4)/obj/%.o: %.c $(wildcard lib/*/include/*.h) $(wildcard test/bench_m4/*.h) $(wildcard test/vectors/*.h) | $(BUILD)/.deb-deps
+$(BENCH_M4)/obj/%.o: %.c $(wildcard lib/*/include/*.h) $(wildcard test/bench_m4/*.h) $(wildcard test/vectors/*.h) $(wildcard firmware/*.h) | $(BUILD)/.deb-deps
 	@mkdir -p $(dir $@)
-	@$(M4_CC) $(M4_CFLAGS) -fcallgraph-info=su -Itest -Itest/bench_m4 -c $< -o $@
+	@$(M4_CC) $(M4_CFLAGS) -fcallgraph-info=su -Itest -Itest/bench_m4 -Ifirmware -c $< -o $@
 
 $(BENCH_M4)/bench.elf: $(BENCH_M4_OBJS) test/bench_m4/mk20dx256.ld
 	@$(M4_CC) $(BENCH_M4_LDFLAGS) -o $@ $(BENCH_M4_OBJS)
 
-$(BENCH_M4)/bench_native: $(wildcard test/bench_m4/*.c test/bench_m4/*.h) $(LIB_SRCS) $(wildcard lib/*/include/*.h) $(wildcard test/vectors/*.h) | $(BUILD)/.deb-deps
+$(BENCH_M4)/bench_native: $(wildcard test/bench_m4/*.c test/bench_m4/*.h) $(LIB_SRCS) firmware/marcha_fw.c $(wildcard firmware/*.h) $(wildcard lib/*/include/*.h) $(wildcard test/vectors/*.h) | $(BUILD)/.deb-deps
 	@mkdir -p $(dir $@)
-	@$(CC) $(NATIVE_CFLAGS) -Itest/bench_m4 -o $@ $(filter-out test/bench_m4/startup.c,$(wildcard test/bench_m4/*.c)) $(LIB_SRCS)
+	@$(CC) $(NATIVE_CFLAGS) -Itest/bench_m4 -Ifirmware -o $@ $(filter-out test/bench_m4/startup.c,$(wildcard test/bench_m4/*.c)) $(LIB_SRCS) firmware/marcha_fw.c
 
 # (setup installs host[test,bench]: unicorn and pyelftools from PyPI)
 bench-m4: setup $(BENCH_M4)/bench.elf $(BENCH_M4)/bench_native

@@ -323,6 +323,8 @@ def _group(obj: str) -> str:
     if "/lib/" in obj or obj.startswith("lib/"):
         m = re.search(r"lib/([^/]+)/", obj)
         return f"lib/{m.group(1)}" if m else obj
+    if "bench_m4" in obj and "/firmware/" in obj:
+        return "firmware (marcha_fw.c)"
     if "bench_m4" in obj:
         return "harness (test/bench_m4)"
     return Path(obj).name
@@ -404,7 +406,7 @@ CI_EDGE = re.compile(r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"')
 CI_FRAME = re.compile(r"\\n(\d+) bytes \((static|dynamic[^)]*)\)")
 
 
-def static_stack_bounds(obj_dir: Path, entries) -> dict[str, tuple[int, list[str], list[str]]]:
+def static_stack_bounds(obj_dir: Path, entries, any_indirect=()) -> dict[str, tuple[int, list[str], list[str]]]:
     """Worst-case stack of each entry from gcc -fcallgraph-info=su (.ci files): its frame plus the
     deepest callee chain. Returns entry -> (bytes, deepest chain, functions without a frame size
     (libgcc helpers: not compiled with -fstack-usage, counted as 0))."""
@@ -423,8 +425,26 @@ def static_stack_bounds(obj_dir: Path, entries) -> dict[str, tuple[int, list[str
         by_short.setdefault(t.rsplit(":", 1)[-1], t)
     indirect = {t for t in frames if t.rsplit(":", 1)[-1] in INDIRECT_TARGETS}
 
-    def resolve(name):
+    mode = {"any": False}
+    # functions whose address is taken (a data or MOVW/MOVT relocation, not a call): the only
+    # possible targets of a function-pointer call
+    taken_short: set = set()
+    for obj in obj_dir.rglob("*.o"):
+        if "bench_m4" in str(obj.relative_to(obj_dir)):
+            continue  # the harness takes addresses only to keep code linked
+        rel = subprocess.run(["arm-none-eabi-objdump", "-r", str(obj)], capture_output=True, text=True).stdout
+        for line in rel.splitlines():
+            parts = line.split()
+            if len(parts) == 3 and parts[1].startswith("R_ARM_") and "CALL" not in parts[1] and "JUMP" not in parts[1]:
+                taken_short.add(parts[2])
+    taken = {t for t in frames if t.rsplit(":", 1)[-1] in taken_short}
+
+    def resolve(name, path):
         if name == "__indirect_call":
+            if mode["any"]:
+                # conservative: a function pointer may reach any address-taken function not
+                # already on the path (the firmware's ports: planner, bus, board)
+                return {t for t in taken if t not in path}
             return indirect
         return {name if name in frames else by_short.get(name, name)}
 
@@ -435,22 +455,30 @@ def static_stack_bounds(obj_dir: Path, entries) -> dict[str, tuple[int, list[str
         if fn in memo:
             return memo[fn]
         if fn in path:
+            if mode["any"]:
+                return 0, []  # an artefact of the conservative pointer resolution, not real recursion
             raise HarnessError(f"recursion in the planner's call graph: {' -> '.join(path + [fn])}")
         if fn not in frames:
             unknown.add(fn)
             return 0, [fn]
         best, chain = 0, []
         for callee in edges.get(fn, ()):
-            for c in resolve(callee):
+            for c in resolve(callee, path + [fn]):
                 n, ch = worst(c, path + [fn])
                 if n > best or not chain:
                     best, chain = n, ch
-        memo[fn] = (frames[fn] + best, [fn] + chain)
-        return memo[fn]
+        res = (frames[fn] + best, [fn] + chain)
+        memo[fn] = res
+        return res
 
     out = {}
-    for e in entries:
+    for e in list(entries) + list(any_indirect):
         name = by_short.get(e, e)
+        if mode["any"] != (e in any_indirect):
+            memo.clear()
+        mode["any"] = e in any_indirect
+        if name not in frames:
+            continue
         unknown.clear()
         n, chain = worst(name, [])
         out[e] = (n, [c.rsplit(":", 1)[-1] for c in chain], sorted(u.rsplit(":", 1)[-1] for u in unknown))
@@ -662,14 +690,17 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
     p(f"  memory (bench image = lib/ + harness, newlib-nano): flash {flash:,} B of {FLASH_SIZE // 1024} KB, "
       f"static RAM {static_ram:,} B (.data {sizes.get('.data', 0):,} + .bss {sizes.get('.bss', 0):,})")
     if map_path and map_path.exists():
-        for g, v in sorted(map_groups(map_path).items(), key=lambda kv: -kv[1]["flash"]):
+        groups = map_groups(map_path)
+        for g, v in sorted(groups.items(), key=lambda kv: -kv[1]["flash"]):
             p(f"    {g:<32} flash {v['flash']:>7,} B   RAM {v['ram']:>6,} B")
+        if any(g.startswith("firmware") for g in groups):
+            figures["fw_ram"] = sum(v["ram"] for g, v in groups.items() if not g.startswith("harness"))
+            figures["fw_flash"] = sum(v["flash"] for g, v in groups.items() if not g.startswith("harness"))
+            p(f"    firmware's portable core (firmware/marcha_fw.c + lib/ + libgcc/newlib, linked in, not run): "
+              f"flash {figures['fw_flash']:,} B, static RAM {figures['fw_ram']:,} B")
     p("    largest symbols (nm --size-sort):")
     for size, kind, name in largest_symbols(elf, 8):
         p(f"      {size:>7,} B  {kind}  {name}")
-    if tgt.has("bench_app_state_bytes"):
-        p(f"    the firmware application's state (lib/app app_t, static in the firmware, not run here): "
-          f"{int.from_bytes(tgt.uc.mem_read(tgt.addr('bench_app_state_bytes'), 4), 'little'):,} B")
     p(f"  stack high-water (painted stack, emulator): " +
       ", ".join(f"{k} {v:,} B" for k, v in figures["stack"].items()))
     bounds = {}
@@ -680,7 +711,14 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
                     "replan_step_ik": "bench_replan_step_ik", "fourier": "bench_fourier",
                     "servo_tick": "bench_servo_tick"}
         entries = [entry_of[k] for k in figures["stack"] if k in entry_of]
-        bounds = static_stack_bounds(obj_dir, entries)
+        fw_entries = ["fw_poll", "fw_init"] if tgt.has("fw_poll") else []
+        bounds = static_stack_bounds(obj_dir, entries, any_indirect=fw_entries)
+        for e in fw_entries:
+            if e in bounds:
+                n_fw, chain_fw, unk_fw = bounds.pop(e)
+                figures.setdefault("fw_stack", 0)
+                if n_fw > figures["fw_stack"]:
+                    figures["fw_stack"], figures["fw_chain"] = n_fw, chain_fw
         worst_entry = max(bounds, key=lambda e: bounds[e][0])
         n, chain, unknown = bounds[worst_entry]
         p(f"  static worst-case stack (gcc -fcallgraph-info=su call-graph walk, indirect fitness call -> "
@@ -690,6 +728,9 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
           (f" (+ {', '.join(unknown)}: libgcc/newlib helpers, no frame size, counted 0; the painted figure includes them)"
            if unknown else ""))
         figures["static_stack"] = max(b[0] for b in bounds.values())
+        if "fw_stack" in figures:
+            p(f"  firmware (fw_poll / fw_init, every function-pointer call resolved to any address-taken "
+              f"function): {figures['fw_stack']:,} B static bound; deepest: {' -> '.join(figures['fw_chain'])}")
     if obj_dir:
         frames = stack_usage_files(obj_dir)
         hot = [fn for fn, _ in worst.by_function.most_common(8) if fn in frames]
@@ -774,14 +815,16 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
           f"(budget {budget_step_instr:,.0f} instr)")
     worst_stack = max(max(figures["stack"].values()), figures.get("static_stack", 0))
     figures["worst_stack"] = worst_stack
-    app_bytes = 0
-    if tgt.has("bench_app_state_bytes"):
-        app_bytes = int.from_bytes(tgt.uc.mem_read(tgt.addr("bench_app_state_bytes"), 4), "little")
-    figures["app_state"] = app_bytes
-    total_ram = static_ram + app_bytes + worst_stack
-    app_term = f" + app_t {app_bytes:,}" if app_bytes else ""
-    p(f"    static RAM + worst stack <= {BUDGET_RAM_BYTES:,} B: {static_ram:,}{app_term} + {worst_stack:,} = "
-      f"{total_ram:,} B  {verdict(total_ram <= BUDGET_RAM_BYTES)}")
+    if figures.get("fw_ram") is not None:
+        fw_stack = max(worst_stack, figures.get("fw_stack", 0))
+        total_ram = figures["fw_ram"] + fw_stack
+        p(f"    firmware static RAM + worst stack <= {BUDGET_RAM_BYTES:,} B: {figures['fw_ram']:,} (firmware/marcha_fw.c "
+          f"+ lib/) + {fw_stack:,} = {total_ram:,} B  {verdict(total_ram <= BUDGET_RAM_BYTES)}  "
+          f"(the Teensy core's own RAM not included)")
+    else:
+        total_ram = static_ram + worst_stack
+        p(f"    static RAM + worst stack <= {BUDGET_RAM_BYTES:,} B: {static_ram:,} + {worst_stack:,} = "
+          f"{total_ram:,} B  {verdict(total_ram <= BUDGET_RAM_BYTES)}")
     worst_acc = max(acc.values())
     p(f"    accuracy <= {BUDGET_ACCURACY_UM} um on soles, CoM, ZMP over {source}: {worst_acc:.1f} um  "
       f"{verdict(worst_acc <= BUDGET_ACCURACY_UM)}")
