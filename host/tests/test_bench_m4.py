@@ -106,3 +106,15 @@ def test_servo_tick_and_gait_accuracy_cases_match_native(built):
         r = tgt.call("bench_gait_accuracy", idx)
         assert r.out == nat[("gait_accuracy", idx)]
         assert max(bench_m4.accuracy_errors(r.out).values()) < bench_m4.BUDGET_ACCURACY_UM
+
+
+def test_firmware_core_is_linked_and_its_stack_bound_covers_the_planner(built):
+    elf, _ = built
+    tgt = bench_m4.Target(elf)
+    assert tgt.has("fw_poll") and tgt.has("app_poll")
+    obj_dir = elf.parent / "obj"
+    bounds = bench_m4.static_stack_bounds(obj_dir, ["ga_run_instant"], any_indirect=["fw_poll"])
+    n_fw, chain, _ = bounds["fw_poll"]
+    assert chain[0] == "fw_poll"
+    # the planner port's slice runs a GA instant below app_poll: the firmware's bound must hold it
+    assert n_fw > bounds["ga_run_instant"][0] > 0
