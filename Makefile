@@ -8,6 +8,9 @@
 #   make demo                 the main job (see README)
 #   make m4                   cross-compile lib/ for the Teensy 3.1 (Cortex-M4, soft float)
 #   make gen                  regenerate the C constants and test vectors from the Python side
+#   make bench-m4             on-target cost: instruction counts on an emulated Cortex-M4, memory,
+#                             accuracy, PASS/FAIL per budget line (docs/performance.md)
+#   make mem-m4               raw size / nm / -fstack-usage listings of the bench image
 # Every target installs what it needs first (`make setup`: Debian packages when root, a venv).
 
 SHELL := /bin/bash
