@@ -199,14 +199,18 @@ def test_legacy_mode_moves_the_simulated_servos(sitl):
     s = sitl()
     c = s.client()
     c.hello()
-    c.command("LEGACY")
+    c.command("LEGACY")              # acknowledged: the device is in legacy mode
+    time.sleep(0.05)                 # many ticks (10 ms device time each, SITL speed 20) in legacy mode
     before = s.positions()
+    # torque was off and no angle was received: no servo has been commanded (sim power-on goal 512)
+    assert {i: g for i, (_, g) in before.items()} == {i: 512 for i in before}
     c.send_raw(b"K120\n")           # ID 11 (right hip pitch) to 120 deg = +30 deg from the zero pose
     c.send_raw(b"K999\nK12a\nZ90\nK\n" + b"K" + b"9" * 10 + b"\n")   # malformed: nothing moves
     time.sleep(0.3)
     after = s.positions()
     assert after[11][1] != before[11][1]                      # new goal for servo 11
     assert abs(after[11][0] - after[11][1]) < abs(before[11][0] - after[11][1])   # and it moves there
+    # the servos that received no legacy angle keep their goals exactly
     assert {i: v[1] for i, v in after.items() if i != 11} == {i: v[1] for i, v in before.items() if i != 11}
     c.send_raw(b"\x00")             # back to frames
     time.sleep(0.05)

@@ -41,14 +41,19 @@ static void fake_write(void *c, const uint8_t *p, uint16_t n)
     }
 }
 
-static int32_t bus_goal[APP_JOINTS];
+static int32_t bus_goal[APP_JOINTS];   /* last goal written to each joint (INT32_MIN: never) */
+static uint16_t bus_mask;              /* write_mask of the last tick */
+static uint32_t bus_writes;            /* ticks that wrote at least one goal */
 static uint32_t bus_ticks;
 static int bus_torque = -1;
 static uint8_t fault_id_next;
-static int fake_bus_tick(void *c, const int32_t q[APP_JOINTS], app_bus_report_t *rep)
+static int fake_bus_tick(void *c, const int32_t q[APP_JOINTS], uint16_t mask, app_bus_report_t *rep)
 {
     (void)c;
-    memcpy(bus_goal, q, sizeof bus_goal);
+    for (uint8_t j = 0; j < APP_JOINTS; j++)
+        if (mask & (1u << j)) bus_goal[j] = q[j];
+    bus_mask = mask;
+    bus_writes += mask != 0;
     bus_ticks++;
     if (fault_id_next) {
         rep->fault_id = fault_id_next;
@@ -233,6 +238,9 @@ void setUp(void)
     n_got = 0;
     hl_decoder_init(&tx_dec);
     bus_ticks = 0;
+    bus_writes = 0;
+    bus_mask = 0xFFFFu;
+    for (uint8_t j = 0; j < APP_JOINTS; j++) bus_goal[j] = INT32_MIN;
     bus_torque = -1;
     fault_id_next = 0;
     planner_stalled = 0;
@@ -525,10 +533,14 @@ static void test_joint_limits_clamp_every_goal(void)
 static void test_legacy_mode_moves_one_servo_and_rejects_malformed_lines(void)
 {
     hello();
+    bus_torque = -1;
     send_empty(HL_MSG_LEGACY);
     app_poll(&app);
     TEST_ASSERT_EQUAL_UINT8(HL_STATE_LEGACY, app.state);
-    TEST_ASSERT_EQUAL_INT(1, bus_torque);
+    TEST_ASSERT_EQUAL_INT(-1, bus_torque);   /* no torque command: a servo is only commanded by its angle */
+    run_us(3 * APP_TICK_US);
+    TEST_ASSERT_EQUAL_HEX16(0, bus_mask);    /* nothing received yet: no goal goes to any servo */
+    TEST_ASSERT_EQUAL_UINT32(0, bus_writes);
     host_raw("J100\n", 5);   /* ID 10 = left hip roll, 100 deg -> +10 deg joint angle */
     run_us(APP_TICK_US);
     int32_t want[APP_JOINTS] = { 0 };
@@ -536,6 +548,9 @@ static void test_legacy_mode_moves_one_servo_and_rejects_malformed_lines(void)
     app_clamp_joints(want);
     TEST_ASSERT_EQUAL_INT32(want[MODEL_JOINTS], bus_goal[MODEL_JOINTS]);
     TEST_ASSERT_NOT_EQUAL(0, bus_goal[MODEL_JOINTS]);
+    TEST_ASSERT_EQUAL_HEX16(1u << MODEL_JOINTS, bus_mask);   /* only the servo that received an angle */
+    for (uint8_t j = 0; j < APP_JOINTS; j++)
+        if (j != MODEL_JOINTS) TEST_ASSERT_EQUAL_INT32(INT32_MIN, bus_goal[j]);   /* never commanded */
     int32_t before[APP_JOINTS];
     memcpy(before, bus_goal, sizeof before);
     const char *bad[] = { "J181\n", "J1x\n", "A90\n", "J\n", "J0900\n", "S90\n", "H90\n", "J-5\n", "J 90\n" };
@@ -546,10 +561,29 @@ static void test_legacy_mode_moves_one_servo_and_rejects_malformed_lines(void)
     TEST_ASSERT_EQUAL_UINT16(9, app.legacy_rejected);
     TEST_ASSERT_EQUAL_UINT16(1, app.legacy_lines);
     TEST_ASSERT_UINT32_WITHIN(1, 5, bus_ticks - t);   /* last angles re-sent while idle */
+    TEST_ASSERT_EQUAL_HEX16(1u << MODEL_JOINTS, bus_mask);   /* malformed lines added no servo */
     host_raw("\x00", 1);   /* back to frames */
     app_poll(&app);
     TEST_ASSERT_EQUAL_UINT8(HL_STATE_IDLE, app.state);
     TEST_ASSERT_EQUAL_UINT16(9, status().legacy_rejected);
+}
+
+static void test_torque_off_writes_no_goal_and_torque_on_writes_all(void)
+{
+    hello();
+    run_us(3 * APP_TICK_US);
+    TEST_ASSERT_EQUAL_HEX16(0, bus_mask);   /* torque off at boot: a goal write would turn it on */
+    TEST_ASSERT_EQUAL_UINT32(0, bus_writes);
+    TEST_ASSERT_GREATER_THAN_UINT32(2, bus_ticks);   /* the ticks still run (status reads) */
+    torque_on();
+    run_us(APP_TICK_US);
+    TEST_ASSERT_EQUAL_HEX16(APP_ALL_JOINTS, bus_mask);
+    hl_msg_t m;
+    m.torque.on = 0;
+    host_send(HL_MSG_TORQUE, &m);
+    run_us(2 * APP_TICK_US);
+    TEST_ASSERT_EQUAL_INT(0, bus_torque);
+    TEST_ASSERT_EQUAL_HEX16(0, bus_mask);
 }
 
 /* ------------------------------------------------------------------ the real adapters */
@@ -689,6 +723,7 @@ int main(void)
     RUN_TEST(test_servo_fault_stops_the_walk_and_reports_it);
     RUN_TEST(test_joint_limits_clamp_every_goal);
     RUN_TEST(test_legacy_mode_moves_one_servo_and_rejects_malformed_lines);
+    RUN_TEST(test_torque_off_writes_no_goal_and_torque_on_writes_all);
     RUN_TEST(test_real_bus_one_sync_write_per_tick_at_100_hz);
     RUN_TEST(test_real_planner_validates_with_the_shared_definition);
     RUN_TEST(test_real_planner_plans_a_window_of_the_gait_reference);

@@ -51,6 +51,8 @@ typedef struct {
     uint32_t ticks;
     uint32_t tick_late_max_us;
     int32_t goal[APP_JOINTS];     /* last goals sent (clamped) */
+    uint16_t write_mask;          /* joints whose goals each tick writes: all with torque on, none with
+                                     torque off, in LEGACY those that received an angle since entering it */
     int32_t stand[APP_JOINTS];
     uint8_t fault_id, fault_code;
     uint16_t servo_errors;        /* since the last LOG record */

@@ -30,6 +30,8 @@ typedef struct {
     void (*write)(void *ctx, const uint8_t *p, uint16_t n);
 } app_host_port_t;
 
+#define APP_ALL_JOINTS ((uint16_t)((1u << APP_JOINTS) - 1u))   /* write_mask of every joint */
+
 /* what one servo tick found on the bus */
 typedef struct {
     uint8_t fault_id;     /* servo ID with a fault (no reply, overload, overheat...), 0 = none */
@@ -41,8 +43,10 @@ typedef struct {
  * already clamped to the joint limits by the application (the adapter clamps again). */
 typedef struct {
     void *ctx;
-    /* one control tick: one SYNC_WRITE of every goal, plus the tick's status read; 0 ok, else a fault */
-    int (*tick)(void *ctx, const int32_t q_bam[APP_JOINTS], app_bus_report_t *rep);
+    /* one control tick: one SYNC_WRITE of the goals of the joints in write_mask (bit j = joint j;
+     * APP_ALL_JOINTS: every goal; 0: no SYNC_WRITE at all), plus the tick's status reads; 0 ok, else
+     * a fault. A joint outside the mask is not commanded (an AX-18A goal write turns torque on). */
+    int (*tick)(void *ctx, const int32_t q_bam[APP_JOINTS], uint16_t write_mask, app_bus_report_t *rep);
     int (*torque)(void *ctx, uint8_t on);                   /* every servo; 0 ok */
 } app_bus_port_t;
 

@@ -353,6 +353,7 @@ static void servo_tick(app_t *a, uint32_t now)
         a->estop_pending = 0;
         a->io.bus.torque(a->io.bus.ctx, 0);
         a->torque = 0;
+        a->write_mask = 0;
     }
     /* link supervision */
     int32_t timeout_ms = app_param(a, HL_APP_LINK_TIMEOUT_MS);
@@ -372,7 +373,7 @@ static void servo_tick(app_t *a, uint32_t now)
     if (a->state == HL_STATE_ESTOP) return;   /* torque off: nothing goes to the bus */
     app_clamp_joints(a->goal);
     app_bus_report_t rep = { 0, 0, 0 };
-    int r = a->io.bus.tick(a->io.bus.ctx, a->goal, &rep);
+    int r = a->io.bus.tick(a->io.bus.ctx, a->goal, a->write_mask, &rep);
     a->servo_errors = (uint16_t)(a->servo_errors + rep.errors);
     if (r != 0) {
         a->fault_id = rep.fault_id;
@@ -537,6 +538,7 @@ static void handle_frame(app_t *a, const hl_frame_t *f)
         }
         a->io.bus.torque(a->io.bus.ctx, a->msg.torque.on);
         a->torque = a->msg.torque.on;
+        a->write_mask = a->torque ? APP_ALL_JOINTS : 0u;   /* torque off: no goal is written (it would turn it on) */
         send_ack(a, f->type, f->seq);
         break;
     case HL_MSG_GET_STATUS: send_status(a, f->seq); break;
@@ -581,6 +583,7 @@ static void legacy_line(app_t *a)
     if (deg > 180u) goto reject;
     a->goal[joint] = app_legacy_angle_bam(deg);   /* clamped to the joint limits before every SYNC_WRITE */
     app_clamp_joints(a->goal);
+    a->write_mask = (uint16_t)(a->write_mask | (1u << joint));   /* from now on re-sent every tick */
     a->legacy_lines++;
     return;
 reject:
@@ -592,6 +595,8 @@ static void legacy_byte(app_t *a, uint8_t b)
     a->last_rx_us = now_us(a);
     if (b == 0) {   /* back to framed messages */
         a->state = HL_STATE_IDLE;
+        /* the servos that received an angle keep holding it; torque counts as on only when all do */
+        a->torque = a->write_mask == APP_ALL_JOINTS;
         hl_decoder_init(&a->dec);
         return;
     }
@@ -612,8 +617,10 @@ void app_enter_legacy(app_t *a)
     a->state = HL_STATE_LEGACY;
     a->legacy_n = 0;
     a->legacy_bad = 0;
-    a->io.bus.torque(a->io.bus.ctx, 1);   /* the source's servos hold whatever they are sent */
-    a->torque = 1;
+    /* no servo is commanded until it receives a legacy angle: its first goal write turns its torque
+     * on (AX-18A); each tick re-sends the last received angles only (spec 4) */
+    a->write_mask = 0;
+    a->torque = 0;
 }
 
 /* ------------------------------------------------------------------ init / poll */
@@ -626,6 +633,7 @@ void app_init(app_t *a, const app_ports_t *ports)
     a->rx_errors = 0;
     a->state = HL_STATE_IDLE;
     a->torque = 0;
+    a->write_mask = 0;
     a->estop_pending = 0;
     a->ticks = 0;
     a->tick_late_max_us = 0;

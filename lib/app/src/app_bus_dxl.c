@@ -1,12 +1,12 @@
 /* Bus port over lib/dynamixel's schedule helper (see app_bus_dxl.h). */
 #include "app_bus_dxl.h"
 
-static int b_tick(void *ctx, const int32_t q_bam[APP_JOINTS], app_bus_report_t *rep)
+static int b_tick(void *ctx, const int32_t q_bam[APP_JOINTS], uint16_t write_mask, app_bus_report_t *rep)
 {
     app_bus_dxl_t *b = (app_bus_dxl_t *)ctx;
     uint32_t goal[DXL_JOINTS];
     for (uint8_t j = 0; j < DXL_JOINTS; j++) goal[j] = (uint32_t)q_bam[j];
-    dxl_result_t r = dxl_schedule_tick(&b->sched, goal, &b->last);
+    dxl_result_t r = dxl_schedule_tick_mask(&b->sched, goal, write_mask, &b->last);
     rep->errors = (uint16_t)(b->last.read_failures + (r != DXL_OK));
     rep->fault_id = 0;
     rep->fault_code = 0;

@@ -369,6 +369,11 @@ void dxl_schedule_init(dxl_schedule_t *s, dxl_bus_t *bus, dxl_joint_map_t *map, 
  * round-robin while the worst case of the next one still fits the budget. */
 dxl_result_t dxl_schedule_tick(dxl_schedule_t *s, const uint32_t goal_bam[DXL_JOINTS],
                                dxl_tick_report_t *report);
+/* The same with only the goals of the joints in write_mask (bit j = joint j) in the SYNC_WRITE;
+ * mask 0 sends no SYNC_WRITE (the READs still run). dxl_schedule_tick = all joints. */
+#define DXL_ALL_JOINTS_MASK ((uint16_t)((1u << DXL_JOINTS) - 1u))
+dxl_result_t dxl_schedule_tick_mask(dxl_schedule_t *s, const uint32_t goal_bam[DXL_JOINTS],
+                                    uint16_t write_mask, dxl_tick_report_t *report);
 /* model: line time of the SYNC_WRITE of goals and of one schedule READ */
 uint32_t dxl_schedule_sync_us(const dxl_config_t *c);
 uint32_t dxl_schedule_read_us(const dxl_config_t *c);

@@ -54,26 +54,40 @@ static void store(dxl_servo_state_t *st, const uint8_t *d, uint8_t error, uint32
 dxl_result_t dxl_schedule_tick(dxl_schedule_t *s, const uint32_t goal_bam[DXL_JOINTS],
                                dxl_tick_report_t *report)
 {
+    return dxl_schedule_tick_mask(s, goal_bam, DXL_ALL_JOINTS_MASK, report);
+}
+
+dxl_result_t dxl_schedule_tick_mask(dxl_schedule_t *s, const uint32_t goal_bam[DXL_JOINTS],
+                                    uint16_t write_mask, dxl_tick_report_t *report)
+{
     dxl_bus_t *bus = s->bus;
     const dxl_port_t *port = bus->port;
     dxl_tick_report_t rep = { 0 };
     uint32_t t0 = port->now_us(port->ctx);
 
-    /* 1. all goals, clamped to the joint limits, in one broadcast */
+    /* 1. the goals of write_mask (all: every joint), clamped to the joint limits, in one
+     * broadcast; none (mask 0): nothing is written, so no servo is commanded (an AX goal write
+     * turns its torque on) */
     uint8_t ids[DXL_JOINTS];
     uint8_t data[2u * DXL_JOINTS];
+    uint8_t n = 0;
     uint32_t clamped_before = s->map->clamped_total;
     for (uint8_t j = 0; j < DXL_JOINTS; j++) {
+        if (!(write_mask & (1u << j))) continue;
         uint16_t p = dxl_joint_to_position(s->map, j, goal_bam[j]);
-        ids[j] = s->map->joint[j].id;
-        data[2u * j] = (uint8_t)(p & 0xFFu);
-        data[2u * j + 1u] = (uint8_t)(p >> 8);
+        ids[n] = s->map->joint[j].id;
+        data[2u * n] = (uint8_t)(p & 0xFFu);
+        data[2u * n + 1u] = (uint8_t)(p >> 8);
+        n++;
     }
     rep.clamped = (uint8_t)(s->map->clamped_total - clamped_before);
     bus->stats.goals_clamped += rep.clamped;
-    dxl_result_t sync = dxl_sync_write(bus, DXL_AX_GOAL_POSITION, 2, ids, data, DXL_JOINTS);
+    dxl_result_t sync = DXL_OK;
+    if (n > 0u) {
+        sync = dxl_sync_write(bus, DXL_AX_GOAL_POSITION, 2, ids, data, n);
+        rep.model_us = dxl_model_transaction_us(&bus->cfg, (uint16_t)(8u + 3u * n), -1);
+    }
     rep.sync_result = (uint8_t)sync;
-    rep.model_us = dxl_schedule_sync_us(&bus->cfg);
 
     /* 2. round-robin reads within the budget, each servo at most once per tick */
     uint32_t worst = read_worst_us(&bus->cfg);
