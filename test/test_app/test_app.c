@@ -78,6 +78,7 @@ static int32_t cfg[4];
 static uint16_t plan_step, plan_done;
 static int planner_stalled;     /* slices make no progress */
 static uint32_t slice_cost_us;  /* each slice advances the clock by this much */
+static uint32_t slice_once_us;  /* the next slice takes this much longer, once (preempted / long slice) */
 static int plans_begun;
 
 static int fp_validate(void *c, uint8_t g, const int32_t *v, uint8_t n, hl_field_error_t *e)
@@ -121,7 +122,8 @@ static int fp_begin(void *c, uint16_t step) { (void)c; plan_step = step; plan_do
 static int fp_slice(void *c, app_instant_t *out)
 {
     (void)c;
-    clock_us += slice_cost_us;
+    clock_us += slice_cost_us + slice_once_us;
+    slice_once_us = 0;
     if (planner_stalled) return plan_done;
     app_instant_t *in = &out[plan_done];
     memset(in, 0, sizeof *in);
@@ -245,6 +247,7 @@ void setUp(void)
     fault_id_next = 0;
     planner_stalled = 0;
     slice_cost_us = 0;
+    slice_once_us = 0;
     plans_begun = 0;
     host_seq = 0;
     memset(eeprom, 0xFF, sizeof eeprom);
@@ -586,6 +589,26 @@ static void test_torque_off_writes_no_goal_and_torque_on_writes_all(void)
     TEST_ASSERT_EQUAL_HEX16(0, bus_mask);
 }
 
+static void test_one_very_long_slice_does_not_stall_planning(void)
+{
+    hello();
+    torque_on();
+    slice_cost_us = 1000;
+    slice_once_us = 3u * APP_TICK_US;   /* the first slice is preempted for three ticks */
+    plan_until_ready();                 /* the estimate recovers: step 0 is still planned */
+    TEST_ASSERT_EQUAL_UINT32(0, slice_once_us);
+    TEST_ASSERT_LESS_THAN_UINT32(APP_TICK_US - APP_SLICE_GUARD_US, app.slice_max_us);   /* fits a tick again */
+    send_empty(HL_MSG_START);
+    run_us(5 * APP_TICK_US);
+    slice_once_us = 5u * APP_TICK_US;   /* again while step 1 is planned during the walk */
+    int from = n_got;
+    run_us(3u * 8u * 20000u);           /* the rest of the walk: 3 steps of 8 instants of 20 ms */
+    TEST_ASSERT_EQUAL_UINT32(0, slice_once_us);
+    TEST_ASSERT_EQUAL_UINT8(HL_STATE_IDLE, app.state);
+    TEST_ASSERT_TRUE(find_event(HL_EVENT_WALK_DONE, from) >= 0);
+    TEST_ASSERT_EQUAL_UINT16(0, status().plans_late);   /* every later window was planned in time */
+}
+
 /* ------------------------------------------------------------------ the real adapters */
 static dxl_sim_t sim;
 static app_bus_dxl_t dxl;
@@ -724,6 +747,7 @@ int main(void)
     RUN_TEST(test_joint_limits_clamp_every_goal);
     RUN_TEST(test_legacy_mode_moves_one_servo_and_rejects_malformed_lines);
     RUN_TEST(test_torque_off_writes_no_goal_and_torque_on_writes_all);
+    RUN_TEST(test_one_very_long_slice_does_not_stall_planning);
     RUN_TEST(test_real_bus_one_sync_write_per_tick_at_100_hz);
     RUN_TEST(test_real_planner_validates_with_the_shared_definition);
     RUN_TEST(test_real_planner_plans_a_window_of_the_gait_reference);

@@ -76,7 +76,9 @@ typedef struct {
     uint8_t plan_buf;
     uint16_t plan_done_inst;
     uint8_t plan_ready;           /* plan_step's plan is complete in plan_buf */
-    uint32_t slice_max_us;
+    uint32_t slice_max_us;        /* slice time estimate: a decaying maximum, never below slice_typ_us */
+    uint32_t slice_typ_us;        /* typical slice: running mean of the measured slices (1/8 weight) */
+    uint8_t slice_ran;            /* a slice ran since the last tick */
 
     /* stopping ramp */
     int32_t ramp_from[APP_JOINTS];

@@ -6,7 +6,7 @@
 #define APP_JOINTS 10u              /* right q1..q5, left q1..q5 */
 #define APP_MAX_INSTANTS 64u        /* planned instants per step (gait samples_per_step must not exceed it) */
 #define APP_RX_PER_POLL 128u        /* host bytes handled per app_poll (bounds the time spent on input) */
-#define APP_SLICE_GUARD_US 300u     /* a plan slice starts only if its worst seen duration plus this fits before the next tick */
+#define APP_SLICE_GUARD_US 300u     /* a plan slice starts only if its estimated duration plus this fits before the next tick */
 #define APP_CPU_MHZ 72u             /* LOG.cycles = slice time (us) x this */
 #define APP_LEGACY_LINE_MAX 5u      /* 'ID+64', up to 3 digits, '\n' */
 #define APP_FIRMWARE_VERSION 0x000100u  /* 0.1.0 */

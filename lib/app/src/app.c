@@ -218,6 +218,29 @@ static uint32_t cycles_now(app_t *a)
     return now_us(a) * APP_CPU_MHZ;
 }
 
+/* The slice time estimate is a decaying maximum: a longer slice raises it at once; every shorter
+ * slice, and every tick at which planning was due but no slice fitted, takes it part of the way back
+ * to the typical slice (the running mean). So one preempted or unusually long slice costs a few
+ * ticks of planning, never all of it; slices that are always too long still leave no room (the
+ * typical slice itself grows), and the step falls back to the reference pose with PLAN_LATE. */
+static void slice_measured(app_t *a, uint32_t dt)
+{
+    /* the mean starts from 0, so a first slice that was preempted does not become the floor */
+    if (dt >= a->slice_typ_us) a->slice_typ_us += (dt - a->slice_typ_us) / 8u;
+    else a->slice_typ_us -= (a->slice_typ_us - dt) / 8u;
+    if (dt > a->slice_max_us) a->slice_max_us = dt;
+    else if (a->slice_max_us > a->slice_typ_us) a->slice_max_us -= (a->slice_max_us - a->slice_typ_us) / 16u;
+    if (a->slice_max_us < a->slice_typ_us) a->slice_max_us = a->slice_typ_us;
+    a->slice_ran = 1;
+}
+
+static void slice_tick_decay(app_t *a)
+{
+    if (a->plan_active && !a->slice_ran && a->slice_max_us > a->slice_typ_us)
+        a->slice_max_us = a->slice_typ_us + (a->slice_max_us - a->slice_typ_us) / 2u;
+    a->slice_ran = 0;
+}
+
 static void plan_slice(app_t *a)
 {
     uint32_t t0 = now_us(a);
@@ -225,7 +248,7 @@ static void plan_slice(app_t *a)
     int done = a->io.planner.slice(a->io.planner.ctx, a->buf[a->plan_buf]);
     uint32_t dc = cycles_now(a) - c0;
     uint32_t dt = now_us(a) - t0;
-    if (dt > a->slice_max_us) a->slice_max_us = dt;
+    slice_measured(a, dt);
     if (done < 0) {
         a->plan_active = 0;
         return;
@@ -646,6 +669,8 @@ void app_init(app_t *a, const app_ports_t *ports)
     a->plan_active = a->plan_ready = 0;
     a->plan_step = 0;
     a->slice_max_us = 0;
+    a->slice_typ_us = 0;
+    a->slice_ran = 0;
     a->log_index = 0;
     a->log_dropped = 0;
     a->log_skip = 0;
@@ -701,6 +726,7 @@ uint32_t app_poll(app_t *a)
         uint32_t late = now - a->next_tick_us;
         if (late > a->tick_late_max_us) a->tick_late_max_us = late;
         servo_tick(a, now);
+        slice_tick_decay(a);
         a->next_tick_us += APP_TICK_US;
         if (reached(now, a->next_tick_us)) {   /* more than a whole tick late: do not burst, resync */
             send_event(a, HL_EVENT_TICK_LATE, 0, (int32_t)late);
