@@ -791,28 +791,29 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
     p("  budget lines (issue 8):")
     fit_worst = max(figures["fitness"], figures.get("fitness_ik", 0))
     figures["fitness_worst"] = fit_worst
-    modes = " (worst of joint-gene and IK modes)" if "fitness_ik" in figures else ""
-    p(f"    fitness evaluation <= {BUDGET_FITNESS_INSTR:,} instructions: worst {fit_worst:,}{modes}"
-      f"{'' if ga else ' (STAND-IN: no GA yet)'}  {verdict(fit_worst <= BUDGET_FITNESS_INSTR)}")
+    fit_lines = [("joint-gene GA" if "fitness_ik" in figures else "", figures["fitness"])]
+    if "fitness_ik" in figures:
+        fit_lines.append(("analytic-IK GA", figures["fitness_ik"]))
+    for mode, n in fit_lines:
+        label = f" ({mode})" if mode else ""
+        p(f"    fitness evaluation{label} <= {BUDGET_FITNESS_INSTR:,} instructions: worst {n:,}"
+          f"{'' if ga else ' (STAND-IN: no GA yet)'}  {verdict(n <= BUDGET_FITNESS_INSTR)}")
     if "replan_step" in figures:
-        key = max((k for k in ("replan_step", "replan_step_ik") if k in figures), key=lambda k: figures[k])
-        figures["replan_worst"] = figures[key]
-        s = figures[key] * CPI / F_CPU_HZ
-        which = " (IK mode)" if key.endswith("_ik") else ""
-        p(f"    replan one step <= {BUDGET_STEP_S:.2f} s at 72 MHz (CPI {CPI}): {figures[key]:,} instr{which} = "
-          f"{s:.3f} s  {verdict(s <= BUDGET_STEP_S)}")
-        ckey = max((k for k in ("replan_step_cycles", "replan_step_ik_cycles") if figures.get(k)),
-                   key=lambda k: figures[k], default=None)
-        if ckey:
-            sc = figures[ckey] / F_CPU_HZ
-            which = " (IK mode)" if "_ik" in ckey else ""
-            p(f"    replan one step <= {BUDGET_STEP_S:.2f} s at 72 MHz (conservative cycle model): "
-              f"{figures[ckey]:,} cycles{which} = {sc:.3f} s  {verdict(sc <= BUDGET_STEP_S)}")
-    else:
-        est = 50 * 12 * 13 * figures["fitness"]
-        p(f"    replan one step <= {BUDGET_STEP_S:.2f} s at 72 MHz: NOT MEASURED (no GA yet); fitness-only estimate "
-          f"50 x 12 x 13 evaluations = {est:,} instr = {est * CPI / F_CPU_HZ:.3f} s "
-          f"(budget {budget_step_instr:,.0f} instr)")
+        worst_key = max((k for k in ("replan_step", "replan_step_ik") if k in figures), key=lambda k: figures[k])
+        figures["replan_worst"] = figures[worst_key]
+        for key in ("replan_step", "replan_step_ik"):
+            if key not in figures:
+                continue
+            mode = " (analytic-IK GA)" if key.endswith("_ik") else (" (joint-gene GA)" if "replan_step_ik" in figures else "")
+            sec = figures[key] * CPI / F_CPU_HZ
+            line = (f"    replan one step{mode} <= {BUDGET_STEP_S:.2f} s at 72 MHz: {figures[key]:,} instr = {sec:.3f} s "
+                    f"at CPI {CPI}")
+            ok = sec <= BUDGET_STEP_S
+            if figures.get(key + "_cycles"):
+                sc = figures[key + "_cycles"] / F_CPU_HZ
+                line += f", {sc:.3f} s by the cycle model"
+                ok = ok and sc <= BUDGET_STEP_S
+            p(f"{line}  {verdict(ok)}")
     worst_stack = max(max(figures["stack"].values()), figures.get("static_stack", 0))
     figures["worst_stack"] = worst_stack
     if figures.get("fw_ram") is not None:
