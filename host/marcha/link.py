@@ -287,6 +287,8 @@ class Nack(LinkError):
             what += f": {fname} = {fields['value']} outside {fields['min']}..{fields['max']}"
         elif fields["reason"] == PROTOCOL.nack["STATE"]:
             what += f" (state {PROTOCOL.state_name(fields['value'])})"
+        elif fields["reason"] == PROTOCOL.nack.get("TORQUE_OFF"):
+            what += " (the servos' torque is off: run `marcha torque on` first)"
         elif fields["reason"] == PROTOCOL.nack["VERSION"]:
             what += f" (device speaks version {fields['value']})"
         super().__init__(what)

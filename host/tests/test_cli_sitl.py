@@ -90,6 +90,20 @@ def test_firmware_nack_is_reported_with_its_reason(sitl):
     assert r.exit_code == 0, r.output
 
 
+def test_start_with_torque_off_is_a_clear_nack(sitl):
+    from marcha.cli_common import EXIT_NACK, CliError
+    from marcha.cli_link import session
+    with session(sitl.path) as s:
+        s.request("PLAN")
+        s.client.wait_for(lambda st: st["state"] == PROTOCOL.state["READY"], timeout=30, poll=0.02)
+        with pytest.raises(CliError) as e:
+            s.request("START", "start")
+        assert s.client.status()["state"] == PROTOCOL.state["READY"]     # nothing changed
+    assert e.value.exit_code == EXIT_NACK
+    assert e.value.format_message() == ("start: NACK START rejected: TORQUE_OFF "
+                                        "(the servos' torque is off: run `marcha torque on` first)")
+
+
 def test_walk_logs_every_record_and_plots(sitl, tmp_path):
     log = tmp_path / "walk.csv"
     r = run("walk", "--port", sitl.path, "--steps", 2, "--log", log)

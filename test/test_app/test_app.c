@@ -609,6 +609,23 @@ static void test_one_very_long_slice_does_not_stall_planning(void)
     TEST_ASSERT_EQUAL_UINT16(0, status().plans_late);   /* every later window was planned in time */
 }
 
+static void test_start_with_torque_off_is_nacked_torque_off(void)
+{
+    hello();
+    plan_until_ready();
+    send_empty(HL_MSG_START);
+    app_poll(&app);
+    const hl_msg_t *n = last_of(HL_MSG_NACK);
+    TEST_ASSERT_NOT_NULL(n);
+    TEST_ASSERT_EQUAL_UINT8(HL_MSG_START, n->nack.ref_type);
+    TEST_ASSERT_EQUAL_UINT8(HL_NACK_TORQUE_OFF, n->nack.reason);
+    TEST_ASSERT_EQUAL_UINT8(HL_STATE_READY, app.state);   /* nothing changed: still ready */
+    torque_on();
+    send_empty(HL_MSG_START);
+    app_poll(&app);
+    TEST_ASSERT_EQUAL_UINT8(HL_STATE_WALKING, app.state);
+}
+
 /* ------------------------------------------------------------------ the real adapters */
 static dxl_sim_t sim;
 static app_bus_dxl_t dxl;
@@ -748,6 +765,7 @@ int main(void)
     RUN_TEST(test_legacy_mode_moves_one_servo_and_rejects_malformed_lines);
     RUN_TEST(test_torque_off_writes_no_goal_and_torque_on_writes_all);
     RUN_TEST(test_one_very_long_slice_does_not_stall_planning);
+    RUN_TEST(test_start_with_torque_off_is_nacked_torque_off);
     RUN_TEST(test_real_bus_one_sync_write_per_tick_at_100_hz);
     RUN_TEST(test_real_planner_validates_with_the_shared_definition);
     RUN_TEST(test_real_planner_plans_a_window_of_the_gait_reference);

@@ -471,8 +471,8 @@ static void cmd_start(app_t *a, const hl_frame_t *f)
         send_nack_value(a, f->type, f->seq, a->state == HL_STATE_IDLE ? HL_NACK_NO_PLAN : HL_NACK_STATE, a->state);
         return;
     }
-    if (!a->torque) {
-        send_nack_value(a, f->type, f->seq, HL_NACK_STATE, a->state);
+    if (!a->torque) {   /* READY with a plan, but the servos would not hold it */
+        send_nack_value(a, f->type, f->seq, HL_NACK_TORQUE_OFF, a->state);
         return;
     }
     a->log_index = 0;

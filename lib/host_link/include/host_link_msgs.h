@@ -28,6 +28,7 @@ extern "C" {
 #define HL_NACK_PARAM 9u
 #define HL_NACK_NO_PLAN 10u
 #define HL_NACK_STORE 11u
+#define HL_NACK_TORQUE_OFF 12u
 
 #define HL_STATE_IDLE 0u
 #define HL_STATE_PLANNING 1u
