@@ -1,52 +1,14 @@
-/* Closed-form leg IK with a level sole (GA_FLAG_IK) and a CORDIC atan2, fixed point.
+/* Closed-form leg IK with a level sole (GA_FLAG_IK), fixed point, table atan2 (lib/fixmath).
  * Geometry constants are generated from the model (ga_ik_constants.h); the double-precision
  * twin is marcha.optimizer.ik_right / ik_legs. */
 #include "gait_optimizer.h"
 #include "ga_ik_constants.h"
 
-/* CORDIC vectoring in 32-bit arithmetic for GA_CORDIC_ITER steps, then the residual angle
- * atan(y/x) ~ y/x (|y/x| < 2^-13 there, so the error is below 1e-12 rad) by one division. */
-#define GA_CORDIC_ITER 14u
-#define GA_BAM_PER_RAD 683565276LL      /* 2^32 / (2 pi) */
-
+/* The table atan2 of lib/fixmath (110 instructions on the M4 against the former 32-bit
+ * CORDIC's 478, within 1e-7 rad); kept under the GA's name for its callers and tests. */
 uint32_t ga_atan2_bam(int64_t y, int64_t x)
 {
-    if (x == 0 && y == 0) return 0u;
-    uint32_t angle = 0u;
-    if (x < 0) {      /* rotate by 180 deg into the right half-plane */
-        x = -x;
-        y = -y;
-        angle = 0x80000000u;
-    }
-    /* scale the larger magnitude into [2^28, 2^29): the iterations' gain (1.65 x sqrt 2) stays
-     * below 2^31 */
-    uint64_t m = (uint64_t)(x > (y < 0 ? -y : y) ? x : (y < 0 ? -y : y));
-    while (m < ((uint64_t)1 << 28)) {
-        x *= 2;
-        y *= 2;
-        m <<= 1;
-    }
-    while (m >= ((uint64_t)1 << 29)) {
-        x /= 2;
-        y /= 2;
-        m >>= 1;
-    }
-    int32_t xs32 = (int32_t)x, ys32 = (int32_t)y;
-    for (uint32_t i = 0; i < GA_CORDIC_ITER; ++i) {
-        int32_t xs = xs32 >> i, ys = ys32 >> i;
-        if (ys32 > 0) {
-            xs32 += ys;
-            ys32 -= xs;
-            angle += GA_CORDIC_ATAN_BAM[i];
-        } else {
-            xs32 -= ys;
-            ys32 += xs;
-            angle -= GA_CORDIC_ATAN_BAM[i];
-        }
-    }
-    int64_t r = (int64_t)ys32 * GA_BAM_PER_RAD;
-    r = r >= 0 ? (r + xs32 / 2) / xs32 : -((-r + xs32 / 2) / xs32);
-    return angle + (uint32_t)(int32_t)r;
+    return fx_atan2_bam(y, x);
 }
 
 static int32_t clamp_joint(int32_t q, uint32_t j)
@@ -55,7 +17,18 @@ static int32_t clamp_joint(int32_t q, uint32_t j)
     return q < lo ? lo : (q > hi ? hi : q);
 }
 
-/* right leg, target = sole point relative to the hip (um) */
+/* angle(u) - angle(v) by one atan2 of (v x u, v . u): atan2 is scale-free and bam32 wraps, so
+ * this equals the difference of two atan2 calls (one call saved; |components| < 2^20 um here) */
+static uint32_t angle_between(int64_t ux, int64_t uy, int64_t vx, int64_t vy)
+{
+    return fx_atan2_bam(vx * uy - vy * ux, vx * ux + vy * uy);
+}
+
+/* right leg, target = sole point relative to the hip (um). The same closed form as the Python
+ * twin (marcha.optimizer.ik_right); the M4-cost choices (issue 8): three atan2 per leg (angle
+ * differences folded, see angle_between), the knee cosine by a generated reciprocal of the
+ * constant 2 L1 L2 instead of a 64-bit division, cos b / sin b by the angle-sum identity with
+ * generated cos/sin(beta0) instead of a sine table lookup. */
 static void ik_right(int64_t tx, int64_t ty, int64_t tz, int32_t q[MODEL_JOINTS])
 {
     tz += GA_IK_ANKLE_H_UM;                       /* ankle pitch axis above the level sole */
@@ -63,20 +36,25 @@ static void ik_right(int64_t tx, int64_t ty, int64_t tz, int32_t q[MODEL_JOINTS]
     int64_t r2 = wy * wy + wz * wz - (int64_t)GA_IK_PLANE_DY_UM * GA_IK_PLANE_DY_UM;
     if (r2 < 1) r2 = 1;
     const int64_t h = -(int64_t)fx_isqrt64((uint64_t)r2);
-    const uint32_t q1 = ga_atan2_bam(wz, wy) - ga_atan2_bam(h, GA_IK_PLANE_DY_UM);
+    const uint32_t q1 = angle_between(wy, wz, GA_IK_PLANE_DY_UM, h);
     const int64_t dx = tx - GA_IK_O2_X_UM, dz = h - GA_IK_O2_Z_UM;
     const int64_t den = GA_IK_2L1L2_UM2;
     int64_t num = dx * dx + dz * dz - GA_IK_L1SQ_PLUS_L2SQ_UM2;
     if (num > GA_IK_NUM_MAX) num = GA_IK_NUM_MAX;   /* knee margin: cos <= cos(10 deg) */
     if (num < -den) num = -den;
-    const int64_t c = ((num << 28) / den) << 2;                  /* cos, Q30 */
+    /* cos = num / den, Q30: |num| <= den < 2^34 and the Q62 reciprocal < 2^29, so the product
+     * stays below 2^63 */
+    int64_t c = (num * GA_IK_INV_2L1L2_Q62 + ((int64_t)1 << 31)) >> 32;
+    if (c < -((int64_t)1 << 30)) c = -((int64_t)1 << 30);
     const int64_t s = (int64_t)fx_isqrt64((uint64_t)(((int64_t)1 << 60) - c * c));   /* sin >= 0, Q30 */
     /* flexed-knee branch: b = -acos(c) - beta0 */
-    const uint32_t b = (uint32_t)0u - ga_atan2_bam(s, c) - GA_IK_BETA0_BAM;
-    const int32_t cb = fx_cos_q30(b), sb = fx_sin_q30(b);
-    const int64_t vx = GA_IK_V1_X_UM + fx_mul_q30(cb, GA_IK_V2_X_UM) - fx_mul_q30(sb, GA_IK_V2_Z_UM);
-    const int64_t vz = GA_IK_V1_Z_UM + fx_mul_q30(sb, GA_IK_V2_X_UM) + fx_mul_q30(cb, GA_IK_V2_Z_UM);
-    const uint32_t a = ga_atan2_bam(dz, dx) - ga_atan2_bam(vz, vx);
+    const uint32_t b = (uint32_t)0u - fx_atan2_bam(s, c) - GA_IK_BETA0_BAM;
+    /* cos b = c cos(beta0) - s sin(beta0), sin b = -(s cos(beta0) + c sin(beta0)), Q30 */
+    const int64_t cb = (c * GA_IK_COS_BETA0_Q30 - s * GA_IK_SIN_BETA0_Q30 + ((int64_t)1 << 29)) >> 30;
+    const int64_t sb = -((s * GA_IK_COS_BETA0_Q30 + c * GA_IK_SIN_BETA0_Q30 + ((int64_t)1 << 29)) >> 30);
+    const int64_t vx = GA_IK_V1_X_UM + ((cb * GA_IK_V2_X_UM - sb * GA_IK_V2_Z_UM + ((int64_t)1 << 29)) >> 30);
+    const int64_t vz = GA_IK_V1_Z_UM + ((sb * GA_IK_V2_X_UM + cb * GA_IK_V2_Z_UM + ((int64_t)1 << 29)) >> 30);
+    const uint32_t a = angle_between(dx, dz, vx, vz);
     q[0] = (int32_t)q1;
     q[1] = (int32_t)a;
     q[2] = (int32_t)b;
