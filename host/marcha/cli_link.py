@@ -217,22 +217,27 @@ def info(port: str | None, timeout_s: float) -> None:
 
 def _servo_table(s: Session, st: dict) -> None:
     link = _link()
-    from .robot import ROBOT
-    ids = sorted(ROBOT.right_ids + ROBOT.left_ids)
-    if "GET_SERVOS" in link.PROTOCOL.by_name:
-        rows = s.request("GET_SERVOS")[1]
-        click.echo(_format_servos(rows))
-        return
-    click.echo("servos: " + ", ".join(map(str, ids)) + "; last fault: "
-               + ("none" if not st["fault_id"] else f"servo {st['fault_id']} code 0x{st['fault_code']:02X}"))
+    f = s.request("GET_SERVOS", "servo status")[1]
+    if any(r == 1 and v == 0 for r, v in zip(f["result"], f["voltage_dv"])):
+        # just booted (a servo not read yet): one round of the schedule reads each servo once (10 ticks)
+        time.sleep(0.3)
+        f = s.request("GET_SERVOS", "servo status")[1]
+    click.echo("servos (last round-robin status read of each; position/goal in AX units, 512 = centre):")
+    click.echo(format_servos([link.servo_entry(f, j) for j in range(len(f["id"]))]))
+    click.echo("last fault: " + ("none" if not st["fault_id"] else
+                                 f"servo {st['fault_id']} code {st['fault_code']}"))
 
 
-def _format_servos(rows: dict) -> str:
-    keys = [k for k in ("id", "position", "voltage_dv", "temperature_c", "error") if k in rows]
-    n = len(rows[keys[0]]) if keys else 0
-    lines = ["  ".join(f"{k:>13}" for k in keys)]
-    for i in range(n):
-        lines.append("  ".join(f"{rows[k][i]:>13}" for k in keys))
+def format_servos(rows: list[dict]) -> str:
+    """The servo status table of `marcha info`: one line per servo (joint order: right q1..q5, left q1..q5)."""
+    head = f"{'ID':>3}  {'joint':<8} {'position':>8} {'goal':>5} {'voltage':>8} {'temp':>6}  {'error bits':<24} last read"
+    lines = [head]
+    for j, e in enumerate(rows):
+        joint = f"{'right' if j < 5 else 'left'} q{j % 5 + 1}"
+        goal = "-" if e["goal"] is None else str(e["goal"])
+        errors = ", ".join(e["errors"]) if e["errors"] else "-"
+        lines.append(f"{e['id']:>3}  {joint:<8} {e['position']:>8} {goal:>5} {e['voltage_dv'] / 10:>6.1f} V "
+                     f"{e['temperature_c']:>4} C  {errors:<24} {e['result_name']}")
     return "\n".join(lines)
 
 

@@ -55,11 +55,24 @@ class Field:
 
     @property
     def is_array(self) -> bool:
+        """A variable array `type[]` with its count field (at most one, last in its message)."""
         return self.type.endswith("[]")
 
     @property
+    def fixed(self) -> int:
+        """Elements of a fixed array `type[N]` (always N on the wire), 0 for a scalar or variable array."""
+        if self.type.endswith("]") and not self.is_array:
+            return int(self.type[self.type.index("[") + 1:-1])
+        return 0
+
+    @property
     def base(self) -> str:
-        return self.type[:-2] if self.is_array else self.type
+        return self.type[:self.type.index("[")] if "[" in self.type else self.type
+
+    @property
+    def wire_size(self) -> int:
+        """Bytes of a scalar or fixed array (a variable array: of one element)."""
+        return self.size * (self.fixed or 1)
 
     @property
     def size(self) -> int:
@@ -76,11 +89,11 @@ class Message:
 
     @property
     def fixed_size(self) -> int:
-        return sum(f.size for f in self.fields if not f.is_array)
+        return sum(f.wire_size for f in self.fields if not f.is_array)
 
     @property
     def max_size(self) -> int:
-        return sum(f.size * (f.max_count if f.is_array else 1) for f in self.fields)
+        return sum(f.size * f.max_count if f.is_array else f.wire_size for f in self.fields)
 
 
 @dataclass
@@ -94,6 +107,8 @@ class Protocol:
     event: dict[str, int]
     app_params: list[dict]
     messages: list[Message]
+    servo_error_bits: list[str] = field(default_factory=list)
+    servo_results: list[str] = field(default_factory=list)
     by_name: dict[str, Message] = field(default_factory=dict)
     by_id: dict[int, Message] = field(default_factory=dict)
 
@@ -122,10 +137,13 @@ def load_protocol(path: Path = PROTOCOL_FILE) -> Protocol:
                 raise ValueError(f"{m['name']}.{f.name}: unknown type {f.type!r}")
             if f.is_array and (f.count is None or f.max_count <= 0):
                 raise ValueError(f"{m['name']}.{f.name}: an array needs count and max_count")
+            if f.is_array and f is not fields[-1]:
+                raise ValueError(f"{m['name']}.{f.name}: a variable array must be the last field")
         msgs.append(Message(name=m["name"], id=m["id"], dir=m["dir"], fields=fields, doc=m.get("doc", "")))
     p = Protocol(version=d["version"], max_payload=d["max_payload"], max_param_values=d["max_param_values"],
                  param_groups=d["param_groups"], nack=d["nack"], state=d["state"], event=d["event"],
-                 app_params=d["app_param"], messages=msgs)
+                 app_params=d["app_param"], messages=msgs, servo_error_bits=d.get("servo_error_bits", []),
+                 servo_results=d.get("servo_results", []))
     for m in msgs:
         if m.max_size > p.max_payload:
             raise ValueError(f"{m.name}: up to {m.max_size} bytes, more than max_payload {p.max_payload}")
@@ -155,6 +173,17 @@ def pack(name: str, check: bool = True, proto: Protocol = PROTOCOL, **values: An
         if f.is_array:
             seq = list(values.get(f.name, []))
             out += struct.pack(f"<{len(seq)}{_FMT[f.base]}", *seq)
+            continue
+        if f.fixed:
+            seq = [int(v) for v in values.get(f.name, [0] * f.fixed)]
+            if len(seq) != f.fixed:
+                raise ProtocolError(proto.nack["LENGTH"], f"{name}.{f.name}: {len(seq)} elements, needs {f.fixed}",
+                                    i, len(seq), f.fixed, f.fixed)
+            lo, hi = _limits(f)
+            for v in seq:
+                if check and not lo <= v <= hi:
+                    raise ProtocolError(proto.nack["RANGE"], f"{name}.{f.name} = {v} is outside {lo}..{hi}", i, v, lo, hi)
+            out += struct.pack(f"<{f.fixed}{_FMT[f.base]}", *seq)
             continue
         if f.name in arrays and f.name not in values:
             v = len(values.get(arrays[f.name].name, []))
@@ -192,6 +221,15 @@ def unpack(type_id: int, payload: bytes, proto: Protocol = PROTOCOL) -> tuple[st
                                     f"{len(payload)}", value=len(payload), lo=need, hi=need)
             out[f.name] = list(struct.unpack_from(f"<{n}{_FMT[f.base]}", payload, pos))
             pos = need
+            continue
+        if f.fixed:
+            seq = list(struct.unpack_from(f"<{f.fixed}{_FMT[f.base]}", payload, pos))
+            pos += f.wire_size
+            lo, hi = _limits(f)
+            for v in seq:
+                if not lo <= v <= hi:
+                    raise ProtocolError(proto.nack["RANGE"], f"{m.name}.{f.name} = {v} is outside {lo}..{hi}", i, v, lo, hi)
+            out[f.name] = seq
             continue
         (v,) = struct.unpack_from("<" + _FMT[f.base], payload, pos)
         pos += f.size
@@ -295,6 +333,17 @@ class Nack(LinkError):
         self.reason = fields["reason"]
 
 
+def servo_entry(fields: dict, j: int) -> dict:
+    """Entry j of a SERVOS message, with the error bits and the result code named (protocol.toml)."""
+    e = {k: fields[k][j] for k in ("id", "position", "goal", "voltage_dv", "temperature_c", "error", "result")}
+    if e["goal"] == 0xFFFF:
+        e["goal"] = None
+    e["errors"] = [n for b, n in enumerate(PROTOCOL.servo_error_bits) if e["error"] >> b & 1]
+    r = e["result"]
+    e["result_name"] = PROTOCOL.servo_results[r] if r < len(PROTOCOL.servo_results) else f"result {r}"
+    return e
+
+
 class Client:
     """Talks to the firmware (or the SITL) over a pyserial-like port object.
 
@@ -302,7 +351,7 @@ class Client:
     LOG records and EVENTs are appended to `logs` / `events` in arrival order.
     """
 
-    REPLIES = {"ACK", "NACK", "HELLO_REPLY", "PARAMS", "STATUS"}
+    REPLIES = {"ACK", "NACK", "HELLO_REPLY", "PARAMS", "STATUS", "SERVOS"}
 
     def __init__(self, port, timeout: float = 2.0):
         self.port = port
@@ -381,6 +430,12 @@ class Client:
     def status(self) -> dict:
         return self.request("GET_STATUS")[1]
 
+    def servos(self) -> list[dict]:
+        """GET_SERVOS as one dict per joint (right q1..q5, left q1..q5): id, position, goal (None: none
+        written), voltage_dv, temperature_c, error, result, errors (names of the set error bits), result_name."""
+        f = self.request("GET_SERVOS")[1]
+        return [servo_entry(f, j) for j in range(len(f["id"]))]
+
     def get_params(self, group: int) -> list[int]:
         return self.request("GET_PARAMS", group=group)[1]["values"]
 
@@ -432,6 +487,12 @@ def gen_c_header(proto: Protocol | None = None) -> str:
     L.append("extern const int32_t hl_app_param_min[HL_APP_PARAM_COUNT];")
     L.append("extern const int32_t hl_app_param_max[HL_APP_PARAM_COUNT];")
     L.append("")
+    L.append("/* SERVOS.error bit names (bit 0 first) and SERVOS.result code names (= lib/dynamixel's) */")
+    L.append(f"#define HL_SERVO_ERROR_BITS {len(p.servo_error_bits)}u")
+    L.append(f"#define HL_SERVO_RESULTS {len(p.servo_results)}u")
+    L.append("extern const char *const hl_servo_error_bit_names[HL_SERVO_ERROR_BITS];")
+    L.append("extern const char *const hl_servo_result_names[HL_SERVO_RESULTS];")
+    L.append("")
     for m in p.messages:
         L.append(f"/* {m.name} ({m.dir}): {m.doc} */")
         L.append(f"#define HL_MSG_{m.name} 0x{m.id:02X}u")
@@ -444,6 +505,8 @@ def gen_c_header(proto: Protocol | None = None) -> str:
             c = f" /* {f.doc} */" if f.doc else ""
             if f.is_array:
                 L.append(f"    {_CTYPE[f.base]} {f.name}[{f.max_count}];{c}")
+            elif f.fixed:
+                L.append(f"    {_CTYPE[f.base]} {f.name}[{f.fixed}];{c}")
             else:
                 L.append(f"    {_CTYPE[f.base]} {f.name};{c}")
         L.append(f"}} hl_{_cname(m)}_t;")
@@ -476,7 +539,11 @@ def gen_c_source(proto: Protocol | None = None) -> str:
          "const int32_t hl_app_param_min[HL_APP_PARAM_COUNT] = { " + ", ".join(str(a["min"]) for a in p.app_params)
          + " };",
          "const int32_t hl_app_param_max[HL_APP_PARAM_COUNT] = { " + ", ".join(str(a["max"]) for a in p.app_params)
-         + " };", "",
+         + " };",
+         "const char *const hl_servo_error_bit_names[HL_SERVO_ERROR_BITS] = { "
+         + ", ".join(f'"{n}"' for n in p.servo_error_bits) + " };",
+         "const char *const hl_servo_result_names[HL_SERVO_RESULTS] = { "
+         + ", ".join(f'"{n}"' for n in p.servo_results) + " };", "",
          "static void put_le(uint8_t *p, uint32_t v, uint8_t n)",
          "{", "    for (uint8_t i = 0; i < n; i++) p[i] = (uint8_t)(v >> (8u * i));", "}", "",
          "static uint32_t get_le(const uint8_t *p, uint8_t n)",
@@ -518,6 +585,11 @@ def gen_c_source(proto: Protocol | None = None) -> str:
                 L.append(f"        put_le(out + pos, (uint32_t)m->{f.name}[i], {f.size}u);")
                 L.append(f"        pos += {f.size}u;")
                 L.append("    }")
+            elif f.fixed:
+                L.append(f"    for (uint16_t i = 0; i < {f.fixed}u; i++) {{")
+                L.append(f"        put_le(out + pos, (uint32_t)m->{f.name}[i], {f.size}u);")
+                L.append(f"        pos += {f.size}u;")
+                L.append("    }")
             else:
                 L.append(f"    put_le(out + pos, (uint32_t)m->{f.name}, {f.size}u);")
                 L.append(f"    pos += {f.size}u;")
@@ -544,6 +616,15 @@ def gen_c_source(proto: Protocol | None = None) -> str:
                 L.append(f"    for (uint16_t i = 0; i < m->{f.count}; i++) {{")
                 L.append("        " + rd(f, f"m->{f.name}[i]"))
                 L.append(f"        pos += {f.size}u;")
+                L.append("    }")
+            elif f.fixed:
+                L.append(f"    for (uint16_t i = 0; i < {f.fixed}u; i++) {{")
+                L.append("        " + rd(f, f"m->{f.name}[i]"))
+                L.append(f"        pos += {f.size}u;")
+                if f.min is not None or f.max is not None:
+                    lo, hi = _limits(f)
+                    L.append(f"        v = (int64_t)m->{f.name}[i];")
+                    L.append(f"        if (v < {lo}LL || v > {hi}LL) return range_error(err, {i}u, v, {lo}LL, {hi}LL);")
                 L.append("    }")
             else:
                 L.append("    " + rd(f, f"m->{f.name}"))
@@ -597,7 +678,7 @@ def vector_messages() -> list[tuple[str, int, dict]]:
            ("SET_PARAMS", 255, {"group": 1, "values": [(-1) ** i * (i * 1_000_003) for i in range(32)]}),
            ("SET_PARAMS", 3, {"group": 2, "values": []}),
            ("TORQUE", 4, {"on": 1})]
-    for i, n in enumerate(["PLAN", "START", "STOP", "ESTOP", "GET_STATUS", "CLEAR", "LEGACY"]):
+    for i, n in enumerate(["PLAN", "START", "STOP", "ESTOP", "GET_STATUS", "CLEAR", "LEGACY", "GET_SERVOS"]):
         out.append((n, 10 + i, {}))
     out += [("HELLO_REPLY", 0, {"protocol_version": 1, "firmware_version": 0x000100, "max_payload": 192,
                                 "n_gait": 14, "n_ga": 12, "n_app": 3, "tick_hz": 100, "store_status": 2}),
@@ -613,7 +694,13 @@ def vector_messages() -> list[tuple[str, int, dict]]:
                          "zmp_before_y_um": -20000, "zmp_after_x_um": 30555, "zmp_after_y_um": -34000,
                          "com_x_um": 29000, "com_y_um": -12000, "com_z_um": 171000, "fitness": 1234,
                          "generations": 12, "cycles": 5_000_000, "servo_errors": 0}),
-            ("EVENT", 12, {"code": 5, "detail": 13, "value": -2, "time_us": 0xFFFFFFFF})]
+            ("EVENT", 12, {"code": 5, "detail": 13, "value": -2, "time_us": 0xFFFFFFFF}),
+            ("SERVOS", 13, {"id": list(range(9, 19)), "position": [0, 1023, 512, 300, 700, 512, 1, 1022, 65535, 256],
+                            "goal": [65535, 0, 512, 301, 699, 512, 2, 1021, 100, 257],
+                            "voltage_dv": [120, 0, 255, 119, 121, 120, 120, 90, 140, 120],
+                            "temperature_c": [40, 90, 0, 255, 41, 40, 40, 40, 39, 85],
+                            "error": [0, 0x04, 0x20, 0x7F, 0, 0, 0x01, 0, 0, 0x80],
+                            "result": [0, 13, 12, 1, 0, 0, 18, 0, 2, 0]})]
     return out
 
 
@@ -654,8 +741,8 @@ def _c_bytes(b: bytes) -> str:
 def _c_struct(m: Message, fields: dict) -> str:
     parts = []
     for f in m.fields:
-        if f.is_array:
-            vals = fields.get(f.name, [])
+        if f.is_array or f.fixed:
+            vals = fields.get(f.name, [0] * f.fixed)
             parts.append(f".{f.name} = {{ " + (", ".join(_c_int(v, f.base) for v in vals) or "0") + " }")
         elif f.name == (next((a.count for a in m.fields if a.is_array), None)) and f.name not in fields:
             parts.append(f".{f.name} = {len(fields.get(next(a.name for a in m.fields if a.is_array), []))}")
@@ -732,11 +819,13 @@ COBS( type u8 | seq u8 | len u8 | payload[len] | crc16 u16 big-endian ) 0x00
   host may send one to flush a half-received frame).
 - **type**: message type (table below; bit 7 set = device to host).
 - **seq**: sequence number chosen by the sender (the host increments it per command); replies
-  (ACK, NACK, HELLO_REPLY, PARAMS, STATUS) name the command they answer in `ref_seq` / their own `seq`.
+  (ACK, NACK, HELLO_REPLY, PARAMS, STATUS, SERVOS) name the command they answer in `ref_seq` / their own `seq`.
 - **len**: payload length, at most {max_payload} bytes. Must equal the decoded size minus 5.
 - **crc16**: {crc} (poly 0x1021, init 0xFFFF, not reflected, no final xor; check value of
   `123456789` = 0x29B1) over type, seq, len and the payload. Python computes it with the standard
   library's `binascii.crc_hqx(data, 0xFFFF)`; COBS comes from the `cobs` package.
+- A field `type[N]` is a fixed array of N elements (each range-checked); `type[]` a variable array
+  after its count field (last in its message).
 - Integers are little-endian, packed without padding; lengths in um, times in us, angles in bam32
   (2^32 = one turn) unless a field says otherwise.
 - The largest frame on the wire is `HL_MAX_WIRE` = {max_wire} bytes (`lib/host_link/include/host_link_config.h`).
@@ -761,10 +850,16 @@ COBS( type u8 | seq u8 | len u8 | payload[len] | crc16 u16 big-endian ) 0x00
 4. Link supervision: while PLANNING, READY or WALKING, no valid frame for `link_timeout_ms` (app
    parameter, 0 = off) sends `EVENT LINK_LOST` and stops (a walk ramps to standing, then IDLE). A
    host keeps the link alive with any frame, e.g. `GET_STATUS`.
+   `GET_SERVOS` -> `SERVOS` in every state (after `HELLO`): per joint the servo ID, present
+   position, last goal written, voltage, temperature, error bits and the result of the last status
+   READ of the bus schedule (round-robin, about one servo per tick). The bit and result names are
+   `servo_error_bits` / `servo_results` of protocol.toml (= lib/dynamixel's names).
 5. `LEGACY` switches the byte stream to the source's line protocol (spec section 4): per servo one
    byte `ID + 64`, the goal angle as 1..3 ASCII digits (0..180 degrees; 90 = the joint's zero
    pose), `\\n`. The angle is clamped to the joint limits and sent with every servo tick (the last
-   angles are re-sent while idle). A malformed line (unknown ID, not digits, > 180, too long) is
+   angles are re-sent while idle) to the servos that received one; a servo that received none since
+   entering legacy mode is not written at all (an AX-18A goal write turns its torque on). Likewise no
+   goal is written to any servo while the torque is off. A malformed line (unknown ID, not digits, > 180, too long) is
    counted in `STATUS.legacy_rejected` and moves nothing. A `0x00` byte returns to framed messages.
    The SITL can also boot in legacy mode (`--legacy`).
 
@@ -845,6 +940,8 @@ def gen_protocol_doc(proto: Protocol | None = None) -> str:
                     rng = f"{lo}..{hi}"
                 if f.is_array:
                     rng = f"`{f.count}` elements, at most {f.max_count}"
+                elif f.fixed:
+                    rng = f"{f.fixed} elements" + (f", each {rng}" if rng else "")
                 out.append(f"| `{f.name}` | {f.type} | {rng} | {f.doc} |")
             out.append("")
     return "\n".join(out).rstrip("\n") + "\n"

@@ -96,6 +96,10 @@ class FakeFirmware:
             self._send("STATUS", seq, time_us=0, state=self.state, torque=self.torque, step=0, steps_planned=0,
                        plans_late=0, ticks=0, tick_late_max_us=0, fault_id=0, fault_code=0, store_status=0,
                        rx_errors=0, log_seq=self.sent)
+        elif name == "GET_SERVOS":
+            self._send("SERVOS", seq, id=[9, 11, 13, 15, 17, 10, 12, 14, 16, 18], position=[512] * 10,
+                       goal=[65535] * 10, voltage_dv=[120] * 10, temperature_c=[40] * 10, error=[0] * 10,
+                       result=[0] * 10)
         elif name == "PLAN":
             self.state = ST["READY"]
             self._send("ACK", seq, **ack)

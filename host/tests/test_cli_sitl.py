@@ -50,6 +50,32 @@ def test_info_handshake_params_and_status(sitl):
     assert line.split()[1:] == [f"{hc.default:g}", "mm"]                  # the firmware's default = the definition's
 
 
+def _servo_rows(output):
+    import re
+    return {int(l.split()[0]): l.split() for l in output.splitlines() if re.match(r"^\s*\d+\s+(right|left) q\d", l)}
+
+
+def test_info_servo_table_matches_the_simulated_servos(sitl):
+    assert run("torque", "on", "--port", sitl.path).exit_code == 0
+    sitl.control("fault 14 overheat")           # dxl_sim: 90 deg C, above the 80 deg C limit
+    time.sleep(0.3)                              # 0.6 s device time: every servo read several times
+    r = run("info", "--port", sitl.path)
+    assert r.exit_code == 0, r.output
+    assert " ID  joint    position  goal  voltage   temp  error bits" in r.output
+    rows = _servo_rows(r.output)
+    sim = sitl.positions()
+    assert sorted(rows) == sorted(sim) == list(range(9, 19))
+    for sid, (_, side, q, pos, goal, volt, v_unit, temp, t_unit, *rest) in rows.items():
+        assert int(goal) == sim[sid][1]                     # the goal the firmware wrote = the servo's
+        assert abs(int(pos) - sim[sid][0]) <= 2             # present position (read <= 10 ticks ago)
+        assert (volt, v_unit, t_unit) == ("12.0", "V", "C")  # dxl_sim default 12.0 V
+        assert int(temp) == (90 if sid == 14 else 40)       # dxl_sim default 40 deg C
+        if sid == 14:
+            assert rest[0] == "overheating" and " ".join(rest[1:]) == "servo overheating (alarm)"
+        else:
+            assert rest == ["-", "ok"]
+
+
 def test_upload_reads_back_verified_and_persists_across_a_restart(binary, tmp_path):
     ee = tmp_path / "ee.bin"
     p = tmp_path / "p.toml"

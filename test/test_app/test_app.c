@@ -146,7 +146,7 @@ static app_t app;
 static const app_ports_t ports = {
     { 0, fake_now, 0 },
     { 0, fake_read, fake_space, fake_write },
-    { 0, fake_bus_tick, fake_torque },
+    { 0, fake_bus_tick, fake_torque, 0 },
     { 0, sizeof eeprom, ee_read, ee_write },
     { 0, fp_validate, fp_count, fp_defaults, fp_configure, fp_steps, fp_instants, fp_instant_us, fp_begin, fp_slice,
       fp_reference, fp_stand },
@@ -746,6 +746,45 @@ static void test_real_bus_silent_servo_is_a_fault(void)
     TEST_ASSERT_EQUAL_UINT8(DXL_E_NO_REPLY, app.fault_code);
 }
 
+static void test_servo_name_tables_of_the_protocol_are_lib_dynamixels(void)
+{
+    for (uint8_t b = 0; b < HL_SERVO_ERROR_BITS; b++)
+        TEST_ASSERT_EQUAL_STRING(dxl_error_bit_name(b), hl_servo_error_bit_names[b]);
+    TEST_ASSERT_EQUAL_UINT32(DXL_RESULT_COUNT, HL_SERVO_RESULTS);
+    for (uint8_t r = 0; r < HL_SERVO_RESULTS; r++)
+        TEST_ASSERT_EQUAL_STRING(dxl_result_name((dxl_result_t)r), hl_servo_result_names[r]);
+}
+
+static void test_real_bus_servo_table_in_every_state(void)
+{
+    init_real();
+    hello();
+    dxl_sim_set_voltage(&sim, 13, 111);
+    dxl_sim_set_temperature(&sim, 14, 90);   /* above the 80 deg C limit: overheating */
+    run_sim_us(12 * APP_TICK_US);            /* every servo read at least once (one read per tick) */
+    send_empty(HL_MSG_GET_SERVOS);
+    app_poll(&app);
+    const hl_msg_t *m = last_of(HL_MSG_SERVOS);
+    TEST_ASSERT_NOT_NULL(m);
+    for (uint8_t j = 0; j < APP_JOINTS; j++) {
+        uint8_t id = j < MODEL_JOINTS ? MODEL_SERVO_ID_RIGHT[j] : MODEL_SERVO_ID_LEFT[j - MODEL_JOINTS];
+        TEST_ASSERT_EQUAL_UINT8(id, m->servos.id[j]);
+        TEST_ASSERT_EQUAL_UINT16(512, m->servos.position[j]);      /* sim power-on position */
+        TEST_ASSERT_EQUAL_UINT16(0xFFFFu, m->servos.goal[j]);      /* torque off: no goal written */
+        TEST_ASSERT_EQUAL_UINT8(id == 13 ? 111 : 120, m->servos.voltage_dv[j]);
+        TEST_ASSERT_EQUAL_UINT8(id == 14 ? 90 : 40, m->servos.temperature_c[j]);
+        TEST_ASSERT_EQUAL_HEX8(id == 14 ? DXL_ERRBIT_OVERHEATING : 0, m->servos.error[j]);
+        TEST_ASSERT_EQUAL_UINT8(id == 14 ? DXL_E_SERVO_OVERHEATING : DXL_OK, m->servos.result[j]);
+    }
+    send_empty(HL_MSG_ESTOP);
+    run_sim_us(APP_TICK_US);
+    int before = count_type(HL_MSG_SERVOS, 0);
+    send_empty(HL_MSG_GET_SERVOS);
+    app_poll(&app);
+    TEST_ASSERT_EQUAL_UINT8(HL_STATE_ESTOP, app.state);
+    TEST_ASSERT_EQUAL_INT(before + 1, count_type(HL_MSG_SERVOS, 0));   /* answered in ESTOP too */
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -766,6 +805,8 @@ int main(void)
     RUN_TEST(test_torque_off_writes_no_goal_and_torque_on_writes_all);
     RUN_TEST(test_one_very_long_slice_does_not_stall_planning);
     RUN_TEST(test_start_with_torque_off_is_nacked_torque_off);
+    RUN_TEST(test_real_bus_servo_table_in_every_state);
+    RUN_TEST(test_servo_name_tables_of_the_protocol_are_lib_dynamixels);
     RUN_TEST(test_real_bus_one_sync_write_per_tick_at_100_hz);
     RUN_TEST(test_real_planner_validates_with_the_shared_definition);
     RUN_TEST(test_real_planner_plans_a_window_of_the_gait_reference);

@@ -48,6 +48,9 @@ typedef struct {
      * a fault. A joint outside the mask is not commanded (an AX-18A goal write turns torque on). */
     int (*tick)(void *ctx, const int32_t q_bam[APP_JOINTS], uint16_t write_mask, app_bus_report_t *rep);
     int (*torque)(void *ctx, uint8_t on);                   /* every servo; 0 ok */
+    /* optional (may be NULL): the servo status table from the tick's status reads, entry j = joint j
+     * (what GET_SERVOS answers); NULL: IDs only, no reading (result 1 = no reply) */
+    void (*servos)(void *ctx, hl_servos_t *out);
 } app_bus_port_t;
 
 /* one planned instant */

@@ -565,6 +565,19 @@ static void handle_frame(app_t *a, const hl_frame_t *f)
         send_ack(a, f->type, f->seq);
         break;
     case HL_MSG_GET_STATUS: send_status(a, f->seq); break;
+    case HL_MSG_GET_SERVOS: {   /* every state: what the round-robin status reads last saw */
+        hl_msg_t m;
+        for (uint8_t j = 0; j < APP_JOINTS; j++) {
+            m.servos.id[j] = j < MODEL_JOINTS ? MODEL_SERVO_ID_RIGHT[j] : MODEL_SERVO_ID_LEFT[j - MODEL_JOINTS];
+            m.servos.position[j] = 0;
+            m.servos.goal[j] = 0xFFFFu;
+            m.servos.voltage_dv[j] = m.servos.temperature_c[j] = m.servos.error[j] = 0;
+            m.servos.result[j] = 1u;   /* no reading */
+        }
+        if (a->io.bus.servos) a->io.bus.servos(a->io.bus.ctx, &m.servos);
+        send_msg(a, HL_MSG_SERVOS, f->seq, &m);
+        break;
+    }
     case HL_MSG_CLEAR:
         if (a->state == HL_STATE_ESTOP || a->state == HL_STATE_FAULT) {
             a->state = HL_STATE_IDLE;

@@ -41,6 +41,21 @@ static int b_torque(void *ctx, uint8_t on)
     return dxl_sync_write(&b->bus, DXL_AX_TORQUE_ENABLE, 1, ids, data, DXL_JOINTS) == DXL_OK ? 0 : -1;
 }
 
+static void b_servos(void *ctx, hl_servos_t *out)
+{
+    const app_bus_dxl_t *b = (const app_bus_dxl_t *)ctx;
+    for (uint8_t j = 0; j < DXL_JOINTS; j++) {
+        const dxl_servo_state_t *st = &b->sched.servo[j];
+        out->id[j] = b->map.joint[j].id;
+        out->position[j] = st->position;
+        out->goal[j] = st->goal;
+        out->voltage_dv[j] = st->voltage_dv;
+        out->temperature_c[j] = st->temperature_c;
+        out->error[j] = st->error;
+        out->result[j] = st->result;
+    }
+}
+
 void app_bus_dxl_init(app_bus_dxl_t *b, const dxl_port_t *port, app_bus_port_t *out)
 {
     dxl_config_t cfg;
@@ -56,4 +71,5 @@ void app_bus_dxl_init(app_bus_dxl_t *b, const dxl_port_t *port, app_bus_port_t *
     out->ctx = b;
     out->tick = b_tick;
     out->torque = b_torque;
+    out->servos = b_servos;
 }

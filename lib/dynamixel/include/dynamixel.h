@@ -335,8 +335,11 @@ int32_t dxl_units_to_bam(int32_t units);
 #define DXL_SCHED_READ_ADDR DXL_AX_PRESENT_POSITION
 #define DXL_SCHED_READ_LEN 8u
 
+#define DXL_GOAL_NONE 0xFFFFu
+
 typedef struct {
     uint16_t position;      /* present position, AX units */
+    uint16_t goal;          /* last goal position written by the schedule, AX units; DXL_GOAL_NONE: none yet */
     uint16_t speed, load;   /* raw registers (bit 10 = direction) */
     uint8_t voltage_dv;     /* 0.1 V */
     uint8_t temperature_c;

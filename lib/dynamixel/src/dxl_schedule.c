@@ -36,6 +36,7 @@ void dxl_schedule_init(dxl_schedule_t *s, dxl_bus_t *bus, dxl_joint_map_t *map, 
     for (uint8_t j = 0; j < DXL_JOINTS; j++) {
         dxl_servo_state_t z = { 0 };
         z.result = (uint8_t)DXL_E_NO_REPLY;
+        z.goal = DXL_GOAL_NONE;
         s->servo[j] = z;
     }
 }
@@ -75,6 +76,7 @@ dxl_result_t dxl_schedule_tick_mask(dxl_schedule_t *s, const uint32_t goal_bam[D
     for (uint8_t j = 0; j < DXL_JOINTS; j++) {
         if (!(write_mask & (1u << j))) continue;
         uint16_t p = dxl_joint_to_position(s->map, j, goal_bam[j]);
+        s->servo[j].goal = p;
         ids[n] = s->map->joint[j].id;
         data[2u * n] = (uint8_t)(p & 0xFFu);
         data[2u * n + 1u] = (uint8_t)(p >> 8);

@@ -58,6 +58,12 @@ extern const int32_t hl_app_param_default[HL_APP_PARAM_COUNT];
 extern const int32_t hl_app_param_min[HL_APP_PARAM_COUNT];
 extern const int32_t hl_app_param_max[HL_APP_PARAM_COUNT];
 
+/* SERVOS.error bit names (bit 0 first) and SERVOS.result code names (= lib/dynamixel's) */
+#define HL_SERVO_ERROR_BITS 8u
+#define HL_SERVO_RESULTS 19u
+extern const char *const hl_servo_error_bit_names[HL_SERVO_ERROR_BITS];
+extern const char *const hl_servo_result_names[HL_SERVO_RESULTS];
+
 /* HELLO (h2d): version handshake; must come first. The device answers HELLO_REPLY or NACK VERSION. */
 #define HL_MSG_HELLO 0x01u
 #define HL_HELLO_MIN_SIZE 2u
@@ -147,6 +153,14 @@ typedef struct {
 typedef struct {
     uint8_t unused_;  /* no fields */
 } hl_legacy_t;
+
+/* GET_SERVOS (h2d): ask for the servo status table (answered with SERVOS in every state) */
+#define HL_MSG_GET_SERVOS 0x0Cu
+#define HL_GET_SERVOS_MIN_SIZE 0u
+#define HL_GET_SERVOS_MAX_SIZE 0u
+typedef struct {
+    uint8_t unused_;  /* no fields */
+} hl_get_servos_t;
 
 /* HELLO_REPLY (d2h): answer to HELLO */
 #define HL_MSG_HELLO_REPLY 0x81u
@@ -255,6 +269,20 @@ typedef struct {
     uint32_t time_us;
 } hl_event_t;
 
+/* SERVOS (d2h): servo status table (answer to GET_SERVOS): entry j is joint j (right q1..q5, left q1..q5), from the bus schedule's round-robin READs (each servo about every 10 ticks) */
+#define HL_MSG_SERVOS 0x88u
+#define HL_SERVOS_MIN_SIZE 90u
+#define HL_SERVOS_MAX_SIZE 90u
+typedef struct {
+    uint8_t id[10]; /* servo ID */
+    uint16_t position[10]; /* present position at the last good read, AX units (0..1023, 512 = centre) */
+    uint16_t goal[10]; /* last goal position written, AX units; 65535 = none written since boot */
+    uint8_t voltage_dv[10]; /* present voltage, 0.1 V */
+    uint8_t temperature_c[10]; /* present temperature, deg C */
+    uint8_t error[10]; /* error bits of the last status: bit 0 voltage, 1 angle limit, 2 overheating, 3 range, 4 checksum, 5 overload, 6 instruction */
+    uint8_t result[10]; /* lib/dynamixel result code of the last read: 0 ok, 1 no reply, ... (dxl_result_t) */
+} hl_servos_t;
+
 typedef union {
     hl_hello_t hello;
     hl_get_params_t get_params;
@@ -267,6 +295,7 @@ typedef union {
     hl_get_status_t get_status;
     hl_clear_t clear;
     hl_legacy_t legacy;
+    hl_get_servos_t get_servos;
     hl_hello_reply_t hello_reply;
     hl_ack_t ack;
     hl_nack_t nack;
@@ -274,6 +303,7 @@ typedef union {
     hl_status_t status;
     hl_log_t log;
     hl_event_t event;
+    hl_servos_t servos;
 } hl_msg_t;
 
 /* where a RANGE/LENGTH rejection came from: field index (255 = whole payload), value, range */

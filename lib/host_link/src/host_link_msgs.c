@@ -6,6 +6,8 @@
 const int32_t hl_app_param_default[HL_APP_PARAM_COUNT] = { 1000, 500, 1 };
 const int32_t hl_app_param_min[HL_APP_PARAM_COUNT] = { 0, 20, 1 };
 const int32_t hl_app_param_max[HL_APP_PARAM_COUNT] = { 60000, 5000, 100 };
+const char *const hl_servo_error_bit_names[HL_SERVO_ERROR_BITS] = { "voltage", "angle limit", "overheating", "range", "checksum", "overload", "instruction", "reserved" };
+const char *const hl_servo_result_names[HL_SERVO_RESULTS] = { "ok", "no reply", "truncated reply", "reply checksum", "wrong ID", "reply length", "transmit timeout", "bad argument", "read-only register", "value out of range", "EEPROM write through dxl_write", "reset not confirmed", "servo overload (alarm)", "servo overheating (alarm)", "servo instruction error", "servo checksum error", "servo range error", "servo angle limit error", "servo input voltage error" };
 
 static void put_le(uint8_t *p, uint32_t v, uint8_t n)
 {
@@ -287,6 +289,27 @@ static uint8_t unpack_legacy(const uint8_t *p, uint16_t len, hl_legacy_t *m, hl_
     (void)v;
     if (len > HL_LEGACY_MAX_SIZE)
         return length_error(err, len, HL_LEGACY_MIN_SIZE, HL_LEGACY_MAX_SIZE);
+    (void)p;
+    m->unused_ = 0;
+    if (pos != len) return length_error(err, len, pos, pos);
+    return 0;
+}
+
+static int16_t pack_get_servos(const hl_get_servos_t *m, uint8_t *out)
+{
+    uint16_t pos = 0;
+    (void)m;
+    (void)out;
+    return (int16_t)pos;
+}
+
+static uint8_t unpack_get_servos(const uint8_t *p, uint16_t len, hl_get_servos_t *m, hl_field_error_t *err)
+{
+    uint16_t pos = 0;
+    int64_t v;
+    (void)v;
+    if (len > HL_GET_SERVOS_MAX_SIZE)
+        return length_error(err, len, HL_GET_SERVOS_MIN_SIZE, HL_GET_SERVOS_MAX_SIZE);
     (void)p;
     m->unused_ = 0;
     if (pos != len) return length_error(err, len, pos, pos);
@@ -655,6 +678,79 @@ static uint8_t unpack_event(const uint8_t *p, uint16_t len, hl_event_t *m, hl_fi
     return 0;
 }
 
+static int16_t pack_servos(const hl_servos_t *m, uint8_t *out)
+{
+    uint16_t pos = 0;
+    for (uint16_t i = 0; i < 10u; i++) {
+        put_le(out + pos, (uint32_t)m->id[i], 1u);
+        pos += 1u;
+    }
+    for (uint16_t i = 0; i < 10u; i++) {
+        put_le(out + pos, (uint32_t)m->position[i], 2u);
+        pos += 2u;
+    }
+    for (uint16_t i = 0; i < 10u; i++) {
+        put_le(out + pos, (uint32_t)m->goal[i], 2u);
+        pos += 2u;
+    }
+    for (uint16_t i = 0; i < 10u; i++) {
+        put_le(out + pos, (uint32_t)m->voltage_dv[i], 1u);
+        pos += 1u;
+    }
+    for (uint16_t i = 0; i < 10u; i++) {
+        put_le(out + pos, (uint32_t)m->temperature_c[i], 1u);
+        pos += 1u;
+    }
+    for (uint16_t i = 0; i < 10u; i++) {
+        put_le(out + pos, (uint32_t)m->error[i], 1u);
+        pos += 1u;
+    }
+    for (uint16_t i = 0; i < 10u; i++) {
+        put_le(out + pos, (uint32_t)m->result[i], 1u);
+        pos += 1u;
+    }
+    return (int16_t)pos;
+}
+
+static uint8_t unpack_servos(const uint8_t *p, uint16_t len, hl_servos_t *m, hl_field_error_t *err)
+{
+    uint16_t pos = 0;
+    int64_t v;
+    (void)v;
+    if (len < HL_SERVOS_MIN_SIZE || len > HL_SERVOS_MAX_SIZE)
+        return length_error(err, len, HL_SERVOS_MIN_SIZE, HL_SERVOS_MAX_SIZE);
+    for (uint16_t i = 0; i < 10u; i++) {
+        m->id[i] = (uint8_t)get_le(p + pos, 1u);
+        pos += 1u;
+    }
+    for (uint16_t i = 0; i < 10u; i++) {
+        m->position[i] = (uint16_t)get_le(p + pos, 2u);
+        pos += 2u;
+    }
+    for (uint16_t i = 0; i < 10u; i++) {
+        m->goal[i] = (uint16_t)get_le(p + pos, 2u);
+        pos += 2u;
+    }
+    for (uint16_t i = 0; i < 10u; i++) {
+        m->voltage_dv[i] = (uint8_t)get_le(p + pos, 1u);
+        pos += 1u;
+    }
+    for (uint16_t i = 0; i < 10u; i++) {
+        m->temperature_c[i] = (uint8_t)get_le(p + pos, 1u);
+        pos += 1u;
+    }
+    for (uint16_t i = 0; i < 10u; i++) {
+        m->error[i] = (uint8_t)get_le(p + pos, 1u);
+        pos += 1u;
+    }
+    for (uint16_t i = 0; i < 10u; i++) {
+        m->result[i] = (uint8_t)get_le(p + pos, 1u);
+        pos += 1u;
+    }
+    if (pos != len) return length_error(err, len, pos, pos);
+    return 0;
+}
+
 uint8_t hl_msg_dir(uint8_t type)
 {
     switch (type) {
@@ -669,6 +765,7 @@ uint8_t hl_msg_dir(uint8_t type)
     case HL_MSG_GET_STATUS: return HL_DIR_H2D;
     case HL_MSG_CLEAR: return HL_DIR_H2D;
     case HL_MSG_LEGACY: return HL_DIR_H2D;
+    case HL_MSG_GET_SERVOS: return HL_DIR_H2D;
     case HL_MSG_HELLO_REPLY: return HL_DIR_D2H;
     case HL_MSG_ACK: return HL_DIR_D2H;
     case HL_MSG_NACK: return HL_DIR_D2H;
@@ -676,6 +773,7 @@ uint8_t hl_msg_dir(uint8_t type)
     case HL_MSG_STATUS: return HL_DIR_D2H;
     case HL_MSG_LOG: return HL_DIR_D2H;
     case HL_MSG_EVENT: return HL_DIR_D2H;
+    case HL_MSG_SERVOS: return HL_DIR_D2H;
     default: return 0;
     }
 }
@@ -694,6 +792,7 @@ int16_t hl_msg_pack(uint8_t type, const hl_msg_t *m, uint8_t *out)
     case HL_MSG_GET_STATUS: return pack_get_status(&m->get_status, out);
     case HL_MSG_CLEAR: return pack_clear(&m->clear, out);
     case HL_MSG_LEGACY: return pack_legacy(&m->legacy, out);
+    case HL_MSG_GET_SERVOS: return pack_get_servos(&m->get_servos, out);
     case HL_MSG_HELLO_REPLY: return pack_hello_reply(&m->hello_reply, out);
     case HL_MSG_ACK: return pack_ack(&m->ack, out);
     case HL_MSG_NACK: return pack_nack(&m->nack, out);
@@ -701,6 +800,7 @@ int16_t hl_msg_pack(uint8_t type, const hl_msg_t *m, uint8_t *out)
     case HL_MSG_STATUS: return pack_status(&m->status, out);
     case HL_MSG_LOG: return pack_log(&m->log, out);
     case HL_MSG_EVENT: return pack_event(&m->event, out);
+    case HL_MSG_SERVOS: return pack_servos(&m->servos, out);
     default: return -1;
     }
 }
@@ -721,6 +821,7 @@ uint8_t hl_msg_unpack(uint8_t type, const uint8_t *p, uint16_t len, hl_msg_t *m,
     case HL_MSG_GET_STATUS: return unpack_get_status(p, len, &m->get_status, err);
     case HL_MSG_CLEAR: return unpack_clear(p, len, &m->clear, err);
     case HL_MSG_LEGACY: return unpack_legacy(p, len, &m->legacy, err);
+    case HL_MSG_GET_SERVOS: return unpack_get_servos(p, len, &m->get_servos, err);
     case HL_MSG_HELLO_REPLY: return unpack_hello_reply(p, len, &m->hello_reply, err);
     case HL_MSG_ACK: return unpack_ack(p, len, &m->ack, err);
     case HL_MSG_NACK: return unpack_nack(p, len, &m->nack, err);
@@ -728,6 +829,7 @@ uint8_t hl_msg_unpack(uint8_t type, const uint8_t *p, uint16_t len, hl_msg_t *m,
     case HL_MSG_STATUS: return unpack_status(p, len, &m->status, err);
     case HL_MSG_LOG: return unpack_log(p, len, &m->log, err);
     case HL_MSG_EVENT: return unpack_event(p, len, &m->event, err);
+    case HL_MSG_SERVOS: return unpack_servos(p, len, &m->servos, err);
     default: err->value = type; return HL_NACK_UNKNOWN_TYPE;
     }
 }
