@@ -461,6 +461,7 @@ def run_custom(fit_fn, fp: GaFixed, seed: int, lo, hi, start, warm=None) -> GaRe
     best.gens_run = 1
     best.history.append(best.fitness_um)
     lam = fp.lambda_q16
+    g0 = HIP_X if fp.flags & FLAG_IK else 0     # first searched gene
     for gen in range(1, fp.gens):
         if fp.conv_q16 and _converged(fit, fp.conv_q16):
             break
@@ -477,7 +478,10 @@ def run_custom(fit_fn, fp: GaFixed, seed: int, lo, hi, start, warm=None) -> GaRe
             fc = [fit[a], fit[b]]
             if (rng.next() >> 16) < fp.pc_q16:
                 c1, c2 = [], []
-                for g in range(GENES):
+                for g in range(g0):          # IK mode: joint genes unused, passed on (as ga.c)
+                    c1.append(p2[g])
+                    c2.append(p1[g])
+                for g in range(g0, GENES):
                     w = ((p1[g] - p2[g]) * lam + 32768) >> 16
                     c1.append(min(max(p2[g] + w, lo[g]), hi[g]))
                     c2.append(min(max(p1[g] - w, lo[g]), hi[g]))
@@ -486,6 +490,12 @@ def run_custom(fit_fn, fp: GaFixed, seed: int, lo, hi, start, warm=None) -> GaRe
                 ch, dr = [list(p1), list(p2)], [False, False]
             for k in range(2):
                 dr[k] = _mutate(rng, fp, lo, hi, gen, ch[k]) or dr[k]
+                # as ga.c: a child equal to a parent in the searched genes (from g0) keeps its
+                # fitness (deterministic: no evaluation)
+                if dr[k] and list(ch[k][g0:]) == list(p1[g0:]):
+                    fc[k], dr[k] = fit[a], False
+                elif dr[k] and list(ch[k][g0:]) == list(p2[g0:]):
+                    fc[k], dr[k] = fit[b], False
             for k in range(2):
                 if len(new) < pop:
                     new.append(ch[k])

@@ -261,8 +261,8 @@ def gen_ik_constants() -> str:
 #define GA_IK_NUM_MAX ({int(math.floor(op.IK_COS_MARGIN * round(2 * math.sqrt(l1sq * l2sq))))}LL)
 #define GA_IK_ANKLE_H_UM ({um(g.ankle_h)})      /* ankle pitch axis above the level sole point */
 #define GA_IK_BETA0_BAM ({int(round(beta0 / (2 * math.pi) * 2 ** 32)) % 2 ** 32}u)   /* angle(v2) - angle(v1) */
-#define GA_IK_COS_BETA0_Q30 ({int(round(math.cos(beta0) * 2 ** 30))}LL)
-#define GA_IK_SIN_BETA0_Q30 ({int(round(math.sin(beta0) * 2 ** 30))}LL)
+#define GA_IK_COS_BETA0_Q30 ({int(round(math.cos(beta0) * 2 ** 30))})
+#define GA_IK_SIN_BETA0_Q30 ({int(round(math.sin(beta0) * 2 ** 30))})
 /* 2^62 / (2 L1 L2), rounded: cos of the knee = num * this / 2^32 in Q30 */
 #define GA_IK_INV_2L1L2_Q62 ({int(round(2 ** 62 / round(2 * math.sqrt(l1sq * l2sq))))}LL)
 

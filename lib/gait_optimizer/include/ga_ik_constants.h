@@ -22,8 +22,8 @@
 #define GA_IK_NUM_MAX (11389676028LL)
 #define GA_IK_ANKLE_H_UM (32700)      /* ankle pitch axis above the level sole point */
 #define GA_IK_BETA0_BAM (277135825u)   /* angle(v2) - angle(v1) */
-#define GA_IK_COS_BETA0_Q30 (986697938LL)
-#define GA_IK_SIN_BETA0_Q30 (423495790LL)
+#define GA_IK_COS_BETA0_Q30 (986697938)
+#define GA_IK_SIN_BETA0_Q30 (423495790)
 /* 2^62 / (2 L1 L2), rounded: cos of the knee = num * this / 2^32 in Q30 */
 #define GA_IK_INV_2L1L2_Q62 (398749195LL)
 

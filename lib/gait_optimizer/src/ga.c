@@ -132,6 +132,16 @@ static int mutate(uint32_t *rng, const ga_params_t *p, const int32_t *lo, const 
     return 1;
 }
 
+/* genes g0.. equal (g0 = the first searched gene: in IK mode the fitness is a function of the
+ * hip genes alone, the joint genes are recomputed by the IK) */
+static int genes_equal(const int32_t *x, const int32_t *y, uint32_t g0)
+{
+    for (uint32_t g = g0; g < GA_GENES; ++g) {
+        if (x[g] != y[g]) return 0;
+    }
+    return 1;
+}
+
 static void keep_if_better(ga_result_t *out, const int32_t *genes, int32_t f, const ga_terms_t *t)
 {
     if (f < out->fitness_um) {
@@ -185,6 +195,7 @@ int ga_run_custom(ga_fitness_fn fit, const void *ctx, const ga_params_t *p, uint
     }
     out->gens_run = 1u;
 
+    const uint32_t g0 = (p->flags & GA_FLAG_IK) != 0u ? (uint32_t)GA_GENE_HIP_X : 0u;   /* first searched gene */
     for (uint32_t gen = 1; gen < p->gens; ++gen) {
         if (p->conv_q16 != 0u && converged(ws->fit[cur], pop, p->conv_q16)) break;
         uint32_t nxt = cur ^ 1u;
@@ -207,7 +218,11 @@ int ga_run_custom(ga_fitness_fn fit, const void *ctx, const ga_params_t *p, uint
             const int32_t *p1 = ws->genes[cur][a];
             const int32_t *p2 = ws->genes[cur][b];
             if ((ga_rng_next(&ws->rng) >> 16) < p->pc_q16) {
-                for (uint32_t g = 0; g < GA_GENES; ++g) {
+                for (uint32_t g = 0; g < g0; ++g) {   /* IK mode: joint genes unused, passed on */
+                    c[0][g] = p2[g];
+                    c[1][g] = p1[g];
+                }
+                for (uint32_t g = g0; g < GA_GENES; ++g) {
                     int64_t d = (int64_t)p1[g] - p2[g];
                     int64_t w = (d * (int64_t)p->lambda_q16 + 32768) >> 16;
                     c[0][g] = clamp32((int64_t)p2[g] + w, lo[g], hi[g]);   /* l p1 + (1-l) p2 */
@@ -220,7 +235,19 @@ int ga_run_custom(ga_fitness_fn fit, const void *ctx, const ga_params_t *p, uint
                     c[1][g] = p2[g];
                 }
             }
-            for (uint32_t k = 0; k < 2u; ++k) dirty[k] |= mutate(&ws->rng, p, lo, hi, gen, c[k]);
+            for (uint32_t k = 0; k < 2u; ++k) {
+                dirty[k] |= mutate(&ws->rng, p, lo, hi, gen, c[k]);
+                /* a child equal to a parent (identical parents, a crossover or mutation that
+                 * lands on a parent, e.g. at a band edge) keeps that parent's fitness: the
+                 * fitness is deterministic, so this saves an evaluation and changes nothing */
+                if (dirty[k] && genes_equal(c[k], p1, g0)) {
+                    fc[k] = ws->fit[cur][a];
+                    dirty[k] = 0;
+                } else if (dirty[k] && genes_equal(c[k], p2, g0)) {
+                    fc[k] = ws->fit[cur][b];
+                    dirty[k] = 0;
+                }
+            }
             for (uint32_t k = 0; k < 2u && n < pop; ++k, ++n) {
                 int32_t *dst = ws->genes[nxt][n];
                 for (uint32_t g = 0; g < GA_GENES; ++g) dst[g] = c[k][g];

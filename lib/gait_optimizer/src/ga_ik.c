@@ -18,42 +18,49 @@ static int32_t clamp_joint(int32_t q, uint32_t j)
 }
 
 /* angle(u) - angle(v) by one atan2 of (v x u, v . u): atan2 is scale-free and bam32 wraps, so
- * this equals the difference of two atan2 calls (one call saved; |components| < 2^20 um here) */
-static uint32_t angle_between(int64_t ux, int64_t uy, int64_t vx, int64_t vy)
+ * this equals the difference of two atan2 calls (one call saved). Components are um below 2^20,
+ * so each product is one 32x32->64 multiply (SMULL). */
+static uint32_t angle_between(int32_t ux, int32_t uy, int32_t vx, int32_t vy)
 {
-    return fx_atan2_bam(vx * uy - vy * ux, vx * ux + vy * uy);
+    return fx_atan2_bam((int64_t)vx * uy - (int64_t)vy * ux, (int64_t)vx * ux + (int64_t)vy * uy);
 }
 
-/* right leg, target = sole point relative to the hip (um). The same closed form as the Python
- * twin (marcha.optimizer.ik_right); the M4-cost choices (issue 8): three atan2 per leg (angle
- * differences folded, see angle_between), the knee cosine by a generated reciprocal of the
+/* right leg, target = sole point relative to the hip (um, |t| < 2^19). The same closed form as
+ * the Python twin (marcha.optimizer.ik_right); the M4-cost choices (issue 8): three atan2 per leg
+ * (angle differences folded, see angle_between), the knee cosine by a generated reciprocal of the
  * constant 2 L1 L2 instead of a 64-bit division, cos b / sin b by the angle-sum identity with
- * generated cos/sin(beta0) instead of a sine table lookup. */
-static void ik_right(int64_t tx, int64_t ty, int64_t tz, int32_t q[MODEL_JOINTS])
+ * generated cos/sin(beta0) instead of a sine lookup, and 32-bit operands so that every product is
+ * a single SMULL. */
+static void ik_right(int32_t tx, int32_t ty, int32_t tz, int32_t q[MODEL_JOINTS])
 {
     tz += GA_IK_ANKLE_H_UM;                       /* ankle pitch axis above the level sole */
-    const int64_t wy = ty - GA_IK_ROLL_Y_UM, wz = tz;
-    int64_t r2 = wy * wy + wz * wz - (int64_t)GA_IK_PLANE_DY_UM * GA_IK_PLANE_DY_UM;
+    const int32_t wy = ty - GA_IK_ROLL_Y_UM, wz = tz;
+    int64_t r2 = (int64_t)wy * wy + (int64_t)wz * wz - (int64_t)GA_IK_PLANE_DY_UM * GA_IK_PLANE_DY_UM;
     if (r2 < 1) r2 = 1;
-    const int64_t h = -(int64_t)fx_isqrt64((uint64_t)r2);
+    const int32_t h = -(int32_t)fx_isqrt64((uint64_t)r2);
     const uint32_t q1 = angle_between(wy, wz, GA_IK_PLANE_DY_UM, h);
-    const int64_t dx = tx - GA_IK_O2_X_UM, dz = h - GA_IK_O2_Z_UM;
+    const int32_t dx = tx - GA_IK_O2_X_UM, dz = h - GA_IK_O2_Z_UM;
     const int64_t den = GA_IK_2L1L2_UM2;
-    int64_t num = dx * dx + dz * dz - GA_IK_L1SQ_PLUS_L2SQ_UM2;
+    int64_t num = (int64_t)dx * dx + (int64_t)dz * dz - GA_IK_L1SQ_PLUS_L2SQ_UM2;
     if (num > GA_IK_NUM_MAX) num = GA_IK_NUM_MAX;   /* knee margin: cos <= cos(10 deg) */
     if (num < -den) num = -den;
     /* cos = num / den, Q30: |num| <= den < 2^34 and the Q62 reciprocal < 2^29, so the product
      * stays below 2^63 */
-    int64_t c = (num * GA_IK_INV_2L1L2_Q62 + ((int64_t)1 << 31)) >> 32;
-    if (c < -((int64_t)1 << 30)) c = -((int64_t)1 << 30);
-    const int64_t s = (int64_t)fx_isqrt64((uint64_t)(((int64_t)1 << 60) - c * c));   /* sin >= 0, Q30 */
+    int64_t c64 = (num * GA_IK_INV_2L1L2_Q62 + ((int64_t)1 << 31)) >> 32;
+    if (c64 < -((int64_t)1 << 30)) c64 = -((int64_t)1 << 30);
+    const int32_t c = (int32_t)c64;
+    const int32_t s = (int32_t)fx_isqrt64((uint64_t)(((int64_t)1 << 60) - (int64_t)c * c));   /* sin >= 0, Q30 */
     /* flexed-knee branch: b = -acos(c) - beta0 */
     const uint32_t b = (uint32_t)0u - fx_atan2_bam(s, c) - GA_IK_BETA0_BAM;
     /* cos b = c cos(beta0) - s sin(beta0), sin b = -(s cos(beta0) + c sin(beta0)), Q30 */
-    const int64_t cb = (c * GA_IK_COS_BETA0_Q30 - s * GA_IK_SIN_BETA0_Q30 + ((int64_t)1 << 29)) >> 30;
-    const int64_t sb = -((s * GA_IK_COS_BETA0_Q30 + c * GA_IK_SIN_BETA0_Q30 + ((int64_t)1 << 29)) >> 30);
-    const int64_t vx = GA_IK_V1_X_UM + ((cb * GA_IK_V2_X_UM - sb * GA_IK_V2_Z_UM + ((int64_t)1 << 29)) >> 30);
-    const int64_t vz = GA_IK_V1_Z_UM + ((sb * GA_IK_V2_X_UM + cb * GA_IK_V2_Z_UM + ((int64_t)1 << 29)) >> 30);
+    const int32_t cb = (int32_t)(((int64_t)c * GA_IK_COS_BETA0_Q30 - (int64_t)s * GA_IK_SIN_BETA0_Q30 +
+                                  ((int64_t)1 << 29)) >> 30);
+    const int32_t sb = -(int32_t)(((int64_t)s * GA_IK_COS_BETA0_Q30 + (int64_t)c * GA_IK_SIN_BETA0_Q30 +
+                                   ((int64_t)1 << 29)) >> 30);
+    const int32_t vx = GA_IK_V1_X_UM + (int32_t)(((int64_t)cb * GA_IK_V2_X_UM - (int64_t)sb * GA_IK_V2_Z_UM +
+                                                  ((int64_t)1 << 29)) >> 30);
+    const int32_t vz = GA_IK_V1_Z_UM + (int32_t)(((int64_t)sb * GA_IK_V2_X_UM + (int64_t)cb * GA_IK_V2_Z_UM +
+                                                  ((int64_t)1 << 29)) >> 30);
     const uint32_t a = angle_between(dx, dz, vx, vz);
     q[0] = (int32_t)q1;
     q[1] = (int32_t)a;
@@ -64,7 +71,8 @@ static void ik_right(int64_t tx, int64_t ty, int64_t tz, int32_t q[MODEL_JOINTS]
 
 void ga_leg_ik(model_side_t side, const vec3_um_t *hip, const vec3_um_t *foot, uint32_t q_bam[MODEL_JOINTS])
 {
-    int64_t tx = (int64_t)foot->x - hip->x, ty = (int64_t)foot->y - hip->y, tz = (int64_t)foot->z - hip->z;
+    /* hip and feet are within the robot's reach (|t| < 2^19 um): 32-bit differences */
+    const int32_t tx = foot->x - hip->x, ty = foot->y - hip->y, tz = foot->z - hip->z;
     int32_t q[MODEL_JOINTS];
     /* the left leg is the mirror image: IK of the mirrored target, angles negated */
     ik_right(tx, side == MODEL_RIGHT ? ty : -ty, tz, q);
