@@ -284,8 +284,9 @@ def _unit(group: str, index: int) -> str:
     return "" if u in ("", "1") else f" {u}"
 
 
-def upload_file(s: Session, pf: ParamFile) -> list[str]:
-    """Send every group of a validated file, read each back and compare; returns report lines."""
+def upload_file(s: Session, pf: ParamFile, persist: bool = False) -> list[str]:
+    """Send every group of a validated file, read each back and compare, and with `persist` store
+    the verified set in the EEPROM (SAVE_PARAMS); returns report lines."""
     wire = pf.wire_values()
     lines = []
     for i, g in enumerate(GROUP_ORDER):
@@ -298,23 +299,29 @@ def upload_file(s: Session, pf: ParamFile) -> list[str]:
                 diff.append(f"sent {len(vals)} values, read {len(back)}")
             raise CliError(f"verify [{g}] failed: " + "; ".join(diff[:3]), EXIT_FAILURE)
         lines.append(f"[{g}] {len(vals)} values uploaded and verified")
-    lines.append("kept in the parameter store (EEPROM): the firmware stores every accepted set before its ACK "
-                 "and answers NACK STORE when it cannot")
+    if persist:
+        s.request("SAVE_PARAMS", "persist (SAVE_PARAMS)")
+        lines.append("stored in the parameter store (EEPROM): it survives a restart")
+    else:
+        lines.append("in RAM only: a restart brings back the stored parameters (--persist stores them)")
     return lines
 
 
 @click.command("upload", epilog=EXIT_CODES_DOC)
 @click.argument("params_file", metavar="PARAMS", type=click.Path(dir_okay=False))
+@click.option("--persist", is_flag=True,
+              help="after the read-back, store the set in the firmware's EEPROM (survives a restart)")
 @port_options
-def upload(params_file: str, port: str | None, timeout_s: float) -> None:
+def upload(params_file: str, persist: bool, port: str | None, timeout_s: float) -> None:
     """Validate PARAMS (TOML or JSON), upload it, read it back and verify.
 
-    Every field is checked before the port is opened; on any error nothing is sent. The firmware
-    keeps an accepted set in its EEPROM parameter store (it survives a power cycle).
+    Every field is checked before the port is opened; on any error nothing is sent. The uploaded
+    set is used in RAM (the next plan uses it); only with --persist does the firmware store it in
+    its EEPROM parameter store so that it survives a restart.
     """
     pf = load_param_file(params_file)       # raises before anything is opened
     with session(port, timeout_s) as s:
-        for line in upload_file(s, pf):
+        for line in upload_file(s, pf, persist):
             click.echo(line)
     click.echo(f"{params_file}: uploaded")
 

@@ -678,7 +678,8 @@ def vector_messages() -> list[tuple[str, int, dict]]:
            ("SET_PARAMS", 255, {"group": 1, "values": [(-1) ** i * (i * 1_000_003) for i in range(32)]}),
            ("SET_PARAMS", 3, {"group": 2, "values": []}),
            ("TORQUE", 4, {"on": 1})]
-    for i, n in enumerate(["PLAN", "START", "STOP", "ESTOP", "GET_STATUS", "CLEAR", "LEGACY", "GET_SERVOS"]):
+    for i, n in enumerate(["PLAN", "START", "STOP", "ESTOP", "GET_STATUS", "CLEAR", "LEGACY", "GET_SERVOS",
+                              "SAVE_PARAMS"]):
         out.append((n, 10 + i, {}))
     out += [("HELLO_REPLY", 0, {"protocol_version": 1, "firmware_version": 0x000100, "max_payload": 192,
                                 "n_gait": 14, "n_ga": 12, "n_app": 3, "tick_hz": 100, "store_status": 2}),
@@ -837,10 +838,12 @@ COBS( type u8 | seq u8 | len u8 | payload[len] | crc16 u16 big-endian ) 0x00
    parameter store status), or `NACK VERSION` with its own version in `value`. Every command but
    `ESTOP` is refused with `NACK NOT_CONNECTED` before a successful `HELLO`; `ESTOP` is always obeyed.
 2. Parameters: `GET_PARAMS group` -> `PARAMS`; `SET_PARAMS group count values[]` replaces the whole
-   group. The device validates the group as a whole (ranges and the cross-field rules of
-   `host/marcha/data/params.toml` through `gait_params_check`), stores the whole record in EEPROM,
-   then ACKs. On any failure it answers `NACK PARAM` (field = parameter index, value, min, max) or
-   `NACK STORE`, and **nothing changes** (RAM and EEPROM keep the previous set).
+   group in RAM. The device validates the group as a whole (ranges and the cross-field rules of
+   `host/marcha/data/params.toml` through `gait_params_check`), then ACKs; on any failure it answers
+   `NACK PARAM` (field = parameter index, value, min, max) and **nothing changes**. The set is not
+   stored: `SAVE_PARAMS` writes the whole current record (all groups) to the EEPROM store, ACK or
+   `NACK STORE` (the store keeps its previous record). Without it a restart brings back the
+   stored parameters (protocol version 2; in version 1 every SET_PARAMS was stored).
    Groups: {groups}. Values are int32 on the wire (u32 fields such as the GA seed carry their bit
    pattern). A 32-bit field that does not fit its C type is a range error.
 3. `PLAN` (state IDLE or READY) plans the first step -> PLANNING -> READY. `START` (READY, torque on)

@@ -250,7 +250,7 @@ def test_simple_commands(fake):
     assert r.exit_code == 0 and "state IDLE" in r.output
     r = run("info", "--port", d.name)
     assert r.exit_code == 0, r.output
-    assert "marcha firmware 0.9.1, protocol 1" in r.output and "[gait]" in r.output and "Lp" in r.output
+    assert f"marcha firmware 0.9.1, protocol {PR.version}" in r.output and "[gait]" in r.output and "Lp" in r.output
 
 
 def test_ctrl_c_sends_stop_and_keeps_the_log(fake, tmp_path):

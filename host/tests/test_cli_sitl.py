@@ -76,21 +76,47 @@ def test_info_servo_table_matches_the_simulated_servos(sitl):
             assert rest == ["-", "ok"]
 
 
+def _info_values(output):
+    return {l.split()[0]: l.split()[1] for l in output.splitlines() if l.startswith("  ") and len(l.split()) > 1}
+
+
 def test_upload_reads_back_verified_and_persists_across_a_restart(binary, tmp_path):
     ee = tmp_path / "ee.bin"
     p = tmp_path / "p.toml"
     p.write_text("[gait]\nLp = 50.0\nk = 3\n[ga]\npop = 16\n[app]\nlog_every = 2\n")
     with Sitl(binary=binary, eeprom=ee, speed=SPEED) as s:
-        r = run("upload", p, "--port", s.path)
+        r = run("upload", p, "--port", s.path, "--persist")
         assert r.exit_code == 0, r.output
         for g, n in (("gait", len(P.SPECS["gait"])), ("ga", len(P.SPECS["ga"])), ("app", 3)):
             assert f"[{g}] {n} values uploaded and verified" in r.output
-        assert "kept in the parameter store (EEPROM)" in r.output
+        assert "stored in the parameter store (EEPROM): it survives a restart" in r.output
     with Sitl(binary=binary, eeprom=ee, speed=SPEED) as s:                 # power cycle
         r = run("info", "--port", s.path)
         assert r.exit_code == 0 and "parameter store: ok" in r.output
-        vals = {l.split()[0]: l.split()[1] for l in r.output.splitlines() if l.startswith("  ")}
+        vals = _info_values(r.output)
         assert vals["Lp"] == "50" and vals["k"] == "3" and vals["pop"] == "16" and vals["log_every"] == "2"
+
+
+def test_upload_without_persist_is_ram_only_and_with_persist_survives(tmp_path):
+    """--port sitl with a file-backed EEPROM (MARCHA_SITL_EEPROM): each command is a restart."""
+    env = {"MARCHA_SITL_EEPROM": str(tmp_path / "ee.bin"), "MARCHA_SITL_SPEED": "4"}
+    stored = tmp_path / "stored.toml"
+    stored.write_text("[gait]\nk = 4\n[app]\nlog_every = 3\n")
+    trial = tmp_path / "trial.toml"
+    trial.write_text("[gait]\nk = 6\n[app]\nlog_every = 5\n")
+    r = run("upload", stored, "--port", "sitl", "--persist", env=env)
+    assert r.exit_code == 0, r.output
+    r = run("upload", trial, "--port", "sitl", env=env)                      # RAM only
+    assert r.exit_code == 0, r.output
+    assert "in RAM only: a restart brings back the stored parameters" in r.output
+    r = run("info", "--port", "sitl", env=env)                               # a fresh SITL = restart
+    assert r.exit_code == 0, r.output
+    vals = _info_values(r.output)
+    assert (vals["k"], vals["log_every"]) == ("4", "3")                      # the stored set, not the trial
+    r = run("upload", trial, "--port", "sitl", "--persist", env=env)
+    assert r.exit_code == 0, r.output
+    vals = _info_values(run("info", "--port", "sitl", env=env).output)
+    assert (vals["k"], vals["log_every"]) == ("6", "5")
 
 
 def test_bad_file_sends_nothing_to_the_firmware(sitl, tmp_path):

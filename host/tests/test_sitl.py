@@ -176,6 +176,7 @@ def test_eeprom_keeps_parameters_and_corruption_falls_back_to_defaults(sitl, tmp
     s = sitl(eeprom=ee)
     c = connect(s, k=3)
     assert c.hello()["store_status"] == 1                    # first boot: blank store, defaults
+    c.command("SAVE_PARAMS")
     s.stop()
     s = sitl(eeprom=ee)
     c = s.client()

@@ -277,8 +277,19 @@ static void test_corrupt_store_falls_back_to_defaults_with_warning(void)
     host_send(HL_MSG_SET_PARAMS, &m);
     app_poll(&app);
     TEST_ASSERT_EQUAL_UINT8(HL_MSG_ACK, got[n_got - 1].type);
+    TEST_ASSERT_EQUAL_INT32(10, app.params.values[HL_GROUP_GAIT][P_INST]);   /* used from now on */
     n_got = 0;
-    app_init(&app, &ports);   /* power cycle: the parameters survive */
+    app_init(&app, &ports);   /* power cycle without SAVE_PARAMS: the set was in RAM only */
+    TEST_ASSERT_EQUAL_UINT8(1, app.store_status);
+    TEST_ASSERT_EQUAL_INT32(8, app.params.values[HL_GROUP_GAIT][P_INST]);
+    hello();
+    host_send(HL_MSG_SET_PARAMS, &m);
+    send_empty(HL_MSG_SAVE_PARAMS);
+    app_poll(&app);
+    TEST_ASSERT_EQUAL_UINT8(HL_MSG_ACK, got[n_got - 1].type);
+    TEST_ASSERT_EQUAL_UINT8(HL_MSG_SAVE_PARAMS, got[n_got - 1].m.ack.ref_type);
+    n_got = 0;
+    app_init(&app, &ports);   /* power cycle after SAVE_PARAMS: the parameters survive */
     TEST_ASSERT_EQUAL_UINT8(0, app.store_status);
     TEST_ASSERT_EQUAL_INT32(10, app.params.values[HL_GROUP_GAIT][P_INST]);
     eeprom[20] ^= 0x04u;      /* one bit rots */

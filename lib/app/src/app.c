@@ -429,16 +429,25 @@ static void cmd_set_params(app_t *a, const hl_frame_t *f)
         send_nack(a, f->type, f->seq, HL_NACK_PARAM, &err);
         return;
     }
-    ps_record_t rec = a->params;
-    for (uint8_t i = 0; i < PS_MAX_VALUES; i++) rec.values[m->group][i] = i < m->count ? m->values[i] : 0;
-    rec.count[m->group] = m->count;
-    if (ps_save(&a->io.storage, &rec) != PS_OK) {
+    /* RAM only: SAVE_PARAMS stores (a restart without it brings back the stored set) */
+    for (uint8_t i = 0; i < PS_MAX_VALUES; i++) a->params.values[m->group][i] = i < m->count ? m->values[i] : 0;
+    a->params.count[m->group] = m->count;
+    if (a->state == HL_STATE_READY) a->state = HL_STATE_IDLE;   /* the plan used the old parameters */
+    a->plan_ready = 0;
+    send_ack(a, f->type, f->seq);
+}
+
+static void cmd_save_params(app_t *a, const hl_frame_t *f)
+{
+    if (!(state_is(a, HL_STATE_IDLE, HL_STATE_READY, HL_STATE_FAULT) || a->state == HL_STATE_ESTOP)) {
+        send_nack_value(a, f->type, f->seq, HL_NACK_STATE, a->state);   /* an EEPROM write stalls: not while moving */
+        return;
+    }
+    if (ps_save(&a->io.storage, &a->params) != PS_OK) {
         send_nack(a, f->type, f->seq, HL_NACK_STORE, 0);
         return;
     }
-    a->params = rec;
-    if (a->state == HL_STATE_READY) a->state = HL_STATE_IDLE;   /* the plan used the old parameters */
-    a->plan_ready = 0;
+    a->store_status = 0;   /* the store now holds a valid record */
     send_ack(a, f->type, f->seq);
 }
 
@@ -542,6 +551,7 @@ static void handle_frame(app_t *a, const hl_frame_t *f)
         break;
     }
     case HL_MSG_SET_PARAMS: cmd_set_params(a, f); break;
+    case HL_MSG_SAVE_PARAMS: cmd_save_params(a, f); break;
     case HL_MSG_PLAN: cmd_plan(a, f); break;
     case HL_MSG_START: cmd_start(a, f); break;
     case HL_MSG_STOP:

@@ -9,7 +9,7 @@
 extern "C" {
 #endif
 
-#define HL_PROTOCOL_VERSION 1u
+#define HL_PROTOCOL_VERSION 2u
 #define HL_MAX_PAYLOAD 192u
 #define HL_MAX_PARAM_VALUES 32u
 #define HL_PARAM_GROUPS 3u
@@ -80,7 +80,7 @@ typedef struct {
     uint8_t group; /* 0 gait, 1 ga, 2 app */
 } hl_get_params_t;
 
-/* SET_PARAMS (h2d): replace one whole parameter group; validated as a whole, stored in EEPROM, then ACK; else NACK and nothing changes */
+/* SET_PARAMS (h2d): replace one whole parameter group in RAM (used by the next PLAN); validated as a whole, then ACK; else NACK and nothing changes. Not stored: a restart brings back the stored set unless SAVE_PARAMS follows */
 #define HL_MSG_SET_PARAMS 0x03u
 #define HL_SET_PARAMS_MIN_SIZE 2u
 #define HL_SET_PARAMS_MAX_SIZE 130u
@@ -161,6 +161,14 @@ typedef struct {
 typedef struct {
     uint8_t unused_;  /* no fields */
 } hl_get_servos_t;
+
+/* SAVE_PARAMS (h2d): store the current parameters (all groups) in the EEPROM parameter store, then ACK; NACK STORE when it cannot be written. Only in IDLE, READY, FAULT or ESTOP (an EEPROM write may stall the loop) */
+#define HL_MSG_SAVE_PARAMS 0x0Du
+#define HL_SAVE_PARAMS_MIN_SIZE 0u
+#define HL_SAVE_PARAMS_MAX_SIZE 0u
+typedef struct {
+    uint8_t unused_;  /* no fields */
+} hl_save_params_t;
 
 /* HELLO_REPLY (d2h): answer to HELLO */
 #define HL_MSG_HELLO_REPLY 0x81u
@@ -296,6 +304,7 @@ typedef union {
     hl_clear_t clear;
     hl_legacy_t legacy;
     hl_get_servos_t get_servos;
+    hl_save_params_t save_params;
     hl_hello_reply_t hello_reply;
     hl_ack_t ack;
     hl_nack_t nack;

@@ -316,6 +316,27 @@ static uint8_t unpack_get_servos(const uint8_t *p, uint16_t len, hl_get_servos_t
     return 0;
 }
 
+static int16_t pack_save_params(const hl_save_params_t *m, uint8_t *out)
+{
+    uint16_t pos = 0;
+    (void)m;
+    (void)out;
+    return (int16_t)pos;
+}
+
+static uint8_t unpack_save_params(const uint8_t *p, uint16_t len, hl_save_params_t *m, hl_field_error_t *err)
+{
+    uint16_t pos = 0;
+    int64_t v;
+    (void)v;
+    if (len > HL_SAVE_PARAMS_MAX_SIZE)
+        return length_error(err, len, HL_SAVE_PARAMS_MIN_SIZE, HL_SAVE_PARAMS_MAX_SIZE);
+    (void)p;
+    m->unused_ = 0;
+    if (pos != len) return length_error(err, len, pos, pos);
+    return 0;
+}
+
 static int16_t pack_hello_reply(const hl_hello_reply_t *m, uint8_t *out)
 {
     uint16_t pos = 0;
@@ -766,6 +787,7 @@ uint8_t hl_msg_dir(uint8_t type)
     case HL_MSG_CLEAR: return HL_DIR_H2D;
     case HL_MSG_LEGACY: return HL_DIR_H2D;
     case HL_MSG_GET_SERVOS: return HL_DIR_H2D;
+    case HL_MSG_SAVE_PARAMS: return HL_DIR_H2D;
     case HL_MSG_HELLO_REPLY: return HL_DIR_D2H;
     case HL_MSG_ACK: return HL_DIR_D2H;
     case HL_MSG_NACK: return HL_DIR_D2H;
@@ -793,6 +815,7 @@ int16_t hl_msg_pack(uint8_t type, const hl_msg_t *m, uint8_t *out)
     case HL_MSG_CLEAR: return pack_clear(&m->clear, out);
     case HL_MSG_LEGACY: return pack_legacy(&m->legacy, out);
     case HL_MSG_GET_SERVOS: return pack_get_servos(&m->get_servos, out);
+    case HL_MSG_SAVE_PARAMS: return pack_save_params(&m->save_params, out);
     case HL_MSG_HELLO_REPLY: return pack_hello_reply(&m->hello_reply, out);
     case HL_MSG_ACK: return pack_ack(&m->ack, out);
     case HL_MSG_NACK: return pack_nack(&m->nack, out);
@@ -822,6 +845,7 @@ uint8_t hl_msg_unpack(uint8_t type, const uint8_t *p, uint16_t len, hl_msg_t *m,
     case HL_MSG_CLEAR: return unpack_clear(p, len, &m->clear, err);
     case HL_MSG_LEGACY: return unpack_legacy(p, len, &m->legacy, err);
     case HL_MSG_GET_SERVOS: return unpack_get_servos(p, len, &m->get_servos, err);
+    case HL_MSG_SAVE_PARAMS: return unpack_save_params(p, len, &m->save_params, err);
     case HL_MSG_HELLO_REPLY: return unpack_hello_reply(p, len, &m->hello_reply, err);
     case HL_MSG_ACK: return unpack_ack(p, len, &m->ack, err);
     case HL_MSG_NACK: return unpack_nack(p, len, &m->nack, err);
