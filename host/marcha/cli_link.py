@@ -73,8 +73,7 @@ class Session:
 
     @property
     def alive(self) -> bool:
-        t = getattr(self.client, "_thread", None)
-        return t is None or t.is_alive()
+        return self.client.alive
 
     def request(self, name: str, what: str | None = None, **values):
         return request(self.client, name, what, **values)

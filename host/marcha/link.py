@@ -370,6 +370,12 @@ class Client:
         self._stop.set()
         self._thread.join(timeout=1.0)
 
+    @property
+    def alive(self) -> bool:
+        """True while the reader thread runs: False after close() or once the port failed (closed
+        or hung up under us); then no reply, LOG or EVENT can arrive any more."""
+        return self._thread.is_alive()
+
     def _reader(self):
         dec = FrameDecoder()
         while not self._stop.is_set():

@@ -90,3 +90,41 @@ def test_c_header_matches_protocol_constants():
         assert f"#define HL_NACK_{k} {v}u" in h
     # struct sizes: the largest message fits the C payload buffer
     assert max(m.max_size for m in PROTOCOL.messages) == struct.calcsize("<BB32i")
+
+
+class _Port:
+    """A pyserial-like port whose read() fails once `broken` is set (a hung-up serial device)."""
+
+    def __init__(self):
+        self.broken = False
+        self.in_waiting = 0
+
+    def read(self, n):
+        import time
+        if self.broken:
+            raise OSError("device reports readiness to read but returned no data")
+        time.sleep(0.005)
+        return b""
+
+    def write(self, data):
+        return len(data)
+
+    def flush(self):
+        pass
+
+
+def test_client_alive_follows_the_reader_thread():
+    import time
+    p = _Port()
+    c = link.Client(p, timeout=0.1)
+    assert c.alive
+    p.broken = True                         # the port fails under the reader
+    for _ in range(100):
+        if not c.alive:
+            break
+        time.sleep(0.01)
+    assert not c.alive
+    c2 = link.Client(_Port(), timeout=0.1)
+    assert c2.alive
+    c2.close()
+    assert not c2.alive
