@@ -1,4 +1,5 @@
-"""Parameter files of the host commands: `marcha params`, and the loader `marcha upload` uses.
+"""Parameter files of the host commands: `marcha params`, and the CliError face of THE loader
+(marcha.params.load_param_tables) that `marcha upload/walk/demo` and `marcha plan/optimize/sweep` share.
 
 A parameter file is TOML (or JSON with the same structure) with up to three tables, all optional;
 a missing field takes its default:
@@ -15,8 +16,6 @@ a missing field takes its default:
 from __future__ import annotations
 
 import json
-import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -57,65 +56,25 @@ def field_names(group: str) -> list[str]:
     return [s.name for s in P.SPECS[group]]
 
 
-def _check_app(values: dict[str, Any], source: str) -> dict[str, int]:
-    specs = {a["name"]: a for a in app_specs()}
-    for k in values:
-        if k not in specs:
-            raise CliError(f"{source}: app.{k}: unknown field; known: {', '.join(specs)}")
-    out = {}
-    for name, a in specs.items():
-        v = values.get(name, a["default"])
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or (isinstance(v, float) and
-                                                                      (not math.isfinite(v) or v != int(v))):
-            raise CliError(f"{source}: app.{name} = {v!r} {a.get('unit', '')} is not allowed: allowed range "
-                           f"{a['min']}..{a['max']} {a.get('unit', '')} (must be a whole number)")
-        if not a["min"] <= v <= a["max"]:
-            raise CliError(f"{source}: app.{name} = {v} {a.get('unit', '')} is not allowed: allowed range "
-                           f"{a['min']}..{a['max']} {a.get('unit', '')} (value outside its range)")
-        out[name] = int(v)
-    return out
-
-
 def parse_param_data(d: Any, source: str) -> ParamFile:
+    """Decoded tables -> ParamFile (marcha.params.parse_param_tables); errors name the source."""
     from . import params as P
-    if not isinstance(d, dict):
-        raise CliError(f"{source}: the top level must be a table of groups ({', '.join(GROUP_ORDER)})")
-    for g, v in d.items():
-        if g not in GROUP_ORDER:
-            raise CliError(f"{source}: unknown group [{g}]; known: {', '.join(GROUP_ORDER)}")
-        if not isinstance(v, dict):
-            raise CliError(f"{source}: {g} must be a table [{g}] of fields, got {v!r}")
     try:
-        ps = P.ParamSet(gait=P.make("gait", d.get("gait")), ga=P.make("ga", d.get("ga")))
+        ps, app = P.parse_param_tables(d)
     except P.ParamError as e:
         raise CliError(f"{source}: {e}") from None
-    return ParamFile(source, ps, _check_app(d.get("app", {}), source))
+    return ParamFile(source, ps, app)
 
 
 def load_param_file(path: str | Path) -> ParamFile:
-    """Read and validate a whole parameter file; any problem raises CliError naming file and field."""
-    path = Path(path)
+    """Read and validate a whole parameter file with THE loader, marcha.params.load_param_tables
+    (the one `marcha plan/optimize/sweep` use too); any problem raises CliError naming file and field."""
+    from . import params as P
     try:
-        raw = path.read_bytes()
-    except OSError as e:
-        raise CliError(f"{path}: cannot read: {e.strerror or e}") from None
-    if len(raw) > 1 << 20:
-        raise CliError(f"{path}: {len(raw)} bytes; a parameter file is at most 1 MiB")
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as e:
-        raise CliError(f"{path}: not UTF-8 text: {e}") from None
-    if path.suffix.lower() == ".json":
-        try:
-            d = json.loads(text)
-        except json.JSONDecodeError as e:
-            raise CliError(f"{path}: not valid JSON: {e}") from None
-    else:
-        try:
-            d = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as e:
-            raise CliError(f"{path}: not valid TOML: {e}") from None
-    return parse_param_data(d, str(path))
+        ps, app = P.load_param_tables(path)
+    except P.ParamError as e:
+        raise CliError(f"{path}: {e}") from None
+    return ParamFile(str(path), ps, app)
 
 
 def defaults_param_file() -> ParamFile:
@@ -141,8 +100,8 @@ def _num(v: Any) -> str:
 def to_toml(pf: ParamFile, header: str | None = None, app_commented: bool = False) -> str:
     """A parameter file as commented TOML (every field, its unit, range and meaning).
 
-    app_commented: write the [app] table as comments, so the file also suits the offline commands
-    (`marcha plan/optimize/sweep` read [gait] and [ga] only); uncomment it to upload it."""
+    app_commented: write the [app] table as comments (every command reads an [app] table: the
+    offline ones validate it and do not use it)."""
     from . import params as P
     lines = []
     if header:
@@ -171,7 +130,7 @@ Units: mm, s, deg, % as noted; ranges inclusive. Upload with `marcha upload FILE
 
 
 def defaults_toml() -> str:
-    return to_toml(defaults_param_file(), DEFAULTS_HEADER, app_commented=True)
+    return to_toml(defaults_param_file(), DEFAULTS_HEADER)
 
 
 @click.command("params")

@@ -16,7 +16,7 @@ def load_gait_refs(params_file):
     try:
         ps = params.load_params(params_file)
     except params.ParamError as e:
-        raise CliError(str(e))
+        raise CliError(f"{params_file}: {e}") from None
     g = gait.reference(ps.gait)
     return ps, g, op.refs_from_gait(g)
 

@@ -21,6 +21,7 @@ A user file uses the same field names in the user units::
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import tomllib
 from dataclasses import dataclass
@@ -274,24 +275,104 @@ def default_params() -> ParamSet:
     return ParamSet(gait=GaitParams(), ga=GaParams())
 
 
-def loads_params(text: str, source: str = "<string>") -> ParamSet:
-    """Parse a user's TOML text ([gait] and [ga] tables, user units); raise ParamError if bad."""
+# ---------------------------------------------------------------- parameter files (the one loader)
+FILE_GROUPS = ("gait", "ga", "app")    # tables of a parameter file; [app] = protocol.toml's app group
+MAX_FILE_BYTES = 1 << 20
+
+
+class ParamFileError(ParamError):
+    """The file as a whole is unusable (unreadable, not TOML/JSON, unknown group); `field` names
+    what (the file or the group) and the message says why, without the file name."""
+
+    def __init__(self, field: str, message: str, rule: str = "FILE"):
+        ValueError.__init__(self, message)
+        self.group, self.field, self.value, self.lo, self.hi = "file", field, None, "-", "-"
+        self.unit, self.reason, self.rule = "", message, rule
+
+
+def app_param_specs() -> list[dict]:
+    """The [app] table's fields: the firmware application group of data/protocol.toml."""
+    from .link import PROTOCOL
+    return list(PROTOCOL.app_params)
+
+
+def check_app_table(values: dict[str, Any]) -> dict[str, int]:
+    """Validate an [app] table (whole numbers in range; missing fields take their defaults)."""
+    specs = {a["name"]: a for a in app_param_specs()}
+    for k in values:
+        if k not in specs:
+            raise ParamError("app", k, values[k], "-", "-", "", f"unknown field; known: {', '.join(specs)}",
+                             "UNKNOWN")
+    out = {}
+    for name, a in specs.items():
+        v = values.get(name, a["default"])
+        unit = a.get("unit", "")
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or (isinstance(v, float) and
+                                                                      (not math.isfinite(v) or v != int(v))):
+            raise ParamError("app", name, v, a["min"], a["max"], unit, "must be a whole number", "TYPE")
+        if not a["min"] <= v <= a["max"]:
+            raise ParamError("app", name, v, a["min"], a["max"], unit)
+        out[name] = int(v)
+    return out
+
+
+def parse_param_tables(d: Any) -> tuple[ParamSet, dict[str, int]]:
+    """A parameter file's decoded tables -> (ParamSet, validated [app] values)."""
+    if not isinstance(d, dict):
+        raise ParamFileError("file", f"the top level must be a table of groups ({', '.join(FILE_GROUPS)})")
+    for g, v in d.items():
+        if g not in FILE_GROUPS:
+            raise ParamFileError(g, f"unknown group [{g}]; known: {', '.join(FILE_GROUPS)}", "UNKNOWN")
+        if not isinstance(v, dict):
+            raise ParamFileError(g, f"{g} must be a table [{g}] of fields, got {v!r}")
+    ps = ParamSet(gait=make("gait", d.get("gait")), ga=make("ga", d.get("ga")))
+    return ps, check_app_table(d.get("app", {}))
+
+
+def loads_param_tables(text: str, source: str = "<string>", fmt: str = "toml") -> tuple[ParamSet, dict[str, int]]:
+    """Parse a parameter file's text (fmt "toml" or "json")."""
+    if fmt == "json":
+        try:
+            d = json.loads(text)
+        except json.JSONDecodeError as e:
+            raise ParamFileError(source, f"not valid JSON: {e}", "JSON") from None
+    else:
+        try:
+            d = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as e:
+            raise ParamFileError(source, f"not valid TOML: {e}", "TOML") from None
+    return parse_param_tables(d)
+
+
+def load_param_tables(path: str | Path) -> tuple[ParamSet, dict[str, int]]:
+    """THE parameter file loader of every command (plan, optimize, sweep, upload, walk, demo, params
+    --check): TOML, or JSON when the name ends in .json, with [gait], [ga] and [app] tables, all
+    optional (a missing field takes its default); everything is validated. Raises ParamError."""
+    path = Path(path)
     try:
-        d = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
-        raise ParamError("file", source, "", "-", "-", "", f"not valid TOML: {e}", "TOML") from None
-    for g in d:
-        if g not in GROUPS:
-            raise ParamError("file", g, "", "-", "-", "", f"unknown group; known: {', '.join(GROUPS)}", "UNKNOWN")
-        if not isinstance(d[g], dict):
-            raise ParamError("file", g, d[g], "-", "-", "", "must be a table [" + g + "]", "TOML")
-    return ParamSet(gait=make("gait", d.get("gait")), ga=make("ga", d.get("ga")))
+        raw = path.read_bytes()
+    except OSError as e:
+        raise ParamFileError(str(path), f"cannot read: {e.strerror or e}", "IO") from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise ParamFileError(str(path), f"{len(raw)} bytes; a parameter file is at most 1 MiB", "SIZE")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ParamFileError(str(path), f"not UTF-8 text: {e}", "TEXT") from None
+    return loads_param_tables(text, str(path), "json" if path.suffix.lower() == ".json" else "toml")
+
+
+def loads_params(text: str, source: str = "<string>") -> ParamSet:
+    """Parse a parameter file's TOML text; the [gait] and [ga] groups (an [app] table is validated
+    and not returned: the offline commands do not use it). Raises ParamError if bad."""
+    return loads_param_tables(text, source)[0]
 
 
 def load_params(path: str | Path | None = None) -> ParamSet:
+    """The [gait]/[ga] parameters of a file (see load_param_tables), or the defaults for None."""
     if path is None:
         return default_params()
-    return loads_params(Path(path).read_text(encoding="utf-8"), str(path))
+    return load_param_tables(path)[0]
 
 
 # ---------------------------------------------------------------- C generators

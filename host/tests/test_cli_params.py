@@ -28,10 +28,8 @@ def test_defaults_output_parses_to_every_definition_default():
         assert list(d[g]) == [s.name for s in P.SPECS[g]]
         for s in P.SPECS[g]:
             assert d[g][s.name] == s.default and type(d[g][s.name]) is (int if s.integer else float), s.name
-    assert "app" not in d                               # commented out: plan/optimize read the same file
-    app = tomllib.loads("\n".join(l[2:] for l in r.output.splitlines() if l.startswith("# ") and " = " in l
-                                   or l == "# [app]"))
-    assert app["app"] == {a["name"]: a["default"] for a in PROTOCOL.app_params}
+    assert d["app"] == {a["name"]: a["default"] for a in PROTOCOL.app_params}   # every command reads it
+    assert P.load_params(EXAMPLES / "default.toml") == P.default_params()      # plan/optimize too
     pf = load_param_file(EXAMPLES / "default.toml")
     assert pf.params == P.default_params()
     # the wire integers of the defaults are the C defaults (what the firmware boots with)
@@ -63,7 +61,7 @@ def test_partial_file_fills_defaults_and_converts_units(tmp_path):
     ("[walk]\nk = 1\n", ".toml", "unknown group [walk]; known: gait, ga, app"),
     ("[ga]\npop = 2.5\n", ".toml", "ga.pop = 2.5"),
     ("[app]\nlog_every = 0\n", ".toml", "app.log_every = 0 instants is not allowed: allowed range 1..100 instants"),
-    ("[app]\nlink_timeout = 3\n", ".toml", "app.link_timeout: unknown field"),
+    ("[app]\nlink_timeout = 3\n", ".toml", "app.link_timeout = 3 is not allowed: allowed range -..- (unknown field; known: link_timeout_ms"),
     ("[gait\nLp = 1\n", ".toml", "not valid TOML"),
     ('{"gait": {"k": 1}}', ".json", "gait.k = 1 steps is not allowed: allowed range 2..200 steps"),
     ('{"gait": ', ".json", "not valid JSON"),
@@ -87,6 +85,22 @@ def test_params_needs_exactly_one_mode(tmp_path):
 
 
 def test_examples_suit_the_offline_commands_too():
-    for name in ("default.toml", "short_steps.toml"):
-        ps = P.load_params(EXAMPLES / name)                   # marcha plan/optimize's reader
-        assert ps == load_param_file(EXAMPLES / name).params
+    files = sorted(EXAMPLES.iterdir())
+    assert {f.suffix for f in files} >= {".toml", ".json"}
+    for f in files:
+        ps = P.load_params(f)                                 # marcha plan/optimize/sweep's reader
+        assert ps == load_param_file(f).params                # marcha upload's: one loader, same result
+
+
+def test_offline_commands_read_json_and_app_tables(tmp_path):
+    """plan/optimize take every file upload takes: JSON, and an [app] table (validated, not used)."""
+    from marcha.optimize_cmd import load_gait_refs
+    p = tmp_path / "p.toml"
+    p.write_text("[gait]\nk = 3\n[app]\nlog_every = 2\n")
+    assert P.load_params(p).gait.k == 3
+    assert load_gait_refs(EXAMPLES / "quick.json")[0] == load_param_file(EXAMPLES / "quick.json").params
+    r = CliRunner().invoke(main, ["plan", "--params", str(EXAMPLES / "quick.json"), "--out", str(tmp_path / "o")])
+    assert r.exit_code == 0, r.output
+    p.write_text("[gait]\nk = 3\n[app]\nlog_every = 0\n")     # the [app] table is validated all the same
+    r = CliRunner().invoke(main, ["plan", "--params", str(p), "--out", str(tmp_path / "o2")])
+    assert r.exit_code == 1 and "app.log_every = 0 instants is not allowed: allowed range 1..100" in r.output
