@@ -1,0 +1,30 @@
+"""The deterministic Newton hip of marcha.optimizer_newton (a docs/optimizer.md measurement)."""
+from __future__ import annotations
+
+import numpy as np
+
+from marcha import gait, optimizer as op, optimizer_newton as on, params
+
+
+def _refs(n: int = 60):
+    ps = params.load_params(None)
+    return ps, op.refs_from_gait(gait.reference(ps.gait))[:n]
+
+
+def test_newton_hip_zeroes_the_zmp_error_with_four_evaluations():
+    ps, refs = _refs()
+    fp = op.ga_fixed(ps.ga)
+    hips, qr, ql, evals = on.newton_hips(refs, fp, iters=2)
+    s = op.summary(refs, qr, ql, hips, evals)
+    assert evals == [4] * len(refs)
+    assert s["zmp_max_mm"] < 0.1            # the reference pose is 20 mm off on average
+    assert s["foot_mean_mm"] < 0.5          # IK mode: feet on their references (a joint limit saturates a few)
+    assert np.allclose(hips[:, 2], [r.hip[2] for r in refs])
+
+
+def test_max_step_limits_the_hip_move_per_instant():
+    ps, refs = _refs(40)
+    fp = op.ga_fixed(ps.ga)
+    hips, *_ = on.newton_hips(refs, fp, iters=2, max_step_mm=0.5)
+    steps = np.hypot(*np.diff(hips[:, :2], axis=0).T)
+    assert steps.max() <= 0.5 + 1e-9 and steps.max() > 0.4
