@@ -84,6 +84,39 @@ static void test_ga_decisions_match_python_bit_for_bit(void)
     }
 }
 
+static uint32_t counted_calls;
+static int32_t counted_fitness(const void *ctx, const int32_t g[GA_GENES], ga_terms_t *t)
+{
+    counted_calls++;
+    return syn_fitness(ctx, g, t);
+}
+
+/* a child equal to a parent keeps its fitness: with every range a single point all children
+ * equal their parents (crossover on, mutation off), so after the start pose and the initial
+ * population the GA evaluates nothing more (before the rule: pop - 1 per further generation) */
+static void test_children_equal_to_a_parent_are_not_re_evaluated(void)
+{
+    ga_params_t p = OPT_SYN[0].p;
+    p.pc_q16 = 65535u;
+    p.pm_q16 = 0u;
+    p.conv_q16 = 0u;
+    p.gate_um = -1;
+    const int32_t *lo = OPT_SYN_START, *hi = OPT_SYN_START;
+    ga_result_t r;
+    counted_calls = 0u;
+    TEST_ASSERT_EQUAL_INT(0, ga_run_custom(counted_fitness, 0, &p, 7u, lo, hi, OPT_SYN_START, 0, &ws, &r));
+    TEST_ASSERT_EQUAL_UINT32(p.gens, r.gens_run);
+    TEST_ASSERT_EQUAL_UINT32(1u + p.pop, r.evals);
+    TEST_ASSERT_EQUAL_UINT32(r.evals, counted_calls);
+    /* and with a real range the children are evaluated (one call per counted evaluation) */
+    int32_t lo2[GA_GENES], hi2[GA_GENES];
+    syn_ranges(&p, lo2, hi2);
+    counted_calls = 0u;
+    TEST_ASSERT_EQUAL_INT(0, ga_run_custom(counted_fitness, 0, &p, 7u, lo2, hi2, OPT_SYN_START, 0, &ws, &r));
+    TEST_ASSERT_GREATER_THAN_UINT32(1u + p.pop, r.evals);
+    TEST_ASSERT_EQUAL_UINT32(r.evals, counted_calls);
+}
+
 static void make_ref(const opt_ref_vector_t *v, ga_instant_ref_t *r)
 {
     memcpy(r->q_bam, v->q_bam, sizeof r->q_bam);
@@ -386,6 +419,7 @@ int main(void)
     RUN_TEST(test_prng_sequences_match_python);
     RUN_TEST(test_prng_range_matches_python);
     RUN_TEST(test_ga_decisions_match_python_bit_for_bit);
+    RUN_TEST(test_children_equal_to_a_parent_are_not_re_evaluated);
     RUN_TEST(test_gene_ranges_match_python);
     RUN_TEST(test_fitness_terms_match_python);
     RUN_TEST(test_model_ga_matches_python_per_instant);

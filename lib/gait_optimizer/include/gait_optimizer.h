@@ -180,7 +180,7 @@ int ga_replan(const ga_instant_ref_t *refs, uint16_t n, uint16_t first, uint16_t
  * fitness sees the distance). */
 void ga_leg_ik(model_side_t side, const vec3_um_t *hip, const vec3_um_t *foot, uint32_t q_bam[MODEL_JOINTS]);
 
-/* atan2(y, x) as bam32 (CORDIC, about 1e-6 rad); atan2(0, 0) = 0. */
+/* atan2(y, x) as bam32 (= fx_atan2_bam: table, within 1e-7 rad); atan2(0, 0) = 0. */
 uint32_t ga_atan2_bam(int64_t y, int64_t x);
 
 /* ------------------------------------------------------------------ smoothing */
