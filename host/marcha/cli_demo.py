@@ -30,7 +30,7 @@ def demo(out_dir: str, steps: int, params_file: str | None, port: str, timeout_s
     """Start the SITL, upload the default parameters, walk, save log + plots, print a summary."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    pf = load_param_file(params_file) if params_file else defaults_param_file()
+    pf = load_param_file(params_file).check_firmware() if params_file else defaults_param_file()
     (out / "params.toml").write_text(to_toml(pf, f"parameters of this demo ({pf.source})"), encoding="utf-8")
     log_path = out / "walk_log.csv"
     with session(port, timeout_s) as s:

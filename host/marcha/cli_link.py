@@ -286,7 +286,7 @@ def _unit(group: str, index: int) -> str:
 def upload_file(s: Session, pf: ParamFile, persist: bool = False) -> list[str]:
     """Send every group of a validated file, read each back and compare, and with `persist` store
     the verified set in the EEPROM (SAVE_PARAMS); returns report lines."""
-    wire = pf.wire_values()
+    wire = pf.check_firmware().wire_values()     # nothing is sent for a value the firmware refuses
     lines = []
     for i, g in enumerate(GROUP_ORDER):
         vals = wire[g]
@@ -318,7 +318,7 @@ def upload(params_file: str, persist: bool, port: str | None, timeout_s: float) 
     set is used in RAM (the next plan uses it); only with --persist does the firmware store it in
     its EEPROM parameter store so that it survives a restart.
     """
-    pf = load_param_file(params_file)       # raises before anything is opened
+    pf = load_param_file(params_file).check_firmware()   # raises before anything is opened
     with session(port, timeout_s) as s:
         for line in upload_file(s, pf, persist):
             click.echo(line)
@@ -576,7 +576,7 @@ def walk(port, timeout_s, steps, params_file, log_file, max_seconds) -> None:
 
     A dropped link keeps every record received so far and says where it stopped.
     """
-    pf = load_param_file(params_file) if params_file else None
+    pf = load_param_file(params_file).check_firmware() if params_file else None
     with session(port, timeout_s) as s:
         r = walk_session(s, Path(log_file), steps, pf, max_s=max_seconds)
     _report_walk(r)

@@ -33,6 +33,16 @@ class ParamFile:
     params: Any                       # marcha.params.ParamSet
     app: dict[str, int]
 
+    def check_firmware(self) -> "ParamFile":
+        """Refuse (CliError naming file, field, value, range) what the firmware does not take although
+        the definition allows it (firmware_max of data/params.toml); returns self."""
+        from . import params as P
+        try:
+            P.check_firmware_limits(self.params)
+        except P.ParamError as e:
+            raise CliError(f"{self.source}: {e}") from None
+        return self
+
     def wire_values(self) -> dict[str, list[int]]:
         """The integers SET_PARAMS carries per group, in definition order (C units)."""
         from . import params as P

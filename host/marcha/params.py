@@ -68,6 +68,7 @@ class ParamSpec:
     c_type: str
     c_scale: float
     integer: bool
+    firmware_max: float | None = None   # the firmware accepts at most this (None: up to max)
 
     def to_c(self, value: float) -> int:
         return int(round(value * self.c_scale))
@@ -115,7 +116,10 @@ def load_specs(text: str | None = None) -> dict[str, tuple[ParamSpec, ...]]:
             integer = bool(e.get("integer", False))
             s = ParamSpec(name=name, group=group, index=i, unit=str(e["unit"]), min=e["min"], max=e["max"],
                           default=e["default"], description=str(e["description"]), c_name=str(e["c_name"]),
-                          c_type=str(e["c_type"]), c_scale=float(e["c_scale"]), integer=integer)
+                          c_type=str(e["c_type"]), c_scale=float(e["c_scale"]), integer=integer,
+                          firmware_max=e.get("firmware_max"))
+            if s.firmware_max is not None and not s.min <= s.firmware_max <= s.max:
+                raise ValueError(f"params.toml: {group}.{name}: need min <= firmware_max <= max")
             if s.c_type not in C_TYPES:
                 raise ValueError(f"params.toml: {group}.{name}: c_type {s.c_type!r} not in {sorted(C_TYPES)}")
             _, tlo, thi = C_TYPES[s.c_type]
@@ -397,6 +401,31 @@ def _enum(group: str, prefix: str) -> str:
     return "enum {\n" + "\n".join(lines) + "\n};\n"
 
 
+def _firmware_max_defines() -> str:
+    """#define GAIT_P_<NAME>_FIRMWARE_MAX (C units) for every field with a firmware_max."""
+    lines = ["/* the firmware's own limits (firmware_max of data/params.toml; below max: the host's offline",
+             " * commands may go further, `marcha upload` may not) */"]
+    for g, prefix in (("gait", "GAIT_P"), ("ga", "GAIT_GA_P")):
+        for s in SPECS[g]:
+            if s.firmware_max is not None:
+                lines.append(f"#define {prefix}_{s.name.upper()}_FIRMWARE_MAX {_c_literal(s, s.to_c(s.firmware_max))}"
+                             f"  /* {s.name}, {s.unit} */")
+    return "\n".join(lines) + "\n"
+
+
+def check_firmware_limits(ps: ParamSet) -> None:
+    """Raise ParamError for a value the definition allows but the firmware does not (firmware_max):
+    what `marcha upload` checks before sending anything."""
+    for g in ("gait", "ga"):
+        obj = getattr(ps, g)
+        for s in SPECS[g]:
+            v = getattr(obj, s.name)
+            if s.firmware_max is not None and v > s.firmware_max:
+                raise ParamError(g, s.name, v, s.min, s.firmware_max, s.unit,
+                                 f"the firmware takes at most {_fmt(s.firmware_max)}; "
+                                 f"the offline commands allow up to {_fmt(s.max)}", "FIRMWARE")
+
+
 def _default_init(group: str) -> str:
     return "{ " + ", ".join(_c_literal(s, s.to_c(s.default)) for s in SPECS[group]) + " }"
 
@@ -425,6 +454,7 @@ extern "C" {{
 {_enum("ga", "GAIT_GA_P")}
 #define GAIT_PARAMS_DEFAULT_INIT {_default_init("gait")}
 #define GAIT_GA_PARAMS_DEFAULT_INIT {_default_init("ga")}
+{_firmware_max_defines()}
 
 typedef enum {{ PARAM_I32 = 0, PARAM_U16 = 1, PARAM_U32 = 2 }} param_type_t;
 

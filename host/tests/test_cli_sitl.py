@@ -229,14 +229,35 @@ def test_legacy_moves_the_simulated_servos(sitl, tmp_path):
     assert before[9][1] == after[9][1]                  # servos without a column did not move
 
 
-def test_firmware_rejects_a_set_the_host_allows_and_nothing_changes(sitl, tmp_path):
-    # the host definition allows up to 500 samples per step; the firmware plans at most 64 (APP_MAX_INSTANTS)
-    p = tmp_path / "n100.toml"
-    p.write_text("[gait]\nsamples_per_step = 100\n")
-    r = run("upload", p, "--port", sitl.path)
-    assert r.exit_code == 5, r.output
-    assert r.stderr.strip() == ("Error: upload [gait]: NACK PARAM: the firmware rejected gait.samples_per_step = "
-                                "100 samples (allowed 4..64 samples); nothing changed")
+def test_samples_per_step_above_the_firmware_limit_is_refused_before_sending(sitl, tmp_path):
+    # the definition allows up to 500 samples per step (offline); its firmware_max 64 is APP_MAX_INSTANTS
+    spec = next(s for s in P.SPECS["gait"] if s.name == "samples_per_step")
+    assert (spec.max, spec.firmware_max) == (500, 64)
+    header = (Path(__file__).resolve().parents[2] / "lib/gait_params/include/gait_params.h").read_text()
+    assert "#define GAIT_P_SAMPLES_PER_STEP_FIRMWARE_MAX 64u" in header
+    app_config = (Path(__file__).resolve().parents[2] / "lib/app/include/app_config.h").read_text()
+    assert "#define APP_MAX_INSTANTS GAIT_P_SAMPLES_PER_STEP_FIRMWARE_MAX" in app_config
+    for n in (80, 100, 500):                       # (65 is no divisor of T = 1 s in us)
+        p = tmp_path / f"n{n}.toml"
+        p.write_text(f"[gait]\nsamples_per_step = {n}\n")
+        assert P.load_params(p).gait.samples_per_step == n           # plan/optimize may use it
+        r = run("upload", p, "--port", sitl.path)
+        assert r.exit_code == 1, r.output                             # bad input, not a firmware NACK (5)
+        assert r.stderr.strip().startswith(f"Error: {p}: gait.samples_per_step = {n} samples is not allowed: "
+                                           "allowed range 4..64 samples (the firmware takes at most 64")
+    p = tmp_path / "n40.toml"
+    p.write_text("[gait]\nsamples_per_step = 40\n")
+    assert run("upload", p, "--port", sitl.path).exit_code == 0             # within the firmware's limit
     c = sitl.client()
     c.hello()
-    assert c.get_params(0) == [s.to_c(s.default) for s in P.SPECS["gait"]]
+    idx = P.SPECS["gait"].index(spec)
+    assert c.get_params(0)[idx] == 40
+    # the firmware still refuses a larger value that reaches it (another host), and nothing changes
+    before = c.get_params(0)
+    vals = list(before)
+    vals[idx] = 100
+    from marcha.link import Nack
+    with pytest.raises(Nack) as e:
+        c.set_params(0, vals)
+    assert "PARAM" in str(e.value) and "100 outside 4..64" in str(e.value)
+    assert c.get_params(0) == before

@@ -4,7 +4,10 @@
 
 #define APP_TICK_US 10000u          /* servo tick period: 100 Hz, one SYNC_WRITE per tick */
 #define APP_JOINTS 10u              /* right q1..q5, left q1..q5 */
-#define APP_MAX_INSTANTS 64u        /* planned instants per step (gait samples_per_step must not exceed it) */
+#include "gait_params.h"
+/* planned instants per step: the firmware_max of samples_per_step in host/marcha/data/params.toml
+ * (the one truth; `marcha upload` refuses more before sending, the planner NACKs more) */
+#define APP_MAX_INSTANTS GAIT_P_SAMPLES_PER_STEP_FIRMWARE_MAX
 #define APP_RX_PER_POLL 128u        /* host bytes handled per app_poll (bounds the time spent on input) */
 #define APP_SLICE_GUARD_US 300u     /* a plan slice starts only if its estimated duration plus this fits before the next tick */
 #define APP_CPU_MHZ 72u             /* LOG.cycles = slice time (us) x this */
