@@ -42,7 +42,7 @@ static void ik_right(int32_t tx, int32_t ty, int32_t tz, int32_t q[MODEL_JOINTS]
     const int32_t dx = tx - GA_IK_O2_X_UM, dz = h - GA_IK_O2_Z_UM;
     const int64_t den = GA_IK_2L1L2_UM2;
     int64_t num = (int64_t)dx * dx + (int64_t)dz * dz - GA_IK_L1SQ_PLUS_L2SQ_UM2;
-    if (num > GA_IK_NUM_MAX) num = GA_IK_NUM_MAX;   /* knee margin: cos <= cos(10 deg) */
+    if (num > GA_IK_NUM_MAX) num = GA_IK_NUM_MAX;   /* knee margin (generated): cos <= cos(margin) */
     if (num < -den) num = -den;
     /* cos = num / den, Q30: |num| <= den < 2^34 and the Q62 reciprocal < 2^29, so the product
      * stays below 2^63 */
