@@ -128,3 +128,64 @@ def test_client_alive_follows_the_reader_thread():
     assert c2.alive
     c2.close()
     assert not c2.alive
+
+
+def test_fixed_arrays_pack_unpack_and_range_check(tmp_path):
+    """`type[N]` fields: always N elements on the wire, each checked against min/max."""
+    text = link.PROTOCOL_FILE.read_text().replace(
+        '{ name = "on", type = "u8", min = 0, max = 1 },',
+        '{ name = "on", type = "u8", min = 0, max = 1 },\n  { name = "pair", type = "i16[2]", min = -5, max = 5 },')
+    p = tmp_path / "proto.toml"
+    p.write_text(text)
+    proto = link.load_protocol(p)
+    m = proto.by_name["TORQUE"]
+    assert (m.fixed_size, m.max_size) == (5, 5)
+    b = pack("TORQUE", proto=proto, on=1, pair=[-5, 4])
+    assert b == bytes([1]) + struct.pack("<2h", -5, 4)
+    assert unpack(m.id, b, proto) == ("TORQUE", {"on": 1, "pair": [-5, 4]})
+    with pytest.raises(ProtocolError) as e:
+        pack("TORQUE", proto=proto, on=1, pair=[6, 0])
+    assert (e.value.reason, e.value.field, e.value.value, e.value.min, e.value.max) == (PROTOCOL.nack["RANGE"], 1, 6, -5, 5)
+    with pytest.raises(ProtocolError) as e:
+        unpack(m.id, bytes([1]) + struct.pack("<2h", 0, -6), proto)
+    assert e.value.reason == PROTOCOL.nack["RANGE"] and e.value.value == -6
+    with pytest.raises(ProtocolError) as e:
+        pack("TORQUE", proto=proto, on=1, pair=[1])
+    assert e.value.reason == PROTOCOL.nack["LENGTH"]
+
+
+def test_fixed_arrays_generate_c_that_round_trips(tmp_path):
+    """The C codec generated for a `type[N]` field with a range packs, unpacks and range-checks."""
+    import shutil
+    import subprocess
+    from marcha.link import gen_c_header, gen_c_source
+    text = link.PROTOCOL_FILE.read_text().replace(
+        '{ name = "on", type = "u8", min = 0, max = 1 },',
+        '{ name = "on", type = "u8", min = 0, max = 1 },\n  { name = "pair", type = "i16[2]", min = -5, max = 5 },')
+    p = tmp_path / "proto.toml"
+    p.write_text(text)
+    proto = link.load_protocol(p)
+    (tmp_path / "host_link_msgs.h").write_text(gen_c_header(proto))
+    (tmp_path / "host_link_msgs.c").write_text(gen_c_source(proto))
+    (tmp_path / "main.c").write_text("""#include "host_link_msgs.h"
+int main(void)
+{
+    hl_msg_t m, back;
+    hl_field_error_t e;
+    uint8_t out[HL_MAX_PAYLOAD];
+    m.torque.on = 1; m.torque.pair[0] = -5; m.torque.pair[1] = 4;
+    int16_t n = hl_msg_pack(HL_MSG_TORQUE, &m, out);
+    if (n != 5 || out[1] != 0xFB || out[2] != 0xFF || out[3] != 4) return 1;
+    if (hl_msg_unpack(HL_MSG_TORQUE, out, 5, &back, &e) != 0 || back.torque.pair[0] != -5 || back.torque.pair[1] != 4) return 2;
+    out[3] = 6;
+    if (hl_msg_unpack(HL_MSG_TORQUE, out, 5, &back, &e) != HL_NACK_RANGE || e.field != 1 || e.value != 6) return 3;
+    return 0;
+}
+""")
+    cc = shutil.which("gcc") or shutil.which("cc")
+    exe = tmp_path / "t"
+    repo = link.PROTOCOL_FILE.parents[3]
+    subprocess.run([cc, "-std=c11", "-Wall", "-Wextra", "-Werror", "-I", str(tmp_path),
+                    "-I", str(repo / "lib/host_link/include"), "-o", str(exe),
+                    str(tmp_path / "main.c"), str(tmp_path / "host_link_msgs.c")], check=True)
+    assert subprocess.run([str(exe)]).returncode == 0
