@@ -16,6 +16,8 @@ E = PROTOCOL.event
 N = PROTOCOL.nack
 GAIT, GA, APP = 0, 1, 2
 K_INDEX = 2      # gait parameter k (number of steps), index in data/params.toml
+HARMONICS_INDEX = 11   # GA parameter harmonics (0: no on-line smoothing)
+SMOOTHED = 0x10  # LOG flag bit 4: the window was smoothed (lib/app APP_INST_SMOOTHED)
 
 
 @pytest.fixture(scope="module")
@@ -82,6 +84,7 @@ def test_handshake_upload_plan_walk_logs_complete_and_in_order(sitl):
     fields = {f.name for f in PROTOCOL.by_name["LOG"].fields}
     assert all(set(l) == fields for l in logs)
     assert all(l["flags"] & 0x03 for l in logs)            # optimized or kept by the gate, never late
+    assert all(l["flags"] & SMOOTHED for l in logs)        # every window smoothed over what is known
     assert any(l["generations"] > 0 for l in logs) and all(l["cycles"] > 0 for l in logs)
     # the walk goes forward: the ZMP reference ends ahead of where it started
     assert logs[-1]["zmp_ref_x_um"] - logs[0]["zmp_ref_x_um"] > 20000
@@ -89,6 +92,20 @@ def test_handshake_upload_plan_walk_logs_complete_and_in_order(sitl):
     def err(l, k):
         return ((l[f"zmp_{k}_x_um"] - l["zmp_ref_x_um"]) ** 2 + (l[f"zmp_{k}_y_um"] - l["zmp_ref_y_um"]) ** 2) ** 0.5
     assert sum(err(l, "after") for l in logs) < sum(err(l, "before") for l in logs)
+
+
+def test_smoothing_is_switched_off_by_zero_harmonics(sitl):
+    s = sitl()
+    c = connect(s, k=2)
+    ga = c.get_params(GA)
+    ga[HARMONICS_INDEX] = 0
+    c.set_params(GA, ga)
+    plan_and_start(c)
+    st = wait_state(c, [S["IDLE"], S["FAULT"], S["ESTOP"]])
+    time.sleep(0.05)
+    assert st["state"] == S["IDLE"] and st["plans_late"] == 0
+    assert c.logs and not any(l["flags"] & SMOOTHED for l in c.logs)
+    assert all(l["flags"] & 0x03 for l in c.logs)
 
 
 def test_bad_frames_and_parameters_rejected_without_side_effects(sitl):

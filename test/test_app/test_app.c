@@ -638,6 +638,92 @@ static void test_start_with_torque_off_is_nacked_torque_off(void)
 }
 
 /* ------------------------------------------------------------------ the real adapters */
+
+/* ------------------------------------------------------------------ smoothing over what is known */
+#define SM_N 50u
+#define SM_DEG 11930465   /* one degree, bam32 */
+
+static int32_t harmonic_bam(int32_t amp, uint32_t k, uint32_t i, uint32_t n)
+{
+    uint32_t th = (uint32_t)(((uint64_t)((k * i) % n) << 32) / n);
+    return (int32_t)(((int64_t)amp * fx_sin_q30(th)) >> 30);
+}
+
+static uint32_t max_step(int32_t join, const int32_t *y, uint16_t n)
+{
+    uint32_t m = 0;
+    int32_t prev = join;
+    for (uint16_t i = 0; i < n; i++) {
+        int64_t d = (int64_t)y[i] - prev;
+        uint32_t a = (uint32_t)(d < 0 ? -d : d);
+        if (a > m) m = a;
+        prev = y[i];
+    }
+    return m;
+}
+
+static void test_smooth_window_reproduces_a_trend_plus_harmonics(void)
+{
+    int32_t x[SM_N], y[SM_N];
+    const int32_t join = -20 * SM_DEG, slope = SM_DEG / 5;   /* 0.2 deg per sample */
+    for (uint32_t i = 0; i < SM_N; i++) {   /* joined index i + 1 */
+        uint32_t t = i + 1u;
+        x[i] = join + slope * (int32_t)t + harmonic_bam(8 * SM_DEG, 3, t, SM_N) + harmonic_bam(3 * SM_DEG, 7, t + 11u, SM_N) -
+               harmonic_bam(3 * SM_DEG, 7, 11u, SM_N);   /* zero residual at the join */
+    }
+    TEST_ASSERT_EQUAL_INT(0, app_smooth_window(x, SM_N, join, 10, INT32_MIN, INT32_MAX, y));
+    /* within the fixed-point sine's accuracy (fx_sin_q30 |error| < 5e-6, once in the fit and once in
+     * the synthesis, on 11 deg of amplitude): 2 x 5e-6 x 11 deg = 1312 bam = 1.1e-4 deg */
+    const int32_t tol = 2 * 11 * SM_DEG / 200000;
+    for (uint32_t i = 0; i < SM_N; i++) TEST_ASSERT_INT32_WITHIN(tol, x[i], y[i]);
+    TEST_ASSERT_EQUAL_INT32(x[SM_N - 1u], y[SM_N - 1u]);                             /* the end is kept */
+    /* a harmonic above h is removed: with h = 5 the 7th goes, the 3rd and the trend stay */
+    TEST_ASSERT_EQUAL_INT(0, app_smooth_window(x, SM_N, join, 5, INT32_MIN, INT32_MAX, y));
+    for (uint32_t i = 0; i < SM_N; i++) {
+        uint32_t t = i + 1u;
+        int32_t want = join + slope * (int32_t)t + harmonic_bam(8 * SM_DEG, 3, t, SM_N);
+        TEST_ASSERT_INT32_WITHIN(tol, want, y[i]);
+    }
+}
+
+static void test_smooth_window_of_a_noisy_window_is_smoother_continuous_and_within_limits(void)
+{
+    int32_t x[SM_N], y[SM_N], lo, hi;
+    app_joint_limits(2, &lo, &hi);   /* right knee: -70.0 .. 0 deg */
+    const int32_t join = hi - 2 * SM_DEG;
+    uint32_t seed = 12345u;
+    for (uint32_t i = 0; i < SM_N; i++) {   /* a bend into the knee and back, +-1.5 deg of noise, over the limit at the end */
+        seed = seed * 1103515245u + 12345u;
+        int32_t noise = (int32_t)((seed >> 8) % (uint32_t)(3 * SM_DEG)) - 3 * SM_DEG / 2;
+        x[i] = join - harmonic_bam(20 * SM_DEG, 1, (i + 1u) / 2u, SM_N) + noise;
+        if (x[i] > hi) x[i] = hi;      /* the GA's output is within the limits */
+    }
+    x[SM_N - 1u] = hi;
+    TEST_ASSERT_EQUAL_INT(0, app_smooth_window(x, SM_N, join, 10, lo, hi, y));
+    uint32_t raw = max_step(join, x, SM_N), smooth = max_step(join, y, SM_N);
+    TEST_ASSERT_LESS_THAN_UINT32(raw / 2u, smooth);   /* at least halves the largest step */
+    int clamped = 0;
+    for (uint32_t i = 0; i < SM_N; i++) {
+        TEST_ASSERT_TRUE(y[i] >= lo && y[i] <= hi);
+        clamped += y[i] == hi;
+    }
+    TEST_ASSERT_GREATER_THAN_INT(0, clamped);   /* the fit overshot the limit and was clamped */
+    /* continuity at the join: the first step is no larger than the smoothed window's own steps */
+    int64_t d0 = (int64_t)y[0] - join;
+    TEST_ASSERT_LESS_OR_EQUAL_UINT32(max_step(y[0], y + 1, SM_N - 1u), (uint32_t)(d0 < 0 ? -d0 : d0));
+    TEST_ASSERT_EQUAL_INT32(hi, y[SM_N - 1u]);
+}
+
+static void test_smooth_window_rejects_bad_arguments(void)
+{
+    int32_t x[SM_N] = { 0 }, y[SM_N];
+    TEST_ASSERT_EQUAL_INT(-1, app_smooth_window(x, 2, 0, 1, -1, 1, y));                      /* n < 3 */
+    TEST_ASSERT_EQUAL_INT(-1, app_smooth_window(x, APP_MAX_INSTANTS + 1u, 0, 1, -1, 1, y));   /* n > buffer */
+    TEST_ASSERT_EQUAL_INT(-1, app_smooth_window(x, SM_N, 0, 0, -1, 1, y));                   /* h = 0 */
+    TEST_ASSERT_EQUAL_INT(-1, app_smooth_window(x, SM_N, 0, 25, -1, 1, y));                  /* 2h = n */
+    TEST_ASSERT_EQUAL_INT(-1, app_smooth_window(x, SM_N, 0, 5, 1, -1, y));                   /* lo > hi */
+}
+
 static dxl_sim_t sim;
 static app_bus_dxl_t dxl;
 static app_marcha_planner_t mplan;
@@ -740,6 +826,98 @@ static void test_real_planner_plans_a_window_of_the_gait_reference(void)
     }
 }
 
+
+static void set_harmonics(uint16_t h)
+{
+    hl_msg_t m;
+    m.set_params.group = HL_GROUP_GA;
+    m.set_params.count = app.params.count[HL_GROUP_GA];
+    memcpy(m.set_params.values, app.params.values[HL_GROUP_GA], sizeof m.set_params.values);
+    m.set_params.values[GAIT_GA_P_HARMONICS] = h;
+    int acks = count_type(HL_MSG_ACK, 0);
+    host_send(HL_MSG_SET_PARAMS, &m);
+    app_poll(&app);
+    TEST_ASSERT_EQUAL_INT(acks + 1, count_type(HL_MSG_ACK, 0));
+}
+
+/* plan window 0 and play until window 1 is planned too; copies both windows' joints */
+static int32_t win_q[2][APP_MAX_INSTANTS][APP_JOINTS];
+static uint8_t win_flags[2][APP_MAX_INSTANTS];
+static void plan_two_windows(uint16_t h)
+{
+    init_real();
+    hello();
+    torque_on();
+    set_harmonics(h);
+    send_empty(HL_MSG_PLAN);
+    for (int i = 0; i < 500 && app.state != HL_STATE_READY; i++) run_sim_us(APP_TICK_US);
+    TEST_ASSERT_EQUAL_UINT8(HL_STATE_READY, app.state);
+    send_empty(HL_MSG_START);
+    for (int i = 0; i < 500 && !(app.plan_ready && app.plan_step == 1u); i++) run_sim_us(APP_TICK_US);
+    TEST_ASSERT_TRUE(app.plan_ready && app.plan_step == 1u);
+    TEST_ASSERT_EQUAL_UINT16(0, app.step);   /* planned while window 0 plays */
+    for (uint8_t w = 0; w < 2u; w++) {
+        const app_instant_t *b = app.buf[w == 0 ? app.play_buf : app.plan_buf];
+        for (uint16_t i = 0; i < app.n_inst; i++) {
+            memcpy(win_q[w][i], b[i].q_bam, sizeof win_q[w][i]);
+            win_flags[w][i] = b[i].flags;
+        }
+    }
+    TEST_ASSERT_EQUAL_UINT16(0, app.plans_late);
+    TEST_ASSERT_LESS_OR_EQUAL_UINT32(APP_SLICE_GUARD_US, app.tick_late_max_us);
+}
+
+static void test_real_planner_smooths_each_window_over_what_is_known(void)
+{
+    static int32_t raw[2][APP_MAX_INSTANTS][APP_JOINTS];
+    plan_two_windows(0);   /* smoothing off: the GA's joints */
+    uint16_t n = app.n_inst;
+    memcpy(raw, win_q, sizeof raw);
+    for (uint16_t i = 0; i < n; i++) TEST_ASSERT_EQUAL_HEX8(0, win_flags[0][i] & APP_INST_SMOOTHED);
+    plan_two_windows(10);
+    TEST_ASSERT_EQUAL_UINT16(5, mplan.smooth_h);   /* 10 per gait cycle = 5 per one-step window */
+    int32_t stand[APP_JOINTS];
+    app.io.planner.stand(app.io.planner.ctx, stand);
+    uint32_t step_raw = 0, step_smooth = 0;
+    for (uint8_t w = 0; w < 2u; w++) {
+        for (uint16_t i = 0; i < n; i++) TEST_ASSERT_EQUAL_HEX8(APP_INST_SMOOTHED, win_flags[w][i] & APP_INST_SMOOTHED);
+        for (uint8_t j = 0; j < APP_JOINTS; j++) {
+            /* the same GA result smoothed joined to the sample played before it: the standing pose
+             * before window 0, window 0's (smoothed) last sample before window 1 */
+            int32_t x[APP_MAX_INSTANTS], y[APP_MAX_INSTANTS], sq[APP_MAX_INSTANTS], lo, hi;
+            int32_t join = w == 0 ? stand[j] : win_q[0][n - 1u][j];
+            for (uint16_t i = 0; i < n; i++) {
+                x[i] = raw[w][i][j];
+                sq[i] = win_q[w][i][j];
+            }
+            app_joint_limits(j, &lo, &hi);
+            TEST_ASSERT_EQUAL_INT(0, app_smooth_window(x, n, join, mplan.smooth_h, lo, hi, y));
+            TEST_ASSERT_EQUAL_MEMORY(y, sq, n * sizeof y[0]);
+            for (uint16_t i = 0; i < n; i++) TEST_ASSERT_TRUE(sq[i] >= lo && sq[i] <= hi);
+            uint32_t a = max_step(join, x, n), b = max_step(join, sq, n);
+            if (a > step_raw) step_raw = a;
+            if (b > step_smooth) step_smooth = b;
+        }
+    }
+    TEST_ASSERT_LESS_OR_EQUAL_UINT32(step_raw, step_smooth);   /* the largest joint step does not grow */
+    /* the CoM and ZMP of the log are the smoothed pose's */
+    const app_instant_t *in = &app.buf[app.plan_buf][n / 2u];
+    uint32_t qr[MODEL_JOINTS], ql[MODEL_JOINTS];
+    for (uint8_t k = 0; k < MODEL_JOINTS; k++) {
+        qr[k] = (uint32_t)in->q_bam[k];
+        ql[k] = (uint32_t)in->q_bam[MODEL_JOINTS + k];
+    }
+    model_pose_t pose;
+    model_pose(qr, ql, &mplan.hip[n / 2u], &pose);
+    TEST_ASSERT_EQUAL_INT32(pose.com.x, in->com_um[0]);
+    TEST_ASSERT_EQUAL_INT32(pose.com.z, in->com_um[2]);
+    /* the walk's LOG records say so */
+    run_sim_us(200000);
+    const hl_msg_t *l = last_of(HL_MSG_LOG);
+    TEST_ASSERT_NOT_NULL(l);
+    TEST_ASSERT_EQUAL_HEX8(APP_INST_SMOOTHED, l->log.flags & APP_INST_SMOOTHED);
+}
+
 static void test_real_bus_silent_servo_is_a_fault(void)
 {
     init_real();
@@ -822,5 +1000,9 @@ int main(void)
     RUN_TEST(test_real_planner_validates_with_the_shared_definition);
     RUN_TEST(test_real_planner_plans_a_window_of_the_gait_reference);
     RUN_TEST(test_real_bus_silent_servo_is_a_fault);
+    RUN_TEST(test_smooth_window_reproduces_a_trend_plus_harmonics);
+    RUN_TEST(test_smooth_window_of_a_noisy_window_is_smoother_continuous_and_within_limits);
+    RUN_TEST(test_smooth_window_rejects_bad_arguments);
+    RUN_TEST(test_real_planner_smooths_each_window_over_what_is_known);
     return UNITY_END();
 }

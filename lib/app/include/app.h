@@ -75,6 +75,7 @@ typedef struct {
     uint16_t plan_step;
     uint8_t plan_buf;
     uint16_t plan_done_inst;
+    uint32_t plan_pending_cycles; /* cycles of the slices of the instant in progress (LOG.cycles) */
     uint8_t plan_ready;           /* plan_step's plan is complete in plan_buf */
     uint32_t slice_max_us;        /* slice time estimate: a decaying maximum, never below slice_typ_us */
     uint32_t slice_typ_us;        /* typical slice: running mean of the measured slices (1/8 weight) */

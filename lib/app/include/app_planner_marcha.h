@@ -4,7 +4,12 @@
  * Planning window: the walk's global sample sequence (gait_sample_at: standing start phase, k steps,
  * final standing instant) is cut into windows of samples_per_step samples; window w is the
  * application's "step" w, planned while window w-1 plays. The last window repeats the final
- * standing sample. One slice = one instant (gait sample, gate, GA, pose and ZMP for the log). */
+ * standing sample. One slice = one instant (gait sample, gate, GA, pose and ZMP for the log).
+ *
+ * Smoothing over what is known (GA harmonics > 0): after the window's last GA instant, one more
+ * slice per joint smooths that joint's window trajectory joined to the last sample played before
+ * it (app_smooth_window), then slices of APP_MARCHA_POSE_BATCH instants recompute the CoM and
+ * ZMP of the smoothed poses. Every instant of a smoothed window carries APP_INST_SMOOTHED. */
 #ifndef APP_PLANNER_MARCHA_H
 #define APP_PLANNER_MARCHA_H
 
@@ -19,6 +24,25 @@
 extern "C" {
 #endif
 
+#define APP_MARCHA_POSE_BATCH 16u   /* smoothed instants whose CoM/ZMP one slice recomputes */
+/* bound of the smoothing work of one slice, window samples x harmonics: the harmonics used are
+ * min(ceil(harmonics / 2), (n - 1) / 2, APP_SMOOTH_WORK_MAX / n) (harmonics counts per gait cycle of
+ * two steps, a window is one step), so one joint (~382 instructions per
+ * sample and harmonic on the M4) stays below one GA instant (docs/firmware.md) */
+#define APP_SMOOTH_WORK_MAX 512u
+
+/* Smooth one joint's window x[0..n-1] (signed bam32) joined to join, the sample played just before
+ * x[0]: on the n + 1 joined samples p = (join, x[0..n-1]) the line L from join to x[n-1] is removed,
+ * the residual p - L over its period of n samples (it is 0 at both ends) gets the truncated Fourier
+ * fit F of harmonics 0..h (ga_smooth_fourier), and y[i] = L(i + 1) + F(i + 1) - F(0), clamped to
+ * [lo, hi]. So the join keeps its value (the residual is pinned to 0 there), y[n-1] = x[n-1]
+ * (clamped), and a line plus harmonics of period n up to h comes back within rounding.
+ * n in 3..APP_MAX_INSTANTS, 1 <= h, 2h < n, lo <= hi; y must not overlap x. Returns 0 or -1. */
+int app_smooth_window(const int32_t *x, uint16_t n, int32_t join, uint16_t h, int32_t lo, int32_t hi, int32_t *y);
+
+/* joint limits of joint j (0..APP_JOINTS-1, right q1..q5 then left), as app_clamp_joints */
+void app_joint_limits(uint8_t j, int32_t *lo, int32_t *hi);
+
 typedef struct {
     gait_params_t gait;
     gait_ga_params_t gau;         /* the user's GA parameters */
@@ -30,6 +54,16 @@ typedef struct {
     int32_t warm[GA_GENES];       /* best genes of the last instant planned */
     int32_t warm_prev[GA_GENES];  /* and of the one before (GA_FLAG_PREDICT) */
     uint8_t has_warm;             /* how many of the two are valid */
+    /* smoothing over what is known */
+    uint16_t smooth_h;            /* harmonics used (0: smoothing off), see APP_SMOOTH_WORK_MAX */
+    uint8_t smooth_joint;         /* next joint to smooth (APP_JOINTS: all done) */
+    uint16_t pose_done;           /* smoothed instants whose CoM/ZMP is recomputed */
+    uint8_t smoothed;             /* the last completed window was smoothed */
+    int32_t join_q[APP_JOINTS];   /* the sample played before the window being smoothed */
+    int32_t tail_q[APP_JOINTS];   /* last sample of the last completed window */
+    int32_t tail_step;            /* that window, -1 none */
+    vec3_um_t hip[APP_MAX_INSTANTS];            /* the GA's hip of each instant */
+    model_zmp_coeffs_t zmp_k[APP_MAX_INSTANTS]; /* and its ZMP coefficients */
     ga_workspace_t ws;
 } app_marcha_planner_t;
 

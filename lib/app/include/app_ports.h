@@ -70,6 +70,7 @@ typedef struct {
 #define APP_INST_GATE_KEPT 0x02u
 #define APP_INST_LATE 0x04u        /* played on the reference pose: the plan was not ready */
 #define APP_INST_START_STOP 0x08u
+#define APP_INST_SMOOTHED 0x10u    /* the window was smoothed over what is known (joints, CoM, ZMP after) */
 
 /* the planner: gait reference + optimizer + smoothing for one step at a time, in slices */
 typedef struct {

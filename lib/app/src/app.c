@@ -208,6 +208,7 @@ static void plan_start(app_t *a, uint16_t step, uint8_t buf)
     a->plan_step = step;
     a->plan_buf = buf;
     a->plan_done_inst = 0;
+    a->plan_pending_cycles = 0;
     a->plan_ready = 0;
     a->plan_active = a->io.planner.begin(a->io.planner.ctx, step) == 0;
 }
@@ -258,9 +259,11 @@ static void plan_slice(app_t *a)
     if (d > a->plan_done_inst) {
         uint32_t share = dc / (uint32_t)(d - a->plan_done_inst);
         for (uint16_t i = a->plan_done_inst; i < d; i++) a->buf[a->plan_buf][i].cycles = share;
+        a->buf[a->plan_buf][a->plan_done_inst].cycles += a->plan_pending_cycles;   /* its earlier slices */
+        a->plan_pending_cycles = 0;
         a->plan_done_inst = d;
     } else if (a->plan_done_inst < a->n_inst) {
-        a->buf[a->plan_buf][a->plan_done_inst].cycles += dc;   /* instant still in progress */
+        a->plan_pending_cycles += dc;   /* instant still in progress (e.g. the window's smoothing slices) */
     }
     if (a->plan_done_inst >= a->n_inst) {
         a->plan_active = 0;
@@ -691,6 +694,7 @@ void app_init(app_t *a, const app_ports_t *ports)
     a->plans_late = 0;
     a->plan_active = a->plan_ready = 0;
     a->plan_step = 0;
+    a->plan_pending_cycles = 0;
     a->slice_max_us = 0;
     a->slice_typ_us = 0;
     a->slice_ran = 0;

@@ -3,6 +3,8 @@
 
 #include <stddef.h>
 
+#include "robot_model_constants.h"
+
 static void set_field(void *params, const param_desc_t *d, int32_t v)
 {
     uint8_t *p = (uint8_t *)params + d->offset;
@@ -47,6 +49,46 @@ static int report(const param_error_t *pe, hl_field_error_t *err)
     err->min = sat32(pe->min);
     err->max = sat32(pe->max);
     return 1;
+}
+
+/* ------------------------------------------------------------------ smoothing over what is known */
+void app_joint_limits(uint8_t j, int32_t *lo, int32_t *hi)
+{
+    uint8_t k = (uint8_t)(j % MODEL_JOINTS);
+    int32_t a = (int32_t)MODEL_JOINT_MIN_BAM[k], b = (int32_t)MODEL_JOINT_MAX_BAM[k];
+    if (j >= MODEL_JOINTS) {   /* left leg: mirrored signs */
+        *lo = -b;
+        *hi = -a;
+    } else {
+        *lo = a;
+        *hi = b;
+    }
+}
+
+/* the line from join (joined index 0) to end (index n) at index i, rounded to nearest */
+static int64_t trend_at(int32_t join, int32_t end, uint16_t n, uint16_t i)
+{
+    int64_t d = ((int64_t)end - (int64_t)join) * (int64_t)i;
+    int64_t q = d >= 0 ? (d + n / 2) / n : -((-d + n / 2) / n);
+    return (int64_t)join + q;
+}
+
+int app_smooth_window(const int32_t *x, uint16_t n, int32_t join, uint16_t h, int32_t lo, int32_t hi, int32_t *y)
+{
+    if (n < 3u || n > APP_MAX_INSTANTS || h < 1u || 2u * (uint32_t)h >= n || lo > hi) return -1;
+    int32_t r[APP_MAX_INSTANTS], f[APP_MAX_INSTANTS];
+    const int32_t end = x[n - 1u];
+    r[0] = 0;   /* joined index 0 (the join) and n (the window's end): the residual is 0 */
+    for (uint16_t i = 1; i < n; i++) {
+        int64_t v = (int64_t)x[i - 1u] - trend_at(join, end, n, i);
+        r[i] = v > INT32_MAX ? INT32_MAX : v < INT32_MIN ? INT32_MIN : (int32_t)v;
+    }
+    if (ga_smooth_fourier(r, n, h, f) != 0) return -1;
+    for (uint16_t i = 1; i <= n; i++) {
+        int64_t v = trend_at(join, end, n, i) + (int64_t)f[i % n] - (int64_t)f[0];
+        y[i - 1u] = v > hi ? hi : v < lo ? lo : (int32_t)v;
+    }
+    return 0;
 }
 
 /* ------------------------------------------------------------------ port functions */
@@ -101,6 +143,22 @@ static void p_defaults(void *ctx, uint8_t group, int32_t *v)
     }
 }
 
+/* harmonics used: the GA parameter counts harmonics per gait cycle (two steps, 2n samples, as the
+ * offline smoothing); a window's period is one step, so the same cutoff is harmonics / 2 (rounded
+ * up), bounded by the window (2h < n) and by one slice's work */
+static void smooth_setup(app_marcha_planner_t *pl)
+{
+    uint32_t h = (pl->gau.harmonics + 1u) / 2u;
+    if (h > (pl->n - 1u) / 2u) h = (pl->n - 1u) / 2u;
+    if (h > APP_SMOOTH_WORK_MAX / pl->n) h = APP_SMOOTH_WORK_MAX / pl->n;
+    if (pl->n < 3u) h = 0;
+    pl->smooth_h = (uint16_t)h;
+    pl->smooth_joint = APP_JOINTS;
+    pl->pose_done = 0;
+    pl->smoothed = 0;
+    pl->tail_step = -1;
+}
+
 static int p_configure(void *ctx, const ps_record_t *rec)
 {
     app_marcha_planner_t *pl = (app_marcha_planner_t *)ctx;
@@ -113,6 +171,7 @@ static int p_configure(void *ctx, const ps_record_t *rec)
     pl->n = pl->gait.samples_per_step;
     pl->windows = (uint16_t)((pl->total + pl->n - 1u) / pl->n);
     pl->has_warm = 0;
+    smooth_setup(pl);
     return 0;
 }
 
@@ -126,7 +185,12 @@ static int p_begin(void *ctx, uint16_t step)
     if (step >= pl->windows) return -1;
     pl->step = step;
     pl->done = 0;
-    if (step == 0) pl->has_warm = 0;
+    pl->smooth_joint = 0;
+    pl->pose_done = 0;
+    if (step == 0) {
+        pl->has_warm = 0;
+        pl->tail_step = -1;
+    }
     return 0;
 }
 
@@ -176,10 +240,75 @@ static void fill_pose(const app_marcha_planner_t *pl, const ga_instant_ref_t *r,
     model_zmp_apply(&r->zmp_k, &pose.com, out->zmp_after_um);
 }
 
+static void p_reference(void *ctx, uint16_t step, uint16_t i, app_instant_t *out);
+static void p_stand(void *ctx, int32_t q[APP_JOINTS]);
+
+/* the window is complete: remember its last sample (the join of the next window) */
+static int window_done(app_marcha_planner_t *pl, const app_instant_t *out, uint8_t smoothed)
+{
+    for (uint8_t j = 0; j < APP_JOINTS; j++) pl->tail_q[j] = out[pl->n - 1u].q_bam[j];
+    pl->tail_step = pl->step;
+    pl->smoothed = smoothed;
+    return pl->n;
+}
+
+/* the sample played just before window step: the standing pose before window 0, the last sample
+ * of window step - 1 when this planner completed it, else its reference pose (it was late) */
+static void join_sample(app_marcha_planner_t *pl, int32_t q[APP_JOINTS])
+{
+    if (pl->step == 0) {
+        p_stand(pl, q);
+    } else if (pl->tail_step == (int32_t)pl->step - 1) {
+        for (uint8_t j = 0; j < APP_JOINTS; j++) q[j] = pl->tail_q[j];
+    } else {
+        app_instant_t r;
+        p_reference(pl, (uint16_t)(pl->step - 1u), (uint16_t)(pl->n - 1u), &r);
+        for (uint8_t j = 0; j < APP_JOINTS; j++) q[j] = r.q_bam[j];
+    }
+}
+
+/* one smoothing slice after the GA instants: one joint, or the CoM/ZMP of a batch of instants */
+static int smooth_slice(app_marcha_planner_t *pl, app_instant_t *out)
+{
+    if (pl->smooth_joint < APP_JOINTS) {
+        uint8_t j = pl->smooth_joint;
+        if (j == 0) join_sample(pl, pl->join_q);
+        int32_t x[APP_MAX_INSTANTS], y[APP_MAX_INSTANTS], lo, hi;
+        for (uint16_t i = 0; i < pl->n; i++) x[i] = out[i].q_bam[j];
+        app_joint_limits(j, &lo, &hi);
+        if (app_smooth_window(x, pl->n, pl->join_q[j], pl->smooth_h, lo, hi, y) != 0) return -1;
+        for (uint16_t i = 0; i < pl->n; i++) out[i].q_bam[j] = y[i];
+        pl->smooth_joint++;
+        return pl->n - 1;
+    }
+    uint16_t end = (uint16_t)(pl->pose_done + APP_MARCHA_POSE_BATCH);
+    if (end > pl->n) end = pl->n;
+    for (uint16_t i = pl->pose_done; i < end; i++) {   /* CoM and ZMP of the smoothed pose */
+        app_instant_t *in = &out[i];
+        uint32_t q[2][MODEL_JOINTS];
+        for (uint8_t k = 0; k < MODEL_JOINTS; k++) {
+            q[MODEL_RIGHT][k] = (uint32_t)in->q_bam[k];
+            q[MODEL_LEFT][k] = (uint32_t)in->q_bam[MODEL_JOINTS + k];
+        }
+        model_pose_t pose;
+        model_pose(q[MODEL_RIGHT], q[MODEL_LEFT], &pl->hip[i], &pose);
+        in->com_um[0] = pose.com.x;
+        in->com_um[1] = pose.com.y;
+        in->com_um[2] = pose.com.z;
+        model_zmp_apply(&pl->zmp_k[i], &pose.com, in->zmp_after_um);
+        in->flags |= APP_INST_SMOOTHED;
+    }
+    pl->pose_done = end;
+    return end >= pl->n ? window_done(pl, out, 1) : pl->n - 1;
+}
+
 static int p_slice(void *ctx, app_instant_t *out)
 {
     app_marcha_planner_t *pl = (app_marcha_planner_t *)ctx;
-    if (pl->done >= pl->n) return pl->done;
+    if (pl->done >= pl->n) {
+        if (pl->smooth_h == 0 || pl->pose_done >= pl->n) return pl->n;
+        return smooth_slice(pl, out);
+    }
     gait_sample_t s;
     ga_instant_ref_t r;
     ga_result_t res;
@@ -201,6 +330,10 @@ static int p_slice(void *ctx, app_instant_t *out)
     in->zmp_before_um[0] = t.zmp_um[0];
     in->zmp_before_um[1] = t.zmp_um[1];
     fill_pose(pl, &r, res.genes, in);
+    pl->hip[pl->done].x = res.genes[GA_GENE_HIP_X];
+    pl->hip[pl->done].y = res.genes[GA_GENE_HIP_Y];
+    pl->hip[pl->done].z = res.genes[GA_GENE_HIP_Z];
+    pl->zmp_k[pl->done] = r.zmp_k;
     in->zmp_ref_um[0] = r.zmp_ref_um[0];
     in->zmp_ref_um[1] = r.zmp_ref_um[1];
     in->fitness = (uint32_t)res.fitness_um;
@@ -213,7 +346,10 @@ static int p_slice(void *ctx, app_instant_t *out)
         pl->warm[g] = res.genes[g];
     }
     if (pl->has_warm < 2u) pl->has_warm++;
-    return ++pl->done;
+    ++pl->done;
+    if (pl->done < pl->n) return pl->done;
+    /* the window's GA is done: smoothing slices follow (the window stays one instant short) */
+    return pl->smooth_h ? pl->n - 1 : window_done(pl, out, 0);
 }
 
 static void p_reference(void *ctx, uint16_t step, uint16_t i, app_instant_t *out)
@@ -260,6 +396,7 @@ void app_marcha_planner_init(app_marcha_planner_t *pl, app_planner_port_t *port)
     pl->windows = (uint16_t)((pl->total + pl->n - 1u) / pl->n);
     pl->step = pl->done = 0;
     pl->has_warm = 0;
+    smooth_setup(pl);
     port->ctx = pl;
     port->validate = p_validate;
     port->group_count = p_count;
