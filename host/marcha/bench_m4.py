@@ -639,14 +639,9 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
         figures["n_checked_extra"] = figures.get("n_checked_extra", 0) + 16
         diff = max(abs(((a - b + 2 ** 31) % 2 ** 32) - 2 ** 31) for a, b in zip(per["ga_out"], per["fx_out"]))
         figures.update(atan2_ga=per["ga"], atan2_fx=per["fx"])
-        p(f"  {'  atan2: ga_atan2_bam (CORDIC, used by the IK)':<52} {'':>10} {per['ga']:>12,}   per call, worst of 8")
+        p(f"  {'  atan2: ga_atan2_bam (= fx_atan2_bam, the IK calls)':<52} {'':>10} {per['ga']:>12,}   per call, worst of 8")
         p(f"  {'  atan2: fx_atan2_bam (lib/fixmath, table)':<52} {'':>10} {per['fx']:>12,}   per call, worst of 8; "
           f"the two agree within {diff} bam")
-        if "fitness_ik" in figures:
-            n_calls = 10  # ga_leg_ik: 5 atan2 per leg
-            est = figures["fitness_ik"] - n_calls * (per["ga"] - per["fx"])
-            figures["fitness_ik_with_fx_atan2"] = est
-            p(f"  {'  IK fitness with fx_atan2_bam (estimate: 10 calls)':<52} {'':>10} {est:>12,}")
 
     # later cases (GA instant, whole step, smoothing, servo tick) when their code exists
     budget_step_instr = BUDGET_STEP_S * F_CPU_HZ / CPI
@@ -764,12 +759,6 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
     else:
         source = "the model poses (no lib/gait yet)"
     figures["accuracy_um"] = acc
-
-    if "replan_step_ik" in figures and "atan2_fx" in figures:
-        est = figures["replan_step_ik"] - figures["replan_step_ik_evals"] * 10 * (figures["atan2_ga"] - figures["atan2_fx"])
-        figures["replan_step_ik_with_fx_atan2"] = est
-        p(f"  {'  replan one step, IK mode, with fx_atan2_bam (est.)':<52} {'':>10} {est:>12,}   "
-          f"{fmt_t(est)}")
 
     # native check
     p("")

@@ -123,6 +123,22 @@ static void test_isqrt_newton_is_exact(void)
     }
 }
 
+/* fx_atan2_bam's one-UDIV reciprocal seed at its extremes (normalised denominator 2^31, 2^31 + 1,
+ * 2^32 - 1: seed up to 2^31 in Q30, no overflow) and on both operand paths (32 and 64 bit): the
+ * diagonal is 45 deg and a tiny ratio 0, within 1e-7 rad (68 bam) */
+static void test_atan2_reciprocal_seed_extremes(void)
+{
+    const int64_t ds[6] = { 1, (int64_t)1 << 31, ((int64_t)1 << 31) + 1, 0xFFFFFFFFll,
+                            ((int64_t)1 << 62) + 1, INT64_MAX };
+    for (int i = 0; i < 6; ++i) {
+        const int64_t d = ds[i];
+        TEST_ASSERT_INT32_WITHIN(68, (int32_t)(FX_BAM_90 / 2u), (int32_t)fx_atan2_bam(d, d));
+        TEST_ASSERT_INT32_WITHIN(68, (int32_t)(FX_BAM_90 / 2u + FX_BAM_90), (int32_t)fx_atan2_bam(d, -d));
+        TEST_ASSERT_INT32_WITHIN(68, 0, (int32_t)fx_atan2_bam(d / 0x40000000ll, d));
+        TEST_ASSERT_INT32_WITHIN(68, (int32_t)FX_BAM_90, (int32_t)fx_atan2_bam(d, d / 0x40000000ll));
+    }
+}
+
 /* fx_atan2_bam against Python's math.atan2 (test/vectors/fixmath_vectors.h): every octant, the
  * axes and diagonals, magnitudes 1 .. 2^62; 1e-7 rad = 68 bam */
 static void test_atan2_matches_double_precision(void)
@@ -162,5 +178,6 @@ int main(void)
     RUN_TEST(test_sincos_equals_sin_and_cos);
     RUN_TEST(test_isqrt_newton_is_exact);
     RUN_TEST(test_atan2_matches_double_precision);
+    RUN_TEST(test_atan2_reciprocal_seed_extremes);
     return UNITY_END();
 }

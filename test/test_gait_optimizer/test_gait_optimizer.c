@@ -391,6 +391,29 @@ static void test_leg_ik_matches_python_and_places_the_foot(void)
     }
 }
 
+/* ga_ik_sqrt64 (the IK's square root without the exact-floor fix) is within 1 of the exact floor
+ * fx_isqrt64 on squares and their neighbours, powers of two and random values up to 2^62 */
+static void test_ik_sqrt_within_one_of_the_floor(void)
+{
+    uint64_t st = 0x9E3779B97F4A7C15ull;
+    for (int i = 0; i < 20000; ++i) {
+        st = st * 6364136223846793005ull + 1442695040888963407ull;
+        const uint64_t k = (st >> 33) & 0x7FFFFFFFull;        /* root < 2^31: square < 2^62 */
+        const uint64_t xs[4] = { k * k, k * k - (k != 0u), k * k + 1u, (st >> 2) >> (st & 31u) };
+        for (int j = 0; j < 4; ++j) {
+            const int64_t d = (int64_t)ga_ik_sqrt64(xs[j]) - (int64_t)fx_isqrt64(xs[j]);
+            TEST_ASSERT_INT64_WITHIN(1, 0, d);
+        }
+    }
+    for (uint32_t b = 0; b < 62u; ++b) {
+        const uint64_t x = (uint64_t)1 << b;
+        TEST_ASSERT_INT64_WITHIN(1, (int64_t)fx_isqrt64(x), (int64_t)ga_ik_sqrt64(x));
+        TEST_ASSERT_INT64_WITHIN(1, (int64_t)fx_isqrt64(x - 1u), (int64_t)ga_ik_sqrt64(x - 1u));
+    }
+    TEST_ASSERT_EQUAL_UINT32(1073741824u, ga_ik_sqrt64((uint64_t)1 << 60));   /* the IK's sin of 0 */
+    TEST_ASSERT_EQUAL_UINT32(0u, ga_ik_sqrt64(0u));
+}
+
 static void test_smoothing_preserves_a_pure_harmonic(void)
 {
     static int32_t y[OPT_SMOOTH_N];
@@ -431,6 +454,7 @@ int main(void)
     RUN_TEST(test_params_mapping_matches_python);
     RUN_TEST(test_atan2_matches_python);
     RUN_TEST(test_leg_ik_matches_python_and_places_the_foot);
+    RUN_TEST(test_ik_sqrt_within_one_of_the_floor);
     RUN_TEST(test_smoothing_preserves_a_pure_harmonic);
     RUN_TEST(test_smoothing_matches_python);
     return UNITY_END();

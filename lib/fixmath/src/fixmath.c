@@ -90,9 +90,9 @@ uint32_t fx_norm3(int32_t x, int32_t y, int32_t z)
 }
 
 /* atan2 without CORDIC: the M4 has no 64/32 divide, and a bit-serial CORDIC on 64-bit values
- * costs ~1,400 instructions, so the ratio min/max comes from a Newton reciprocal (three steps
- * of r <- r (2 - d r) from the seed 45/16 - 15/8 d, which needs only shifts: relative error
- * 1/16 -> 4e-3 -> 1.5e-5 -> 2e-10) and its arctangent from a 1024-interval table. */
+ * costs ~1,400 instructions, so the ratio min/max comes from a Newton reciprocal (a 16-bit seed
+ * by one 32-bit UDIV, then one step of r <- r (2 - d r): relative error 5e-5 -> 3e-9) and its
+ * arctangent from a 1024-interval table. */
 uint32_t fx_atan2_bam(int64_t y, int64_t x)
 {
     if (x == 0 && y == 0) {
@@ -112,11 +112,12 @@ uint32_t fx_atan2_bam(int64_t y, int64_t x)
         dd = (uint32_t)((d << k) >> 32);
         nn = (uint32_t)((n << k) >> 32);
     }
-    uint32_t r = 3019898880u - ((dd >> 1) - (dd >> 5)); /* ~1/d' in Q30: 45/16 - (15/32) dd */
-    for (int i = 0; i < 3; ++i) {
-        const uint32_t p = (uint32_t)(((uint64_t)dd * r) >> 32); /* d' r, Q30 */
-        r = (uint32_t)(((uint64_t)r * ((1u << 31) - p)) >> 30);
-    }
+    /* seed 1/d' in Q30 by one 32-bit UDIV (2^46 / (dd >> 16), relative error < 5e-5, at most 2^31
+     * since dd >= 2^31) instead of a shift-only seed and two more Newton steps; one Newton step
+     * r <- r (2 - d' r) then leaves 3e-9 (it converges from below, so n/d stays <= 1) */
+    uint32_t r = (0xFFFFFFFFu / (dd >> 16)) << 14;
+    const uint32_t p = (uint32_t)(((uint64_t)dd * r) >> 32); /* d' r, Q30 */
+    r = (uint32_t)(((uint64_t)r * ((1u << 31) - p)) >> 30);
     uint64_t t = ((uint64_t)nn * r) >> 30; /* n / d, Q32, in [0, 1] */
     if (t > 0xFFFFFFFFu) {
         t = 0xFFFFFFFFu;

@@ -180,6 +180,10 @@ int ga_replan(const ga_instant_ref_t *refs, uint16_t n, uint16_t first, uint16_t
  * fitness sees the distance). */
 void ga_leg_ik(model_side_t side, const vec3_um_t *hip, const vec3_um_t *foot, uint32_t q_bam[MODEL_JOINTS]);
 
+/* sqrt(x) within 1 of floor(sqrt(x)) for x < 2^62 (the IK's square roots: no exact-floor fix,
+ * about 25 instructions fewer than fx_isqrt64 on the M4). */
+uint32_t ga_ik_sqrt64(uint64_t x);
+
 /* atan2(y, x) as bam32 (= fx_atan2_bam: table, within 1e-7 rad); atan2(0, 0) = 0. */
 uint32_t ga_atan2_bam(int64_t y, int64_t x);
 

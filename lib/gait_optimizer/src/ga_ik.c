@@ -11,6 +11,22 @@ uint32_t ga_atan2_bam(int64_t y, int64_t x)
     return fx_atan2_bam(y, x);
 }
 
+/* sqrt for the IK, within 1 of floor(sqrt(x)) for x < 2^62: fx_isqrt64's method (exact floor of
+ * the top 32 bits, one Newton step with a 32-bit division) without its final exact-floor fix on
+ * 64-bit squares, which the IK does not need (it is checked to 10 um and 1e-4 rad); the Newton
+ * step overshoots by at most e^2 / (2 r0) <= 2^(k-16) < 1 and its truncations lose < 1 + 2^-15.
+ * Measured (make bench-m4): IK fitness 3,999 -> 3,891 instructions. */
+uint32_t ga_ik_sqrt64(uint64_t x)
+{
+    if (x <= 0xFFFFFFFFull) {
+        return fx_isqrt32((uint32_t)x);
+    }
+    const uint32_t k = (33u - (uint32_t)__builtin_clzll(x)) >> 1;   /* x >> 2k has 31 or 32 bits */
+    const uint32_t s = fx_isqrt32((uint32_t)(x >> (2u * k)));
+    const uint64_t r0 = (uint64_t)s << k;
+    return (uint32_t)r0 + (uint32_t)((x - r0 * r0) >> (k + 1u)) / s;
+}
+
 static int32_t clamp_joint(int32_t q, uint32_t j)
 {
     int32_t lo = (int32_t)MODEL_JOINT_MIN_BAM[j], hi = (int32_t)MODEL_JOINT_MAX_BAM[j];
@@ -37,7 +53,7 @@ static void ik_right(int32_t tx, int32_t ty, int32_t tz, int32_t q[MODEL_JOINTS]
     const int32_t wy = ty - GA_IK_ROLL_Y_UM, wz = tz;
     int64_t r2 = (int64_t)wy * wy + (int64_t)wz * wz - (int64_t)GA_IK_PLANE_DY_UM * GA_IK_PLANE_DY_UM;
     if (r2 < 1) r2 = 1;
-    const int32_t h = -(int32_t)fx_isqrt64((uint64_t)r2);
+    const int32_t h = -(int32_t)ga_ik_sqrt64((uint64_t)r2);
     const uint32_t q1 = angle_between(wy, wz, GA_IK_PLANE_DY_UM, h);
     const int32_t dx = tx - GA_IK_O2_X_UM, dz = h - GA_IK_O2_Z_UM;
     const int64_t den = GA_IK_2L1L2_UM2;
@@ -49,7 +65,7 @@ static void ik_right(int32_t tx, int32_t ty, int32_t tz, int32_t q[MODEL_JOINTS]
     int64_t c64 = (num * GA_IK_INV_2L1L2_Q62 + ((int64_t)1 << 31)) >> 32;
     if (c64 < -((int64_t)1 << 30)) c64 = -((int64_t)1 << 30);
     const int32_t c = (int32_t)c64;
-    const int32_t s = (int32_t)fx_isqrt64((uint64_t)(((int64_t)1 << 60) - (int64_t)c * c));   /* sin >= 0, Q30 */
+    const int32_t s = (int32_t)ga_ik_sqrt64((uint64_t)(((int64_t)1 << 60) - (int64_t)c * c));   /* sin >= 0, Q30 */
     /* flexed-knee branch: b = -acos(c) - beta0 */
     const uint32_t b = (uint32_t)0u - fx_atan2_bam(s, c) - GA_IK_BETA0_BAM;
     /* cos b = c cos(beta0) - s sin(beta0), sin b = -(s cos(beta0) + c sin(beta0)), Q30 */
