@@ -1,0 +1,63 @@
+/* Cases of lib/app's planner (issue 6): the smoothing slices that follow a window's GA instants,
+ * run through the real planner port on a window of the default gait's reference poses.
+ * Measured by host/marcha/bench_app_m4.py (not part of host/marcha/bench_m4.py's table). */
+#include "bench.h"
+
+#include "app_planner_marcha.h"
+
+static app_marcha_planner_t bapl;
+static app_planner_port_t bport;
+static app_instant_t bwin[APP_MAX_INSTANTS];
+
+/* not counted: planner with default parameters (n = 50 samples per step, harmonics 10 -> h = 5),
+ * window 1 filled with its reference poses plus a +-1 deg ripple on every joint, the GA done,
+ * window 0 complete (its last sample is the join); idx 1: n = 64, h = 8 (the worst n x h = 512) */
+void bench_app_setup(uint32_t idx)
+{
+    app_marcha_planner_init(&bapl, &bport);
+    if (idx == 1u) {
+        ps_record_t rec;
+        int32_t *g = rec.values[HL_GROUP_GAIT], *a = rec.values[HL_GROUP_GA];
+        bport.defaults(bport.ctx, HL_GROUP_GAIT, g);
+        bport.defaults(bport.ctx, HL_GROUP_GA, a);
+        g[GAIT_P_SAMPLES_PER_STEP] = 64;   /* T = 1 s: 15.625 ms samples, Tsd on that grid */
+        g[GAIT_P_T] = 1000000;
+        g[GAIT_P_TSD] = 12 * 15625;
+        g[GAIT_P_TSS] = 1000000 - 12 * 15625;
+        a[GAIT_GA_P_HARMONICS] = 16;
+        if (bport.configure(bport.ctx, &rec) != 0) bapl.n = 0;   /* shows as n = 0: the case is void */
+    }
+    bport.begin(bport.ctx, 0u);
+    bport.reference(bport.ctx, 0u, (uint16_t)(bapl.n - 1u), &bwin[0]);
+    for (uint8_t j = 0; j < APP_JOINTS; j++) bapl.tail_q[j] = bwin[0].q_bam[j];
+    bapl.tail_step = 0;
+    bport.begin(bport.ctx, 1u);
+    bapl.tail_step = 0;
+    for (uint16_t i = 0; i < bapl.n; i++) {
+        gait_sample_t s;
+        gait_sample_at(&bapl.gait, (uint32_t)bapl.n + i, &s);
+        bport.reference(bport.ctx, 1u, i, &bwin[i]);
+        for (uint8_t j = 0; j < APP_JOINTS; j++)
+            bwin[i].q_bam[j] += (int32_t)((i * 7u + j) % 5u) * 5965232 - 11930465;   /* -1 .. +1 deg */
+        bapl.hip[i] = s.hip;
+        model_zmp_coeffs(&s.hip_acc, MODEL_ZMP_CORRECTED, &bapl.zmp_k[i]);
+    }
+    bapl.done = bapl.n;
+}
+
+/* counted: one planner slice after the GA (call 10 + ceil(n / 16) times after bench_app_setup:
+ * slices 0..9 smooth one joint each, then the CoM/ZMP batches); out: instants complete, n, h, joint 0
+ * of instants 0, n/2, n-1, the CoM z of instant 0 */
+void bench_app_slice(uint32_t idx)
+{
+    (void)idx;
+    int done = bport.slice(bport.ctx, bwin);
+    bench_out_n = 0u;
+    bench_out[bench_out_n++] = done;
+    bench_out[bench_out_n++] = bapl.n;
+    bench_out[bench_out_n++] = bapl.smooth_h;
+    bench_out[bench_out_n++] = bwin[0].q_bam[0];
+    bench_out[bench_out_n++] = bwin[bapl.n / 2u].q_bam[0];
+    bench_out[bench_out_n++] = bwin[bapl.n - 1u].q_bam[0];
+    bench_out[bench_out_n++] = bwin[0].com_um[2];
+}
