@@ -318,6 +318,49 @@ static void test_pose_translate_equals_pose_at_moved_hip(void)
     }
 }
 
+/* model_pose_lean (the IK fitness's pose: weighted centre sum rotated by q1 once, no link
+ * centres) agrees with model_pose on soles and CoM within 2 um and on the sole normals within the
+ * table sine's error, for arbitrary joint angles (so for IK legs clamped at a limit too) */
+static void test_pose_lean_matches_pose(void)
+{
+    uint32_t seed = 4242u;
+    int32_t worst = 0;
+    for (int n = 0; n < 2000; ++n) {
+        uint32_t qr[MODEL_JOINTS], ql[MODEL_JOINTS];
+        vec3_um_t hip;
+        random_pose(&seed, qr, ql, &hip);
+        if (n % 4 == 1) {   /* every joint at a limit, both legs (right-leg signs mirrored on the left) */
+            for (int j = 0; j < MODEL_JOINTS; ++j) {
+                qr[j] = ((n >> 2) + j) % 2 == 0 ? MODEL_JOINT_MIN_BAM[j] : MODEL_JOINT_MAX_BAM[j];
+                ql[j] = (uint32_t)0u - (((n >> 3) + j) % 2 == 0 ? MODEL_JOINT_MAX_BAM[j] : MODEL_JOINT_MIN_BAM[j]);
+            }
+        }
+        if (n % 4 == 2) {   /* level-sole IK legs: q4 = -(q2 + q3), q5 = -q1 (the lookups skipped) */
+            qr[3] = (uint32_t)0u - qr[1] - qr[2];
+            qr[4] = (uint32_t)0u - qr[0];
+            ql[3] = (uint32_t)0u - ql[1] - ql[2];
+            ql[4] = (uint32_t)0u - ql[0];
+        }
+        model_pose_t p;
+        model_pose_lean_t l;
+        model_pose(qr, ql, &hip, &p);
+        model_pose_lean(qr, ql, &hip, &l);
+        assert_vec_within(2, p.com.x, p.com.y, p.com.z, l.com);
+        for (int s = 0; s < 2; ++s) {
+            assert_vec_within(2, p.sole[s].x, p.sole[s].y, p.sole[s].z, l.sole[s]);
+            for (int i = 0; i < 2; ++i) {
+                TEST_ASSERT_INT32_WITHIN(2 * UNIT_TOL_Q30, p.sole_normal_q30[s][i], l.sole_normal_xy_q30[s][i]);
+            }
+        }
+        int32_t e = l.com.x - p.com.x;
+        e = e < 0 ? -e : e;
+        worst = e > worst ? e : worst;
+    }
+    char msg[64];
+    snprintf(msg, sizeof msg, "model_pose_lean vs model_pose: worst CoM x %d um", (int)worst);
+    TEST_MESSAGE(msg);
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -333,5 +376,6 @@ int main(void)
     RUN_TEST(test_fast_pose_matches_row_by_row_frames);
     RUN_TEST(test_pose_leg_update_equals_full_pose);
     RUN_TEST(test_pose_translate_equals_pose_at_moved_hip);
+    RUN_TEST(test_pose_lean_matches_pose);
     return UNITY_END();
 }

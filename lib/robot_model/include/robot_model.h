@@ -71,6 +71,19 @@ void model_pose_leg(model_side_t side, const uint32_t q_bam[MODEL_JOINTS], const
  * hip bit for bit, for the cost of 14 vector additions. */
 void model_pose_translate(model_pose_t *pose, const vec3_um_t *delta_um);
 
+/* What the IK-mode fitness needs of a pose: no link centres. */
+typedef struct {
+    vec3_um_t sole[2];                 /* as model_pose_t */
+    int32_t sole_normal_xy_q30[2][2];  /* x, y of model_pose_t's sole_normal_q30 (the tilt) */
+    vec3_um_t com;                     /* as model_pose_t */
+} model_pose_lean_t;
+
+/* Sole points, the sole normals' horizontal parts and CoM as model_pose, for any joint angles, computed without the
+ * link centres (the leg's weighted centre sum is rotated by q1 once): within a few um of
+ * model_pose (different rounding, not bit for bit). */
+void model_pose_lean(const uint32_t q_right_bam[MODEL_JOINTS], const uint32_t q_left_bam[MODEL_JOINTS],
+                     const vec3_um_t *hip, model_pose_lean_t *out);
+
 /* ZMP coefficients for a CoM acceleration (um/s^2). Returns 0, or -1 when az + g <= 0
  * (free fall: no ZMP exists) and leaves *out unchanged. */
 int model_zmp_coeffs(const vec3_um_t *acc_um_s2, model_zmp_form_t form, model_zmp_coeffs_t *out);

@@ -297,3 +297,141 @@ int model_zmp(const vec3_um_t *com, const vec3_um_t *acc_um_s2, model_zmp_form_t
     model_zmp_apply(&k, com, zmp_um);
     return 0;
 }
+
+/* ---- model_pose_lean: sole points, sole normals and CoM without the link centres (issue 8).
+ *
+ * Rows 1 and 3 are constant quarter-turns with a twist, so the frame after row 3 is the hip
+ * plus a rotation by q1 alone: for a point with coordinates L in that frame (right leg),
+ *   world - hip = (L.y, -16 mm - (c1 P - s1 R), -(s1 P + c1 R)),  P = 19.36 mm + L.z, R = 41.09 mm + L.x
+ * (the hip-roll centre after row 2 has the same form with P = 19.36 mm + off.x, R = off.y,
+ * X = off.z). This map is affine, so the leg's mass-weighted centre sum is accumulated in those
+ * (X, P, R) coordinates and rotated by q1 once (4 multiplies instead of 9 per centre), and the
+ * knee-plane rows 4..8 and row 9 are planar rotations with generated constants. The left leg is
+ * the y-mirror image of the right leg at negated angles (as in ga_leg_ik). Rounding differs from
+ * model_pose by a few um (tested within 2 um on the CoM and soles); model_pose stays the
+ * reference. Measured with `make bench-m4` (docs/performance.md). */
+#define LEAN_INLINE static inline __attribute__((always_inline))
+
+LEAN_INLINE int32_t lean_rnd(int64_t x) { return (int32_t)((x + ((int64_t)1 << 29)) >> 30); }
+LEAN_INLINE int32_t lean_floor(int64_t x) { return (int32_t)(x >> 30); }
+
+/* one leg in right-leg form (angles already mirrored for the left leg): sole and normal relative
+ * to the hip (right-leg form, the caller mirrors y), and the weighted centre sums, Q30 um */
+LEAN_INLINE void lean_leg(const uint32_t qs[MODEL_JOINTS], int mirror, const int32_t *w, const vec3_um_t *hip,
+                          vec3_um_t *sole, int32_t normal[2], int64_t sum[3])
+{
+    const model_link_t *lk = MODEL_LINKS;
+    int32_t s1, c1, s, c, s6, c6, s8, c8, s5, c5;
+    uint32_t q[MODEL_JOINTS];
+    for (int j = 0; j < MODEL_JOINTS; ++j) {
+        q[j] = mirror ? (uint32_t)0u - qs[j] : qs[j];   /* the left leg at negated angles */
+    }
+    fx_sincos_q30(q[0], &s1, &c1);
+    /* hip-roll centre (after row 2) */
+    /* the knee-plane centres' (lx, ly) below are floored, not rounded (2 instructions less
+     * each); their mean floor loss of 1/2 um, times each weight, is added back here */
+    const int64_t half = ((int64_t)w[1] + w[2] + w[3] + w[4]) >> 1;
+    int64_t sx = (int64_t)w[0] * lk[0].offset_um[2] + half;
+    int64_t sp = (int64_t)w[0] * (MODEL_DH[1].l_um + lk[0].offset_um[0]);
+    int64_t sr_ = (int64_t)w[0] * lk[0].offset_um[1] + half;
+    /* knee plane (rows 4..8) in the frame after row 3: offset (u, v), um * 2^30 */
+    fx_sincos_q30(q[1], &s, &c);                                   /* row 4: q2 */
+    int64_t u = (int64_t)MODEL_DH[3].l_um * c, v = (int64_t)MODEL_DH[3].l_um * s;
+    {   /* thigh centre after row 4 */
+        const int32_t *o = lk[1].offset_um;
+        const int32_t lx = lean_floor(u + (int64_t)c * o[0] - (int64_t)s * o[1]);
+        const int32_t ly = lean_floor(v + (int64_t)s * o[0] + (int64_t)c * o[1]);
+        sx += (int64_t)w[1] * ly;
+        sp += (int64_t)w[1] * (MODEL_DH[1].l_um + o[2]);
+        sr_ += (int64_t)w[1] * (MODEL_DH[2].l_um + lx);
+    }
+    u += (int64_t)MODEL_DH[4].l_um * s;                            /* row 5: -90 deg: (s, -c) */
+    v -= (int64_t)MODEL_DH[4].l_um * c;
+    fx_sincos_q30(q[1] + MODEL_DH[4].theta_bam + q[2] + MODEL_DH[5].theta_bam, &s6, &c6);   /* row 6 */
+    u += (int64_t)MODEL_DH[5].l_um * c6;
+    v += (int64_t)MODEL_DH[5].l_um * s6;
+    /* row 7: the constant -33.8 deg by its generated cos/sin */
+    const int32_t c7 = lean_rnd((int64_t)c6 * MODEL_DH[6].cos_q30 - (int64_t)s6 * MODEL_DH[6].sin_q30);
+    const int32_t s7 = lean_rnd((int64_t)s6 * MODEL_DH[6].cos_q30 + (int64_t)c6 * MODEL_DH[6].sin_q30);
+    u += (int64_t)MODEL_DH[6].l_um * c7;
+    v += (int64_t)MODEL_DH[6].l_um * s7;
+    {   /* shank centre after row 7 */
+        const int32_t *o = lk[2].offset_um;
+        const int32_t lx = lean_floor(u + (int64_t)c7 * o[0] - (int64_t)s7 * o[1]);
+        const int32_t ly = lean_floor(v + (int64_t)s7 * o[0] + (int64_t)c7 * o[1]);
+        sx += (int64_t)w[2] * ly;
+        sp += (int64_t)w[2] * (MODEL_DH[1].l_um + o[2]);
+        sr_ += (int64_t)w[2] * (MODEL_DH[2].l_um + lx);
+    }
+    /* row 8: q4, no length, twist -90: a point (a, b, cz) of frame 8 is (u + c8 a - s8 cz,
+     * v + s8 a + c8 cz, -b) in the knee plane */
+    const uint32_t phi8 = q[1] + MODEL_DH[4].theta_bam + q[2] + MODEL_DH[5].theta_bam + MODEL_DH[6].theta_bam + q[3];
+    if (phi8 == 0u) {   /* a level-sole IK leg off its limits (q4 = -(q2 + q3)): no lookup */
+        s8 = 0;
+        c8 = FX_Q30_ONE;
+    } else {
+        fx_sincos_q30(phi8, &s8, &c8);
+    }
+    {   /* ankle centre after row 8 */
+        const int32_t *o = lk[3].offset_um;
+        const int32_t lx = lean_floor(u + (int64_t)c8 * o[0] - (int64_t)s8 * o[2]);
+        const int32_t ly = lean_floor(v + (int64_t)s8 * o[0] + (int64_t)c8 * o[2]);
+        sx += (int64_t)w[3] * ly;
+        sp += (int64_t)w[3] * (MODEL_DH[1].l_um - o[1]);
+        sr_ += (int64_t)w[3] * (MODEL_DH[2].l_um + lx);
+    }
+    /* row 9: q5, length 32.7 mm: a point (a, b, cz) of frame 9 is (c5 (l + a) - s5 b,
+     * s5 (l + a) + c5 b, cz) in frame 8 */
+    if (q[4] == (uint32_t)0u - q[0]) {   /* q5 = -q1 (level-sole IK leg off its limits): no lookup */
+        s5 = -s1;
+        c5 = c1;
+    } else {
+        fx_sincos_q30(q[4], &s5, &c5);
+    }
+    {   /* foot centre after row 9 */
+        const int32_t *o = lk[4].offset_um;
+        const int32_t l9 = MODEL_DH[8].l_um + o[0];
+        const int32_t a = lean_rnd((int64_t)c5 * l9 - (int64_t)s5 * o[1]);
+        const int32_t b = lean_rnd((int64_t)s5 * l9 + (int64_t)c5 * o[1]);
+        const int32_t lx = lean_floor(u + (int64_t)c8 * a - (int64_t)s8 * o[2]);
+        const int32_t ly = lean_floor(v + (int64_t)s8 * a + (int64_t)c8 * o[2]);
+        sx += (int64_t)w[4] * ly;
+        sp += (int64_t)w[4] * (MODEL_DH[1].l_um - b);
+        sr_ += (int64_t)w[4] * (MODEL_DH[2].l_um + lx);
+    }
+    /* sole point = frame 9 origin */
+    const int32_t a9 = lean_rnd((int64_t)c5 * MODEL_DH[8].l_um), b9 = lean_rnd((int64_t)s5 * MODEL_DH[8].l_um);
+    const int32_t pp = MODEL_DH[1].l_um - b9;
+    const int32_t pr = MODEL_DH[2].l_um + lean_rnd(u + (int64_t)c8 * a9);
+    const int32_t dy = -MODEL_DH[0].l_um - lean_rnd((int64_t)c1 * pp - (int64_t)s1 * pr);
+    sole->x = hip->x + lean_rnd(v + (int64_t)s8 * a9);
+    sole->y = mirror ? hip->y - dy : hip->y + dy;                  /* the left leg: y-mirror */
+    sole->z = hip->z - lean_rnd((int64_t)s1 * pp + (int64_t)c1 * pr);
+    /* sole normal = -x axis of frame 9 = -(c8 c5, s8 c5, -s5) in the knee plane; its world x, y
+     * (the z part, not needed for the tilt, would be c1 c8 c5 - s1 s5) */
+    normal[0] = -lean_rnd((int64_t)s8 * c5);
+    const int32_t ny = -lean_rnd((int64_t)c1 * s5 + (int64_t)s1 * lean_rnd((int64_t)c8 * c5));
+    normal[1] = mirror ? -ny : ny;
+    /* rotate the weighted (P, R) sums by q1 at 2^-8 um resolution (|sum| < 2^48: 2^25 after;
+     * truncated, not rounded: the bias is below 2^-8 um) */
+    const int32_t p8 = (int32_t)(sp >> 22), r8 = (int32_t)(sr_ >> 22);
+    const int64_t wleg = (int64_t)w[0] + w[1] + w[2] + w[3] + w[4];
+    sum[0] = sx;
+    sum[1] = -wleg * MODEL_DH[0].l_um - (((int64_t)c1 * p8 - (int64_t)s1 * r8) >> 8);
+    sum[2] = -(((int64_t)s1 * p8 + (int64_t)c1 * r8) >> 8);
+}
+
+void model_pose_lean(const uint32_t q_right_bam[MODEL_JOINTS], const uint32_t q_left_bam[MODEL_JOINTS],
+                     const vec3_um_t *hip, model_pose_lean_t *out)
+{
+    int64_t sr[3], sl[3];
+    lean_leg(q_right_bam, 0, &MODEL_MASS_W_Q30[1], hip, &out->sole[MODEL_RIGHT],
+             out->sole_normal_xy_q30[MODEL_RIGHT], sr);
+    lean_leg(q_left_bam, 1, &MODEL_MASS_W_Q30[1 + MODEL_LEG_LINKS], hip, &out->sole[MODEL_LEFT],
+             out->sole_normal_xy_q30[MODEL_LEFT], sl);
+    /* CoM = hip + (torso weight x torso offset + both legs' sums) / 2^30: the fractions sum to 2^30 */
+    const int64_t w0 = MODEL_MASS_W_Q30[0];
+    out->com.x = hip->x + lean_rnd(w0 * MODEL_TORSO_OFFSET_UM[0] + sr[0] + sl[0]);
+    out->com.y = hip->y + lean_rnd(w0 * MODEL_TORSO_OFFSET_UM[1] + sr[1] - sl[1]);
+    out->com.z = hip->z + lean_rnd(w0 * MODEL_TORSO_OFFSET_UM[2] + sr[2] + sl[2]);
+}
