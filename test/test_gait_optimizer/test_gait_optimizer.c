@@ -436,6 +436,61 @@ static void test_smoothing_matches_python(void)
     TEST_ASSERT_EQUAL_INT(-1, ga_smooth_fourier(OPT_SMOOTH_ROUGH, 1, 0, y));
 }
 
+/* the IK-mode fitness takes its soles, tilt and CoM from model_pose_lean (issue 8): on IK legs
+ * (level soles, and legs clamped at a joint limit by out-of-reach hips) it agrees with
+ * model_pose within 2 um on the CoM and soles and within 2e-5 on the normals' x, y */
+static void test_ik_fitness_pose_lean_matches_model_pose(void)
+{
+    uint32_t seed = 2026u;
+    int level = 0, clamped = 0;
+    for (int n = 0; n < 400; ++n) {
+        vec3_um_t hip, foot[2];
+        seed = seed * 1664525u + 1013904223u;
+        hip.x = (int32_t)(seed >> 16) % 120000 - 60000;
+        seed = seed * 1664525u + 1013904223u;
+        hip.y = (int32_t)(seed >> 16) % 120000 - 60000;
+        seed = seed * 1664525u + 1013904223u;
+        hip.z = 110000 + (int32_t)(seed >> 16) % 130000;   /* knee beyond its limit .. leg stretched */
+        for (int s = 0; s < 2; ++s) {
+            seed = seed * 1664525u + 1013904223u;
+            foot[s].x = (int32_t)(seed >> 16) % 80000 - 40000;
+            foot[s].y = (s == 0 ? -37000 : 37000) + (int32_t)(seed >> 24) - 128;
+            foot[s].z = (int32_t)(seed >> 28);
+        }
+        uint32_t qr[MODEL_JOINTS], ql[MODEL_JOINTS];
+        ga_leg_ik(MODEL_RIGHT, &hip, &foot[0], qr);
+        ga_leg_ik(MODEL_LEFT, &hip, &foot[1], ql);
+        for (int s = 0; s < 2; ++s) {
+            const uint32_t *q = s == 0 ? qr : ql;
+            if (q[1] + q[2] + q[3] == 0u && q[4] == (uint32_t)0u - q[0]) {
+                ++level;
+            } else {
+                ++clamped;
+            }
+        }
+        model_pose_t p;
+        model_pose_lean_t l;
+        model_pose(qr, ql, &hip, &p);
+        model_pose_lean(qr, ql, &hip, &l);
+        TEST_ASSERT_INT32_WITHIN(2, p.com.x, l.com.x);
+        TEST_ASSERT_INT32_WITHIN(2, p.com.y, l.com.y);
+        TEST_ASSERT_INT32_WITHIN(2, p.com.z, l.com.z);
+        for (int s = 0; s < 2; ++s) {
+            TEST_ASSERT_INT32_WITHIN(2, p.sole[s].x, l.sole[s].x);
+            TEST_ASSERT_INT32_WITHIN(2, p.sole[s].y, l.sole[s].y);
+            TEST_ASSERT_INT32_WITHIN(2, p.sole[s].z, l.sole[s].z);
+            TEST_ASSERT_INT32_WITHIN(21475, p.sole_normal_q30[s][0], l.sole_normal_xy_q30[s][0]);
+            TEST_ASSERT_INT32_WITHIN(21475, p.sole_normal_q30[s][1], l.sole_normal_xy_q30[s][1]);
+        }
+    }
+    /* both paths of model_pose_lean were exercised (lookups skipped, and not) */
+    TEST_ASSERT_GREATER_THAN_INT(50, level);
+    TEST_ASSERT_GREATER_THAN_INT(50, clamped);
+    char msg[80];
+    snprintf(msg, sizeof msg, "IK legs: %d level, %d at a joint limit", level, clamped);
+    TEST_MESSAGE(msg);
+}
+
 int main(void)
 {
     UNITY_BEGIN();
@@ -455,6 +510,7 @@ int main(void)
     RUN_TEST(test_atan2_matches_python);
     RUN_TEST(test_leg_ik_matches_python_and_places_the_foot);
     RUN_TEST(test_ik_sqrt_within_one_of_the_floor);
+    RUN_TEST(test_ik_fitness_pose_lean_matches_model_pose);
     RUN_TEST(test_smoothing_preserves_a_pure_harmonic);
     RUN_TEST(test_smoothing_matches_python);
     return UNITY_END();

@@ -21,25 +21,41 @@ int32_t ga_fitness(const ga_instant_ref_t *ref, const ga_params_t *p, const int3
 {
     uint32_t qr[MODEL_JOINTS], ql[MODEL_JOINTS];
     const vec3_um_t hip = { genes[GA_GENE_HIP_X], genes[GA_GENE_HIP_Y], genes[GA_GENE_HIP_Z] };
+    /* the terms need only the soles, their normals and the CoM */
+    const vec3_um_t *sole, *com;
+    const int32_t *normal[2];   /* each sole normal's x, y */
+    model_pose_t full;
+    model_pose_lean_t lean;
     if ((p->flags & GA_FLAG_IK) != 0u) {
         ga_leg_ik(MODEL_RIGHT, &hip, &ref->foot_um[MODEL_RIGHT], qr);
         ga_leg_ik(MODEL_LEFT, &hip, &ref->foot_um[MODEL_LEFT], ql);
+        /* IK mode: the pose without link centres (issue 8, IK fitness 3,771 -> 2,880 M4
+         * instructions, docs/performance.md; within 2 um of model_pose,
+         * test_ik_fitness_pose_lean_matches_model_pose) */
+        model_pose_lean(qr, ql, &hip, &lean);
+        sole = lean.sole;
+        normal[0] = lean.sole_normal_xy_q30[0];
+        normal[1] = lean.sole_normal_xy_q30[1];
+        com = &lean.com;
     } else {
         ga_leg_angles(&genes[0], p->flags, qr);
         ga_leg_angles(&genes[4], p->flags, ql);
+        model_pose(qr, ql, &hip, &full);
+        sole = full.sole;
+        normal[0] = full.sole_normal_q30[0];
+        normal[1] = full.sole_normal_q30[1];
+        com = &full.com;
     }
-    model_pose_t pose;
-    model_pose(qr, ql, &hip, &pose);
     int32_t zmp[2];
-    model_zmp_apply(&ref->zmp_k, &pose.com, zmp);
+    model_zmp_apply(&ref->zmp_k, com, zmp);
 
     uint32_t zerr = fx_norm2(ref->zmp_ref_um[0] - zmp[0], ref->zmp_ref_um[1] - zmp[1]);
     uint32_t d[2], tilt[2];
     for (int s = 0; s < 2; ++s) {
-        d[s] = fx_norm3(pose.sole[s].x - ref->foot_um[s].x, pose.sole[s].y - ref->foot_um[s].y,
-                        pose.sole[s].z - ref->foot_um[s].z);
+        d[s] = fx_norm3(sole[s].x - ref->foot_um[s].x, sole[s].y - ref->foot_um[s].y,
+                        sole[s].z - ref->foot_um[s].z);
         /* |horizontal part| of the unit sole normal = sin(tilt from level), Q30 */
-        tilt[s] = fx_norm2(pose.sole_normal_q30[s][0], pose.sole_normal_q30[s][1]);
+        tilt[s] = fx_norm2(normal[s][0], normal[s][1]);
     }
     int64_t f = (int64_t)zerr + (int64_t)(((uint64_t)p->w_foot_q16 * ((uint64_t)d[0] + d[1])) >> 17) +
                 (int64_t)(((uint64_t)p->w_tilt_um * ((uint64_t)tilt[0] + tilt[1])) >> 31);
