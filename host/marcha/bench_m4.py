@@ -596,10 +596,34 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
                 ik_runs.append(r)
             n_fit *= 2
             ik_counts = [r.own_instructions() for r in ik_runs]
-            figures["fitness_ik"] = max(ik_counts)
-            figures["fitness_ik_mean"] = sum(ik_counts) / len(ik_counts)
-            figures["fitness_ik_cycles"] = max(r.own_cycles() for r in ik_runs)
-            figures["stack"]["ga_fitness_ik"] = max(r.stack_bytes for r in ik_runs)
+            figures["fitness_ik_level"] = max(ik_counts)
+            figures["fitness_ik_level_mean"] = sum(ik_counts) / len(ik_counts)
+            # clamped-leg inputs: hips that drive a leg onto a joint limit (the IK fitness's other
+            # kind of input); the harness's clamp count (outside the counted call) must be >= 1
+            cl_runs, cl_legs = [], []
+            if tgt.has("bench_ga_fitness_ik_clamped"):
+                for i in range(n_fit // 2):
+                    r = tgt.call("bench_ga_fitness_ik_clamped", i)
+                    check("ga_fitness_ik_clamped", i, r.out)
+                    cl_runs.append(r)
+                    n_legs = tgt.call("bench_ga_clamped_legs", i).out
+                    check("ga_clamped_legs", i, n_legs)
+                    if n_legs[0] < 1:
+                        raise SystemExit(f"bench-m4: clamped IK input {i} clamps no leg: harness broken")
+                    cl_legs.append(n_legs[0])
+                figures["n_checked_extra"] = figures.get("n_checked_extra", 0) + 2 * len(cl_runs)
+                cl_counts = [r.own_instructions() for r in cl_runs]
+                figures["fitness_ik_clamped"] = max(cl_counts)
+                figures["fitness_ik_clamped_mean"] = sum(cl_counts) / len(cl_counts)
+                figures["n_ik_level"], figures["n_ik_clamped"] = len(ik_runs), len(cl_runs)
+                figures["n_ik_legs_clamped"] = sum(cl_legs)
+            all_ik = ik_runs + cl_runs
+            all_counts = [r.own_instructions() for r in all_ik]
+            figures["fitness_ik"] = max(all_counts)
+            figures["fitness_ik_mean"] = sum(all_counts) / len(all_counts)
+            figures["fitness_ik_cycles"] = max(r.own_cycles() for r in all_ik)
+            figures["stack"]["ga_fitness_ik"] = max(r.stack_bytes for r in all_ik)
+            ik_runs = all_ik
             if figures["fitness_ik"] > figures["fitness"]:
                 profiled = max(ik_runs, key=lambda r: r.instructions)
                 profiled_label = f"ga_fitness in IK mode (input {ik_runs.index(profiled)} of {len(ik_runs)})"
@@ -625,6 +649,14 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
         if "fitness_ik" in figures:
             p(f"  {'fitness: ga_fitness, IK mode (+ 2 x ga_leg_ik)':<52} {figures['fitness_ik_mean']:>10,.0f} "
               f"{figures['fitness_ik']:>12,}   {fmt_t(figures['fitness_ik'], figures['fitness_ik_cycles'])}")
+            if "fitness_ik_clamped" in figures:
+                lvl = f"  IK, level legs ({figures['n_ik_level']} inputs)"
+                clp = (f"  IK, clamped legs ({figures['n_ik_clamped']} inputs, "
+                       f"{figures['n_ik_legs_clamped']} legs at a limit)")
+                p(f"  {lvl:<52} {figures['fitness_ik_level_mean']:>10,.0f} "
+                  f"{figures['fitness_ik_level']:>12,}   {fmt_t(figures['fitness_ik_level'])}")
+                p(f"  {clp:<52} {figures['fitness_ik_clamped_mean']:>10,.0f} "
+                  f"{figures['fitness_ik_clamped']:>12,}   {fmt_t(figures['fitness_ik_clamped'])}")
     else:
         p(f"  {'fitness: ga_fitness':<52} {'not measured: lib/gait_optimizer missing':>40}")
 
@@ -782,7 +814,11 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
     figures["fitness_worst"] = fit_worst
     fit_lines = [("joint-gene GA" if "fitness_ik" in figures else "", figures["fitness"])]
     if "fitness_ik" in figures:
-        fit_lines.append(("analytic-IK GA", figures["fitness_ik"]))
+        if "fitness_ik_clamped" in figures:
+            fit_lines.append((f"analytic-IK GA, worst of level legs {figures['fitness_ik_level']:,} and "
+                              f"clamped legs {figures['fitness_ik_clamped']:,}", figures["fitness_ik"]))
+        else:
+            fit_lines.append(("analytic-IK GA", figures["fitness_ik"]))
     for mode, n in fit_lines:
         label = f" ({mode})" if mode else ""
         p(f"    fitness evaluation{label} <= {BUDGET_FITNESS_INSTR:,} instructions: worst {n:,}"

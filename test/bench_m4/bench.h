@@ -38,6 +38,8 @@ void bench_ga_fitness(uint32_t idx);   /* ga_fitness of OPT_FIT[idx] */
 void bench_ga_instant(uint32_t idx);   /* one instant, pop 12, 12 generations, no early stop */
 void bench_replan_step(uint32_t idx);  /* 50 instants, all optimized */
 void bench_ga_fitness_ik(uint32_t idx);    /* the same three in analytic-IK mode (GA_FLAG_IK) */
+void bench_ga_fitness_ik_clamped(uint32_t idx);   /* IK mode, hip moved so the legs clamp */
+void bench_ga_clamped_legs(uint32_t idx);   /* not counted: how many legs of that input the IK clamps */
 void bench_ga_instant_ik(uint32_t idx);
 void bench_replan_step_ik(uint32_t idx);
 void bench_atan2_ga(uint32_t idx);     /* ga_atan2_bam (CORDIC) of input idx (0..7) */

@@ -77,6 +77,64 @@ static void ga_fitness_case(uint32_t idx, const ga_params_t *p)
 void bench_ga_fitness(uint32_t idx) { ga_fitness_case(idx, &OPT_MODEL[OPT_FIT_CASE].p); }
 void bench_ga_fitness_ik(uint32_t idx) { ga_fitness_case(idx, &fit_ik); }
 
+/* Clamped-leg IK inputs: the same genes and references with the hip moved so that the IK drives
+ * the legs onto a joint limit (hip y +70 mm, z -110 mm; z -30 mm instead leaves the legs level, out
+ * of reach, so it is not used): the lookups that a
+ * level leg skips are taken and the foot errors exceed 65.5 mm (the data-dependent worst case of
+ * the IK fitness). bench_ga_clamped_legs (a separate, uncounted call) gives how many of the two
+ * legs the IK clamped; the benchmark requires >= 1 on every clamped input. */
+static const int32_t CLAMP_HIP_DY_UM = 70000;
+static const int32_t CLAMP_HIP_DZ_UM = -110000;
+
+static int leg_clamped(const uint32_t q[MODEL_JOINTS])
+{
+    /* off its limits the IK returns a level sole: q2 + q3 + q4 = 0 and q5 = -q1 (bam32) */
+    return (uint32_t)(q[1] + q[2] + q[3]) != 0u || q[4] != (uint32_t)0u - q[0];
+}
+
+static void bench_clamped_genes(uint32_t idx, int32_t genes[GA_GENES], const ga_instant_ref_t **ref)
+{
+    for (uint32_t k = 0; k < GA_GENES; ++k) {
+        genes[k] = OPT_FIT[idx % OPT_FIT_N].genes[k];
+    }
+    genes[GA_GENE_HIP_Y] += CLAMP_HIP_DY_UM;
+    genes[GA_GENE_HIP_Z] += CLAMP_HIP_DZ_UM;
+    *ref = idx < OPT_FIT_N ? &refs[OPT_FIT_REF] : &refs[(idx - OPT_FIT_N) % OPT_MODEL_N];
+}
+
+void bench_ga_fitness_ik_clamped(uint32_t idx)
+{
+    int32_t genes[GA_GENES];
+    const ga_instant_ref_t *ref;
+    bench_clamped_genes(idx, genes, &ref);
+    ga_terms_t t;
+    int32_t f = ga_fitness(ref, &fit_ik, genes, &t);
+    bench_out_n = 0u;
+    bench_out[bench_out_n++] = f;
+    bench_out[bench_out_n++] = t.zmp_um[0];
+    bench_out[bench_out_n++] = t.zmp_um[1];
+    bench_out[bench_out_n++] = t.foot_err_um[0];
+    bench_out[bench_out_n++] = t.foot_err_um[1];
+    bench_out[bench_out_n++] = t.tilt_q30[0];
+    bench_out[bench_out_n++] = t.tilt_q30[1];
+}
+
+void bench_ga_clamped_legs(uint32_t idx)
+{
+    int32_t genes[GA_GENES];
+    const ga_instant_ref_t *ref;
+    bench_clamped_genes(idx, genes, &ref);
+    const vec3_um_t hip = { genes[GA_GENE_HIP_X], genes[GA_GENE_HIP_Y], genes[GA_GENE_HIP_Z] };
+    uint32_t q[MODEL_JOINTS];
+    int32_t n_clamped = 0;
+    for (int s = 0; s < 2; ++s) {
+        ga_leg_ik((model_side_t)s, &hip, &ref->foot_um[s], q);
+        n_clamped += leg_clamped(q);
+    }
+    bench_out_n = 0u;
+    bench_out[bench_out_n++] = n_clamped;
+}
+
 static void out_result(const ga_result_t *r)
 {
     for (uint32_t k = 0; k < GA_GENES && bench_out_n < BENCH_OUT_MAX; ++k) {

@@ -45,6 +45,12 @@ int main(void)
         bench_ga_fitness_ik(i);
         dump("ga_fitness_ik", i);
     }
+    for (uint32_t i = 0; i < bench_ga_fitness_count(); ++i) {
+        bench_ga_fitness_ik_clamped(i);
+        dump("ga_fitness_ik_clamped", i);
+        bench_ga_clamped_legs(i);
+        dump("ga_clamped_legs", i);
+    }
     bench_ga_instant_ik(0u);
     dump("ga_instant_ik", 0u);
     bench_replan_step_ik(0u);
