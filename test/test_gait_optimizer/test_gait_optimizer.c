@@ -414,6 +414,48 @@ static void test_ik_sqrt_within_one_of_the_floor(void)
     TEST_ASSERT_EQUAL_UINT32(0u, ga_ik_sqrt64(0u));
 }
 
+/* ga_penalty_norm3 / ga_penalty_sqrt (the fitness's norms) against the exact fx_norm3 /
+ * fx_isqrt64 over random vectors at every scale: equal below 2^32 (65.5 mm in um), else
+ * 0 <= exact - fast and (exact - fast + 1) 2^15 <= exact (the documented bound, error < 2^(k/2)
+ * <= sqrt(x) / 2^15), so at most 1 um under 65.5..131 mm and under 16 um below 1 m */
+static void test_penalty_sqrt_bound(void)
+{
+    uint64_t st = 0x2545F4914F6CDD1Dull;
+    uint32_t n_large = 0u, worst_err_1m = 0u;
+    for (int i = 0; i < 30000; ++i) {
+        int32_t c[3];
+        for (int j = 0; j < 3; ++j) {
+            st = st * 6364136223846793005ull + 1442695040888963407ull;
+            const uint32_t bits = (uint32_t)(st >> 59);           /* magnitude 2^0 .. 2^31 */
+            c[j] = (int32_t)(((uint32_t)(st >> 17) & 0x7FFFFFFFu) >> (31u - bits));
+            if (st & 0x100u) c[j] = -c[j];
+        }
+        const uint32_t exact = fx_norm3(c[0], c[1], c[2]);
+        const uint32_t fast = ga_penalty_norm3(c[0], c[1], c[2]);
+        const uint64_t x2 = (uint64_t)((int64_t)c[0] * c[0]) + (uint64_t)((int64_t)c[1] * c[1]) +
+                            (uint64_t)((int64_t)c[2] * c[2]);
+        if (x2 <= 0xFFFFFFFFull) {
+            TEST_ASSERT_EQUAL_UINT32(exact, fast);
+        } else {
+            ++n_large;
+            TEST_ASSERT_TRUE(fast <= exact);
+            TEST_ASSERT_TRUE(((uint64_t)(exact - fast) + 1u) * 32768u <= exact);
+            if (exact < 1000000u && exact - fast > worst_err_1m) worst_err_1m = exact - fast;
+        }
+        const uint32_t exact2 = fx_norm2(c[0], c[1]), fast2 = ga_penalty_norm2(c[0], c[1]);
+        TEST_ASSERT_TRUE(fast2 == exact2 || (fast2 < exact2 && ((uint64_t)(exact2 - fast2) + 1u) * 32768u <= exact2));
+    }
+    TEST_ASSERT_GREATER_THAN_UINT32(10000u, n_large);   /* the scaled path is exercised */
+    TEST_ASSERT_LESS_THAN_UINT32(16u, worst_err_1m);
+    /* the edges: 2^32 - 1 exact, 2^32 and 2^64 - 1 scaled */
+    TEST_ASSERT_EQUAL_UINT32(65535u, ga_penalty_sqrt(0xFFFFFFFFull));
+    TEST_ASSERT_EQUAL_UINT32(65536u, ga_penalty_sqrt((uint64_t)1 << 32));
+    TEST_ASSERT_EQUAL_UINT32(0xFFFF0000u, ga_penalty_sqrt(0xFFFFFFFFFFFFFFFFull));
+    TEST_ASSERT_EQUAL_UINT32(0u, ga_penalty_sqrt(0u));
+    /* a clamped-leg foot error: (70, 80, 30) mm, |v| = 110.4 mm, within 1 um of the floor */
+    TEST_ASSERT_INT64_WITHIN(1, (int64_t)fx_norm3(70000, -80000, 30000), (int64_t)ga_penalty_norm3(70000, -80000, 30000));
+}
+
 static void test_smoothing_preserves_a_pure_harmonic(void)
 {
     static int32_t y[OPT_SMOOTH_N];
@@ -510,6 +552,7 @@ int main(void)
     RUN_TEST(test_atan2_matches_python);
     RUN_TEST(test_leg_ik_matches_python_and_places_the_foot);
     RUN_TEST(test_ik_sqrt_within_one_of_the_floor);
+    RUN_TEST(test_penalty_sqrt_bound);
     RUN_TEST(test_ik_fitness_pose_lean_matches_model_pose);
     RUN_TEST(test_smoothing_preserves_a_pure_harmonic);
     RUN_TEST(test_smoothing_matches_python);

@@ -184,6 +184,13 @@ void ga_leg_ik(model_side_t side, const vec3_um_t *hip, const vec3_um_t *foot, u
  * about 25 instructions fewer than fx_isqrt64 on the M4). */
 uint32_t ga_ik_sqrt64(uint64_t x);
 
+/* The fitness's penalty norms (foot errors um, ZMP error um, sole tilt Q30): floor(sqrt(x)) exactly for x < 2^32, else within
+ * floor(sqrt(x)) / 2^15 below it (x scaled down by 4^j to stay on the 32-bit root; < 2 um under
+ * 131 mm); ga_penalty_norm3 is that root of x^2 + y^2 + z^2 (fx_norm3's exact floor below 65.5 mm). */
+uint32_t ga_penalty_sqrt(uint64_t x);
+uint32_t ga_penalty_norm3(int32_t x, int32_t y, int32_t z);
+uint32_t ga_penalty_norm2(int32_t x, int32_t y);   /* the same for the ZMP error (um) and tilt (Q30) */
+
 /* atan2(y, x) as bam32 (= fx_atan2_bam: table, within 1e-7 rad); atan2(0, 0) = 0. */
 uint32_t ga_atan2_bam(int64_t y, int64_t x);
 

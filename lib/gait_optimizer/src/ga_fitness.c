@@ -6,6 +6,31 @@ static int32_t sat32(int64_t v)
     return v > INT32_MAX ? INT32_MAX : (v < 0 ? 0 : (int32_t)v);
 }
 
+/* Square root for the fitness's penalty norms: the exact floor below 2^32 (a distance < 65.5 mm in
+ * um); above, x is shifted right by the smallest even k that fits 32 bits and the 32-bit root is
+ * scaled back by 2^(k/2), which keeps clamped-leg foot errors off the 64-bit root (issue 8: IK
+ * fitness 3,161 -> see docs/performance.md). Bound: 0 <= floor(sqrt(x)) - result < 2^(k/2) <=
+ * sqrt(x) / 2^15 (under 2 um below 131 mm, under 16 um below 1 m; test_penalty_sqrt_bound). */
+uint32_t ga_penalty_sqrt(uint64_t x)
+{
+    const uint32_t hi = (uint32_t)(x >> 32);
+    if (hi == 0u) {
+        return fx_isqrt32((uint32_t)x);
+    }
+    const uint32_t k = (33u - (uint32_t)__builtin_clz(hi)) & ~1u;   /* 2..32: x >> k < 2^32 */
+    return fx_isqrt32((uint32_t)(x >> k)) << (k >> 1);
+}
+
+uint32_t ga_penalty_norm3(int32_t x, int32_t y, int32_t z)
+{
+    return ga_penalty_sqrt((uint64_t)((int64_t)x * x) + (uint64_t)((int64_t)y * y) + (uint64_t)((int64_t)z * z));
+}
+
+uint32_t ga_penalty_norm2(int32_t x, int32_t y)
+{
+    return ga_penalty_sqrt((uint64_t)((int64_t)x * x) + (uint64_t)((int64_t)y * y));
+}
+
 void ga_leg_angles(const int32_t genes4[4], uint8_t flags, uint32_t q_bam[MODEL_JOINTS])
 {
     for (int j = 0; j < 4; ++j) {
@@ -49,13 +74,13 @@ int32_t ga_fitness(const ga_instant_ref_t *ref, const ga_params_t *p, const int3
     int32_t zmp[2];
     model_zmp_apply(&ref->zmp_k, com, zmp);
 
-    uint32_t zerr = fx_norm2(ref->zmp_ref_um[0] - zmp[0], ref->zmp_ref_um[1] - zmp[1]);
+    uint32_t zerr = ga_penalty_norm2(ref->zmp_ref_um[0] - zmp[0], ref->zmp_ref_um[1] - zmp[1]);
     uint32_t d[2], tilt[2];
     for (int s = 0; s < 2; ++s) {
-        d[s] = fx_norm3(sole[s].x - ref->foot_um[s].x, sole[s].y - ref->foot_um[s].y,
+        d[s] = ga_penalty_norm3(sole[s].x - ref->foot_um[s].x, sole[s].y - ref->foot_um[s].y,
                         sole[s].z - ref->foot_um[s].z);
         /* |horizontal part| of the unit sole normal = sin(tilt from level), Q30 */
-        tilt[s] = fx_norm2(normal[s][0], normal[s][1]);
+        tilt[s] = ga_penalty_norm2(normal[s][0], normal[s][1]);   /* Q30 error < tilt / 2^15 */
     }
     int64_t f = (int64_t)zerr + (int64_t)(((uint64_t)p->w_foot_q16 * ((uint64_t)d[0] + d[1])) >> 17) +
                 (int64_t)(((uint64_t)p->w_tilt_um * ((uint64_t)tilt[0] + tilt[1])) >> 31);
