@@ -9,7 +9,7 @@ static int32_t sat32(int64_t v)
 /* Square root for the fitness's penalty norms: the exact floor below 2^32 (a distance < 65.5 mm in
  * um); above, x is shifted right by the smallest even k that fits 32 bits and the 32-bit root is
  * scaled back by 2^(k/2), which keeps clamped-leg foot errors off the 64-bit root (issue 8: IK
- * fitness 3,161 -> see docs/performance.md). Bound: 0 <= floor(sqrt(x)) - result < 2^(k/2) <=
+ * fitness 3,161 -> 2,893 incl. clamped legs, docs/performance.md). Bound: 0 <= floor(sqrt(x)) - result < 2^(k/2) <=
  * sqrt(x) / 2^15 (under 2 um below 131 mm, under 16 um below 1 m; test_penalty_sqrt_bound). */
 uint32_t ga_penalty_sqrt(uint64_t x)
 {
