@@ -434,14 +434,20 @@ def walk_session(s: Session, log_path: Path, steps: int | None, pf: ParamFile | 
         seen: dict[str, dict] = {}
         done_states = {P_STATE["IDLE"], P_STATE["ESTOP"], P_STATE["FAULT"]}
         last_poll = 0.0
-        while True:
-            drain()
+
+        def note_events():
+            """Record the events that arrived since the last call (the first of each kind is kept)."""
+            nonlocal events_seen
             while events_seen < len(client.events):
                 ev = client.events[events_seen]
                 events_seen += 1
                 name = link.PROTOCOL.event_name(ev["code"])
                 seen.setdefault(name, ev)
                 log.note("event", f"{name} detail {ev['detail']} value {ev['value']} t {ev['time_us']} us")
+
+        while True:
+            drain()
+            note_events()
             if not s.alive:
                 raise serial.SerialException("the port closed")
             now = time.monotonic()
@@ -451,12 +457,7 @@ def walk_session(s: Session, log_path: Path, steps: int | None, pf: ParamFile | 
                 if st["state"] in done_states:
                     time.sleep(0.05)          # the last records and events may still be in flight
                     drain()
-                    while events_seen < len(client.events):
-                        ev = client.events[events_seen]
-                        events_seen += 1
-                        name = link.PROTOCOL.event_name(ev["code"])
-                        seen.setdefault(name, ev)
-                        log.note("event", f"{name} detail {ev['detail']} value {ev['value']} t {ev['time_us']} us")
+                    note_events()
                     end, code = _walk_end(st, seen, log)
                     break
                 if now > t_end:
