@@ -312,12 +312,65 @@ class GaitRef:
         return len(self.t)
 
 
+# ---------------------------------------------------------------- the cart-table hip (hip_mode 1)
+CT_W_MIN = 2.0 ** -16     # kernel weights below this (relative to the centre) are dropped
+CT_K_MAX = 512            # and the kernel never reaches further (lib/gait: GAIT_CT_K_MAX)
+
+
+def cart_table_kernel(p: GaitParams, robot: Robot = ROBOT) -> tuple[float, int]:
+    """Decay r and half-width K of the cart-table kernel on the sample grid.
+
+    The discrete cart-table model ``c[n] - a (c[n+1] - 2 c[n] + c[n-1]) = zmp[n]`` with
+    ``a = Zc / (g dt^2)`` (the second difference standing for the acceleration) has the bounded
+    Green's function ``r^|k|``, ``r`` the root below 1 of ``a r^2 - (1 + 2a) r + a = 0``:
+    ``r = 1 + b/2 - sqrt(b + b^2/4)`` with ``b = 1/a``."""
+    dt = sample_period(p)
+    b = robot.g_mm_s2 * dt * dt / p.Zc
+    r = 1.0 + b / 2.0 - math.sqrt(b + b * b / 4.0)
+    k, w = 0, 1.0
+    while k < CT_K_MAX and w * r >= CT_W_MIN:
+        w *= r
+        k += 1
+    return r, k
+
+
+def cart_table_hip(p: GaitParams, zmp: np.ndarray, robot: Robot = ROBOT):
+    """Hip x, y (n, 2) mm, their velocity and acceleration whose cart-table ZMP (CoM = hip, height
+    Zc) is the ZMP reference ``zmp`` (n, 2) on every sample, starting and ending on it.
+
+    c = the ZMP reference convolved with the normalized kernel r^|k| (held constant beyond the
+    walk's ends), plus the homogeneous terms (p0 - c0) r^n and (pN - cN) r^(N-n) that put the walk's
+    first and last samples on the reference (the robot stands there). Both parts satisfy the
+    discrete model, so acc = (c - zmp) g / Zc is exactly the second difference of c / dt^2.
+    Velocity: central difference (one-sided at the ends)."""
+    r, k = cart_table_kernel(p, robot)
+    n = len(zmp)
+    w = r ** np.abs(np.arange(-k, k + 1))
+    w /= w.sum()
+    idx = np.clip(np.arange(n)[:, None] + np.arange(-k, k + 1)[None, :], 0, n - 1)
+    conv = np.einsum("nk,nkc->nc", np.broadcast_to(w, idx.shape), zmp[idx])
+    m = np.arange(n)[:, None]
+    c = conv + (zmp[0] - conv[0]) * r ** m + (zmp[-1] - conv[-1]) * r ** (n - 1 - m)
+    dt = sample_period(p)
+    acc = (c - zmp) * robot.g_mm_s2 / p.Zc
+    vel = np.zeros_like(c)
+    vel[1:-1] = (c[2:] - c[:-2]) / (2.0 * dt)
+    vel[0], vel[-1] = (c[1] - c[0]) / dt, (c[-1] - c[-2]) / dt
+    return c, vel, acc
+
+
 def reference(p: GaitParams, robot: Robot = ROBOT) -> GaitRef:
     t = sample_times(p)
     inst = [instant_at(p, *locate_sample(p, n), robot) for n in range(len(t))]
     # the last sample ends standing: feet side by side, double support
     last = inst[-1]
     last.phase = PHASE_END
+    if p.hip_mode == 1:    # the cart-table hip replaces the spec's hip x, y (z stays)
+        c, v, a = cart_table_hip(p, np.array([i.zmp for i in inst]), robot)
+        for i, row in enumerate(inst):
+            row.hip = np.array([c[i, 0] + p.Dcp, c[i, 1], row.hip[2]])
+            row.hip_vel = np.array([v[i, 0], v[i, 1], row.hip_vel[2]])
+            row.hip_acc = np.array([a[i, 0], a[i, 1], row.hip_acc[2]])
     pr, pl = joint_phases(p, t)
     return GaitRef(
         params=p, t=t,

@@ -35,6 +35,8 @@ typedef struct {
     int32_t map_offset_q3_mdeg;  /* map_offset_q3: offset added to the scaled knee flexion for -q3 [-60..90 deg, x1000] */
     int32_t map_scale_q4_q16;  /* map_scale_q4: scale of the human ankle dorsiflexion onto q4 (ankle pitch) [-4..4 1, x65536] */
     int32_t map_offset_q4_mdeg;  /* map_offset_q4: offset added to the scaled ankle dorsiflexion for q4 [-60..60 deg, x1000] */
+    uint16_t hip_mode;  /* hip_mode: hip x/y reference: 0 = the spec's quintic sway, 1 = cart-table CoM of the ZMP reference (docs/gait.md) [0..1 switch, x1] */
+    int32_t zc_um;  /* Zc: CoM height of the cart-table hip (hip_mode 1); the default is the model's CoM height at Hc 212 mm [100..250 mm, x1000] */
 } gait_params_t;
 
 typedef struct {
@@ -62,6 +64,7 @@ typedef struct {
     int32_t w_smooth_q16;  /* w_smooth: continuity penalty: mm of fitness per mm^2 of squared hip distance to the previous (or predicted) best [0..10 1, x65536] */
     uint16_t predict;  /* predict: 1: warm start and continuity anchor extrapolate the last two instants' best at constant velocity [0..1 switch, x1] */
     int32_t track_um;  /* track: tracking band: with a warm start, the hip genes also stay within +- track of the warm (predicted) hip (0: off) [0..20 mm, x1000] */
+    int32_t max_step_mdeg;  /* max_step: joint-rate limit: no joint moves more than this between neighbouring instants (0: off) [0..45 deg, x1000] */
 } gait_ga_params_t;
 
 /* field indices (the order of data/params.toml; GAIT_GA_P_* for the [ga] group) */
@@ -88,7 +91,9 @@ enum {
     GAIT_P_MAP_OFFSET_Q3 = 19,
     GAIT_P_MAP_SCALE_Q4 = 20,
     GAIT_P_MAP_OFFSET_Q4 = 21,
-    GAIT_P_COUNT = 22
+    GAIT_P_HIP_MODE = 22,
+    GAIT_P_ZC = 23,
+    GAIT_P_COUNT = 24
 };
 
 enum {
@@ -116,11 +121,12 @@ enum {
     GAIT_GA_P_W_SMOOTH = 21,
     GAIT_GA_P_PREDICT = 22,
     GAIT_GA_P_TRACK = 23,
-    GAIT_GA_P_COUNT = 24
+    GAIT_GA_P_MAX_STEP = 24,
+    GAIT_GA_P_COUNT = 25
 };
 
-#define GAIT_PARAMS_DEFAULT_INIT { 60000, 20000, 6u, 1000000, 700000, 300000, 212000, 0, 30000, 35360, 40000, -8000, 50u, 50000, 45416, -19, 13894, 34366, 13500, 72549, -2949, 38993 }
-#define GAIT_GA_PARAMS_DEFAULT_INIT { 12u, 12u, 32768, 393216, 1000, 8000, 52429, 6554, 26214, 1000, 20261213u, 10u, 3277, 0u, 2u, 1u, 1u, 0u, 0, 1u, 0, 0, 1u, 0 }
+#define GAIT_PARAMS_DEFAULT_INIT { 60000, 20000, 6u, 1000000, 700000, 300000, 212000, 0, 30000, 35360, 40000, -8000, 50u, 50000, 45416, -19, 13894, 34366, 13500, 72549, -2949, 38993, 0u, 166000 }
+#define GAIT_GA_PARAMS_DEFAULT_INIT { 12u, 12u, 32768, 393216, 1000, 8000, 52429, 6554, 26214, 1000, 20261213u, 10u, 3277, 0u, 2u, 1u, 1u, 0u, 0, 1u, 0, 0, 1u, 0, 0 }
 /* the firmware's own limits (firmware_max of data/params.toml; below max: the host's offline
  * commands may go further, `marcha upload` may not) */
 #define GAIT_P_SAMPLES_PER_STEP_FIRMWARE_MAX 64u  /* samples_per_step, samples */

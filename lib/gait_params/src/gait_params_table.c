@@ -26,6 +26,8 @@ const param_desc_t GAIT_PARAM_DESC[GAIT_P_COUNT] = {
     { "map_offset_q3", "map_offset_q3_mdeg", (uint16_t)offsetof(gait_params_t, map_offset_q3_mdeg), PARAM_I32, -60000, 90000 },
     { "map_scale_q4", "map_scale_q4_q16", (uint16_t)offsetof(gait_params_t, map_scale_q4_q16), PARAM_I32, -262144, 262144 },
     { "map_offset_q4", "map_offset_q4_mdeg", (uint16_t)offsetof(gait_params_t, map_offset_q4_mdeg), PARAM_I32, -60000, 60000 },
+    { "hip_mode", "hip_mode", (uint16_t)offsetof(gait_params_t, hip_mode), PARAM_U16, 0, 1 },
+    { "Zc", "zc_um", (uint16_t)offsetof(gait_params_t, zc_um), PARAM_I32, 100000, 250000 },
 };
 
 const param_desc_t GAIT_GA_PARAM_DESC[GAIT_GA_P_COUNT] = {
@@ -53,4 +55,5 @@ const param_desc_t GAIT_GA_PARAM_DESC[GAIT_GA_P_COUNT] = {
     { "w_smooth", "w_smooth_q16", (uint16_t)offsetof(gait_ga_params_t, w_smooth_q16), PARAM_I32, 0, 655360 },
     { "predict", "predict", (uint16_t)offsetof(gait_ga_params_t, predict), PARAM_U16, 0, 1 },
     { "track", "track_um", (uint16_t)offsetof(gait_ga_params_t, track_um), PARAM_I32, 0, 20000 },
+    { "max_step", "max_step_mdeg", (uint16_t)offsetof(gait_ga_params_t, max_step_mdeg), PARAM_I32, 0, 45000 },
 };
