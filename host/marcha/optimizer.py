@@ -28,6 +28,7 @@ JOINT_GENES = 8
 HIP_X, HIP_Y, HIP_Z = 8, 9, 10
 POP_MAX = 32
 GEN_MAX = 64
+MAX_STEP_BAM_MAX = 1 << 29     # 45 deg: the largest joint-rate limit (GA_MAX_STEP_BAM_MAX)
 Q16 = 65536
 TWO32 = 1 << 32
 
@@ -104,7 +105,8 @@ def ga_fixed(ga) -> "GaFixed":
                    flags=flags_of(ga), w_foot_q16=c["w_q16"],
                    w_tilt_um=rnd(c["w_tilt_um_per_deg"] * 5729578, 100000),   # x 180/pi: per unit sine
                    gate_um=c["threshold_um"], band=(bj,) * JOINT_GENES + (bh, bh, bz),
-                   w_smooth_q16=c["w_smooth_q16"], track_um=c["track_um"])
+                   w_smooth_q16=c["w_smooth_q16"], track_um=c["track_um"],
+                   max_step_bam=rnd(c["max_step_mdeg"] * (1 << 32), 360000))
 
 
 @dataclass(frozen=True)
@@ -124,6 +126,7 @@ class GaFixed:
     band: tuple
     w_smooth_q16: int = 0
     track_um: int = 0
+    max_step_bam: int = 0     # joint-rate limit per instant, bam32 (0: off)
 
     def check(self) -> int:
         """0 when valid, else the 1-based index of the bad field (as ga_params_check)."""
@@ -132,7 +135,7 @@ class GaFixed:
                   0 <= self.nonuniform_b <= 16, self.flags & ~0x3F == 0,
                   0 <= self.w_foot_q16 <= 64 << 16, 0 <= self.w_tilt_um <= 10_000_000,
                   self.gate_um >= -1, all(b >= 0 for b in self.band), 0 <= self.w_smooth_q16 <= 10 << 16,
-                  0 <= self.track_um <= 20000]
+                  0 <= self.track_um <= 20000, 0 <= self.max_step_bam <= MAX_STEP_BAM_MAX]
         for i, ok in enumerate(checks):
             if not ok:
                 return i + 1
@@ -152,11 +155,12 @@ class InstantRef:
     t: float = 0.0             # time, s
     poly: np.ndarray | None = None  # support polygon (m, 2) CCW, mm; None: from feet and contact
     prev_hip: np.ndarray | None = None  # previous instant's best hip (continuity term), mm
+    prev_q_bam: np.ndarray | None = None  # (8,) previous instant's joint genes (rate limit), bam32
 
     def fixed(self) -> dict:
         return {"q_bam": bam_from_rad(self.q), "hip_um": um_from_mm(self.hip),
                 "acc_um_s2": um_from_mm(self.acc), "foot_um": um_from_mm(self.feet),
-                "zmp_ref_um": um_from_mm(self.zmp_ref)}
+                "zmp_ref_um": um_from_mm(self.zmp_ref), "prev_q_bam": self.prev_q_bam}
 
 
 # ---------------------------------------------------------------- population-wide model
@@ -240,7 +244,7 @@ def fitness_batch(ref: InstantRef, fp: GaFixed, genes, form: str = "corrected"):
     g = np.asarray(genes, dtype=np.int64).reshape(-1, GENES)
     hip = g[:, HIP_X:HIP_Z + 1] / 1000.0
     if fp.flags & FLAG_IK:
-        qr, ql = ik_legs(hip, ref.feet)
+        qr, ql = ik_legs_limited(hip, ref, fp)
     else:
         qr, ql = leg_angles(g, fp.flags)
     soles, normals, com = pose_batch(qr, ql, hip)
@@ -326,6 +330,20 @@ def ik_legs(hip, feet, robot: Robot = ROBOT) -> tuple[np.ndarray, np.ndarray]:
     return qr, ql
 
 
+def ik_legs_limited(hip, ref: "InstantRef", fp: "GaFixed") -> tuple[np.ndarray, np.ndarray]:
+    """ik_legs, then the joint-rate limit (``max_step``, as ga_fitness): each of q1..q4 within the
+    previous instant's joint +- max_step, q5 = -q1 again. A clamped leg leaves its foot or tilts
+    its sole, which the fitness sees; the returned joints never step further than the limit."""
+    qr, ql = ik_legs(hip, ref.feet)
+    if fp.max_step_bam and ref.prev_q_bam is not None:
+        prev = rad_from_bam(np.asarray(ref.prev_q_bam, dtype=np.int64)).reshape(2, 4)
+        lim = float(rad_from_bam(fp.max_step_bam))
+        for q, pq in ((qr, prev[0]), (ql, prev[1])):
+            q[:, :4] = np.clip(q[:, :4], pq - lim, pq + lim)
+            q[:, 4] = -q[:, 0]
+    return qr, ql
+
+
 # ---------------------------------------------------------------- ranges and the GA
 def joint_limits_bam(robot: Robot = ROBOT) -> tuple[np.ndarray, np.ndarray]:
     """(8,) lower and upper limits of the joint genes, signed bam32 (left: -max..-min).
@@ -353,6 +371,18 @@ def gene_ranges(reff: dict, fp: GaFixed) -> tuple[np.ndarray, np.ndarray]:
             lo[g], hi[g] = max(a, llo[g]), min(b, lhi[g])
     lo[HIP_X:] = reff["hip_um"] - band[HIP_X:]
     hi[HIP_X:] = reff["hip_um"] + band[HIP_X:]
+    prev = reff.get("prev_q_bam")
+    if fp.max_step_bam and prev is not None and not fp.flags & FLAG_IK:
+        # joint-rate limit (as ga_gene_ranges): within prev +- max_step; when that misses the band,
+        # the limit wins (the point of prev +- max_step nearest the band)
+        for g in range(JOINT_GENES):
+            a, b = int(prev[g]) - fp.max_step_bam, int(prev[g]) + fp.max_step_bam
+            if b < lo[g]:
+                lo[g] = hi[g] = b
+            elif a > hi[g]:
+                lo[g] = hi[g] = a
+            else:
+                lo[g], hi[g] = max(int(lo[g]), a), min(int(hi[g]), b)
     return lo, hi
 
 
@@ -523,7 +553,7 @@ def run_instant(ref: InstantRef, fp: GaFixed, seed: int, warm=None, form: str = 
     start = reference_genes(reff, lo, hi)
     res = run_custom(lambda g: fitness_batch(ref, fp, g, form), fp, seed, lo, hi, start, warm)
     if fp.flags & FLAG_IK:    # report the joints the hip implies
-        qr, ql = ik_legs(res.genes[HIP_X:] / 1000.0, ref.feet)
+        qr, ql = ik_legs_limited(res.genes[HIP_X:][None] / 1000.0, ref, fp)
         res.genes[:JOINT_GENES] = bam_from_rad(np.concatenate([qr[0, :4], ql[0, :4]]))
     return res
 
@@ -545,6 +575,8 @@ def replan(refs: list[InstantRef], fp: GaFixed, run_seed: int, progress=None) ->
         warm = predicted_genes(out, fp.flags)
         if warm is not None and fp.w_smooth_q16:
             ref = replace(ref, prev_hip=warm[HIP_X:] / 1000.0)
+        if out and fp.max_step_bam:
+            ref = replace(ref, prev_q_bam=out[-1].genes[:JOINT_GENES].copy())
         out.append(run_instant(ref, fp, instant_seed(run_seed, i), warm))
         if progress is not None:
             progress(1)
@@ -666,11 +698,8 @@ class GaitRun:
 
     def joints_rad(self) -> tuple[np.ndarray, np.ndarray]:
         """Optimized right/left joints (n, 5) rad (q5 as the GA's mode sets it)."""
-        g = np.array([r.genes for r in self.results])
-        if self.fp.flags & FLAG_IK:
-            qs = [ik_legs(h, ref.feet) for h, ref in zip(self.hip, self.refs)]
-            return np.array([q[0][0] for q in qs]), np.array([q[1][0] for q in qs])
-        return leg_angles(g, self.fp.flags)
+        # in IK mode the joint genes are the IK's (rate-limited) q1..q4 and q5 = -q1
+        return leg_angles(np.array([r.genes for r in self.results]), self.fp.flags)
 
 
 def optimize_gait(refs: list[InstantRef], ga, progress=None) -> GaitRun:

@@ -62,7 +62,12 @@ def model_case_params() -> list[tuple[str, op.GaFixed]]:
     ik = op.ga_fixed(op.faithful_params(pop=12, gens=13, threshold=2.0, elitism=1, warm_start=1, ik=1,
                                         band_hip=8.0, band_hip_z=0.0, w_smooth=0.05, predict=1, track=3.0))
     defaults = op.ga_fixed(op.params.GaParams())
-    return [("faithful", faithful), ("ours", ours), ("ik", ik), ("defaults", defaults)]
+    # the joint-rate limit, binding on these strided instants: IK mode and joint genes
+    limit_ik = op.ga_fixed(op.ga_params(ik=1, max_step=1.0, W=4.0, w_tilt=2.0))
+    limit_joints = op.ga_fixed(op.faithful_params(pop=12, gens=13, threshold=2.0, elitism=1, warm_start=1,
+                                                  flat_ankle=1, max_step=2.0))
+    return [("faithful", faithful), ("ours", ours), ("ik", ik), ("defaults", defaults),
+            ("limit_ik", limit_ik), ("limit_joints", limit_joints)]
 
 
 MODEL_RUN_SEED = 4242
@@ -85,7 +90,7 @@ def _ints(v) -> str:
 def _fixed_c(fp: op.GaFixed) -> str:
     return (f"{{ {fp.pop}u, {fp.gens}u, {fp.pc_q16}u, {fp.pm_q16}u, {fp.lambda_q16}u, {fp.conv_q16}u, "
             f"{fp.nonuniform_b}u, {fp.flags}u, {fp.w_foot_q16}u, {fp.w_tilt_um}u, {fp.gate_um}, "
-            f"{{ {_ints(fp.band)} }}, {fp.w_smooth_q16}u, {fp.track_um} }}")
+            f"{{ {_ints(fp.band)} }}, {fp.w_smooth_q16}u, {fp.track_um}, {fp.max_step_bam}u }}")
 
 
 def gen_optimizer_vectors() -> str:

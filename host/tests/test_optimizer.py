@@ -149,3 +149,33 @@ def test_sweep_command_prints_the_source_grid_and_the_anchor(tmp_path):
     # every anchor row reports its evaluations within the budget
     rows = [l for l in out.splitlines() if l.startswith(("GA ", "CMA-ES"))]
     assert len(rows) == 5 and all(float(l.split()[-1]) <= 25.0 for l in rows)
+
+
+def _gait_refs(**gait_kw):
+    from marcha import gait
+    return op.refs_from_gait(gait.reference(params.make("gait", gait_kw)))
+
+
+@pytest.mark.parametrize("mode", [{"ik": 1}, {"ik": 0, "flat_ankle": 1}])
+def test_joint_rate_limit_bounds_every_step_and_binds(mode):
+    """max_step: no joint of the optimized trajectory moves more than the limit between
+    neighbouring instants (20 samples per step: the unlimited runs step by several degrees), and
+    the limit is reached (it binds)."""
+    refs = _gait_refs(k=2, samples_per_step=20)
+    free = op.optimize_gait(refs, op.ga_params(pop=8, gens=6, **mode))
+    lim = op.optimize_gait(refs, op.ga_params(pop=8, gens=6, max_step=1.5, **mode))
+    step = lambda run: np.degrees(np.abs(np.diff(np.concatenate([q[:, :4] for q in run.joints_rad()], 1), axis=0))).max()
+    assert step(free) > 3.0
+    assert step(lim) <= 1.5 + 1e-6
+    assert step(lim) > 1.49
+    qr, ql = lim.joints_rad()
+    lo, hi = np.radians(op.ROBOT.joint_min_deg), np.radians(op.ROBOT.joint_max_deg)
+    assert np.all(qr >= lo - 1e-9) and np.all(qr <= hi + 1e-9)
+    assert np.all(-ql >= lo - 1e-9) and np.all(-ql <= hi + 1e-9)
+
+
+def test_joint_rate_limit_is_validated():
+    with pytest.raises(params.ParamError) as e:
+        op.ga_params(max_step=50.0)
+    assert "max_step" in str(e.value) and "45" in str(e.value)
+    assert op.ga_fixed(op.ga_params(max_step=1.0)).max_step_bam == round(2 ** 32 / 360)

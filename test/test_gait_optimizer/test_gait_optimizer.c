@@ -199,6 +199,32 @@ static void test_model_ga_matches_python_per_instant(void)
     }
 }
 
+/* The joint-rate limit: with max_step set, no joint gene of ga_replan's results moves more than
+ * max_step between neighbouring instants (these strided instants would step by up to ~20 deg),
+ * and it binds (some step reaches the limit). */
+static void test_joint_rate_limit_holds(void)
+{
+    load_refs();
+    int cases = 0;
+    for (int c = 0; c < OPT_MODEL_CASES; ++c) {
+        const ga_params_t *p = &OPT_MODEL[c].p;
+        if (p->max_step_bam == 0u) continue;
+        ++cases;
+        TEST_ASSERT_EQUAL_INT(OPT_MODEL_N, ga_replan(refs, OPT_MODEL_N, 0, OPT_MODEL_N, p, OPT_MODEL_RUN_SEED, &ws, res));
+        uint32_t worst = 0;
+        for (int i = 1; i < OPT_MODEL_N; ++i) {
+            for (uint32_t g = 0; g < GA_JOINT_GENES; ++g) {
+                int32_t d = (int32_t)((uint32_t)res[i].genes[g] - (uint32_t)res[i - 1].genes[g]);
+                uint32_t a = d < 0 ? (uint32_t)0u - (uint32_t)d : (uint32_t)d;
+                TEST_ASSERT_LESS_OR_EQUAL_UINT32(p->max_step_bam, a);
+                if (a > worst) worst = a;
+            }
+        }
+        TEST_ASSERT_EQUAL_UINT32(p->max_step_bam, worst);
+    }
+    TEST_ASSERT_EQUAL_INT(2, cases);
+}
+
 static void test_ga_stays_in_bands_limits_and_never_worsens(void)
 {
     load_refs();
@@ -543,6 +569,7 @@ int main(void)
     RUN_TEST(test_gene_ranges_match_python);
     RUN_TEST(test_fitness_terms_match_python);
     RUN_TEST(test_model_ga_matches_python_per_instant);
+    RUN_TEST(test_joint_rate_limit_holds);
     RUN_TEST(test_ga_stays_in_bands_limits_and_never_worsens);
     RUN_TEST(test_knee_never_hyperextended_with_a_straight_reference);
     RUN_TEST(test_gate_skips_stable_instants);

@@ -222,8 +222,7 @@ static void fill_pose(const app_marcha_planner_t *pl, const ga_instant_ref_t *r,
     uint32_t q[2][MODEL_JOINTS];
     vec3_um_t hip = { genes[GA_GENE_HIP_X], genes[GA_GENE_HIP_Y], genes[GA_GENE_HIP_Z] };
     if (pl->ga.flags & GA_FLAG_IK) {   /* as the fitness: the legs follow the hip onto the feet */
-        ga_leg_ik(MODEL_RIGHT, &hip, &r->foot_um[MODEL_RIGHT], q[MODEL_RIGHT]);
-        ga_leg_ik(MODEL_LEFT, &hip, &r->foot_um[MODEL_LEFT], q[MODEL_LEFT]);
+        ga_ik_legs_limited(r, &pl->ga, &hip, q[MODEL_RIGHT], q[MODEL_LEFT]);   /* and the rate limit */
     } else {
         ga_leg_angles(&genes[0], pl->ga.flags, q[MODEL_RIGHT]);
         ga_leg_angles(&genes[4], pl->ga.flags, q[MODEL_LEFT]);
@@ -318,15 +317,21 @@ static int p_slice(void *ctx, app_instant_t *out)
     int32_t warm[GA_GENES];
     for (uint8_t g = 0; g < GA_GENES; g++)   /* GA_FLAG_PREDICT: constant-velocity guess, as ga_replan */
         warm[g] = (pl->ga.flags & GA_FLAG_PREDICT) && pl->has_warm > 1u ? 2 * pl->warm[g] - pl->warm_prev[g] : pl->warm[g];
+    if (pl->has_warm && pl->ga.max_step_bam != 0u) {   /* joint-rate limit from the last instant, as ga_replan */
+        r.has_prev_q = 1u;
+        for (uint8_t g = 0; g < GA_JOINT_GENES; g++) r.prev_q_bam[g] = pl->warm[g];
+    }
     if (ga_run_instant(&r, &pl->ga, ga_instant_seed(pl->gau.seed, n), pl->has_warm ? warm : 0, &pl->ws, &res) != 0)
         return -1;
     app_instant_t *in = &out[pl->done];
-    /* before: the reference pose's ZMP */
+    /* before: the reference pose's ZMP (without the rate limit: the unoptimized pose) */
+    ga_instant_ref_t r0 = r;
+    r0.has_prev_q = 0u;
     int32_t lo[GA_GENES], hi[GA_GENES], ref_genes[GA_GENES];
-    ga_gene_ranges(&r, &pl->ga, lo, hi);
-    ga_reference_genes(&r, lo, hi, ref_genes);
+    ga_gene_ranges(&r0, &pl->ga, lo, hi);
+    ga_reference_genes(&r0, lo, hi, ref_genes);
     ga_terms_t t;
-    ga_fitness(&r, &pl->ga, ref_genes, &t);
+    ga_fitness(&r0, &pl->ga, ref_genes, &t);
     in->zmp_before_um[0] = t.zmp_um[0];
     in->zmp_before_um[1] = t.zmp_um[1];
     fill_pose(pl, &r, res.genes, in);

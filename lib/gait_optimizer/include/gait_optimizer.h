@@ -46,6 +46,7 @@ extern "C" {
 #define GA_FLAG_PREDICT 0x20u     /* ga_replan: warm genes extrapolated at constant velocity,
                                    * 2 g[i-1] - g[i-2] (ours) */
 #define GA_FLAGS_ALL 0x3Fu
+#define GA_MAX_STEP_BAM_MAX 0x20000000u   /* 45 deg: the largest joint-rate limit */
 
 /* One instant's reference: everything the fitness needs, prepared once per instant. */
 typedef struct {
@@ -56,6 +57,8 @@ typedef struct {
     int32_t zmp_ref_um[2];        /* ZMP reference x, y */
     uint8_t has_prev;             /* 1: prev_hip_um holds the previous instant's best hip */
     vec3_um_t prev_hip_um;        /* for the continuity term (set by ga_run_instant from warm) */
+    uint8_t has_prev_q;           /* 1: prev_q_bam holds the previous instant's joint genes */
+    int32_t prev_q_bam[GA_JOINT_GENES];   /* for the joint-rate limit (set by ga_replan / the caller) */
 } ga_instant_ref_t;
 
 typedef struct {
@@ -76,6 +79,10 @@ typedef struct {
                                    * the warm (previous or predicted) best (0..10 << 16) */
     int32_t track_um;             /* tracking band: with warm genes, the hip genes also stay within
                                    * warm +- track_um (0: off; 0..20000) */
+    uint32_t max_step_bam;        /* joint-rate limit: with has_prev_q, no joint gene moves more than
+                                   * this from the previous instant's (IK mode: the IK's joints are
+                                   * clamped, the fitness sees the foot/tilt left; joint genes: their
+                                   * ranges); 0: off; <= GA_MAX_STEP_BAM_MAX */
 } ga_params_t;
 
 /* Terms of one fitness evaluation. */
@@ -118,7 +125,7 @@ int32_t ga_rng_range(uint32_t *state, int32_t lo, int32_t hi);
 /* ------------------------------------------------------------------ GA */
 /* Checks params: 0 when valid, else the 1-based index of the first bad field in the
  * order pop, gens, pc, pm, lambda, conv, nonuniform_b, flags, w_foot, w_tilt, gate, band,
- * w_smooth, track. */
+ * w_smooth, track, max_step. */
 int ga_params_check(const ga_params_t *p);
 
 /* The [ga] group of data/params.toml (lib/gait_params' gait_ga_params_t, already checked by
@@ -179,6 +186,10 @@ int ga_replan(const ga_instant_ref_t *refs, uint16_t n, uint16_t first, uint16_t
  * singular; saturated to the joint limits (an unreachable foot gets the nearest pose, and the
  * fitness sees the distance). */
 void ga_leg_ik(model_side_t side, const vec3_um_t *hip, const vec3_um_t *foot, uint32_t q_bam[MODEL_JOINTS]);
+/* Both legs by ga_leg_ik, then the joint-rate limit (p->max_step_bam with ref->has_prev_q): each of
+ * q1..q4 within the previous instant's joint gene +- max_step, q5 = -q1. */
+void ga_ik_legs_limited(const ga_instant_ref_t *ref, const ga_params_t *p, const vec3_um_t *hip,
+                        uint32_t qr[MODEL_JOINTS], uint32_t ql[MODEL_JOINTS]);
 
 /* sqrt(x) within 1 of floor(sqrt(x)) for x < 2^62 (the IK's square roots: no exact-floor fix,
  * about 25 instructions fewer than fx_isqrt64 on the M4). */

@@ -23,6 +23,7 @@ int ga_params_check(const ga_params_t *p)
     }
     if (p->w_smooth_q16 > (10u << 16)) return 13;
     if (p->track_um < 0 || p->track_um > 20000) return 14;
+    if (p->max_step_bam > GA_MAX_STEP_BAM_MAX) return 15;
     return 0;
 }
 
@@ -62,6 +63,22 @@ void ga_gene_ranges(const ga_instant_ref_t *ref, const ga_params_t *p, int32_t l
         uint32_t g = GA_GENE_HIP_X + k;
         lo[g] = clamp32((int64_t)hip[k] - p->band[g], INT32_MIN, INT32_MAX);
         hi[g] = clamp32((int64_t)hip[k] + p->band[g], INT32_MIN, INT32_MAX);
+    }
+    if (p->max_step_bam != 0u && ref->has_prev_q && (p->flags & GA_FLAG_IK) == 0u) {
+        /* joint-rate limit: within prev +- max_step; when that misses the band, the limit wins
+         * (the point of prev +- max_step nearest the band) */
+        for (uint32_t g = 0; g < GA_JOINT_GENES; ++g) {
+            const int64_t a = (int64_t)ref->prev_q_bam[g] - p->max_step_bam;
+            const int64_t b = (int64_t)ref->prev_q_bam[g] + p->max_step_bam;
+            if (b < lo[g]) {
+                lo[g] = hi[g] = (int32_t)b;
+            } else if (a > hi[g]) {
+                lo[g] = hi[g] = (int32_t)a;
+            } else {
+                if (a > lo[g]) lo[g] = (int32_t)a;
+                if (b < hi[g]) hi[g] = (int32_t)b;
+            }
+        }
     }
 }
 
@@ -300,11 +317,10 @@ int ga_run_instant(const ga_instant_ref_t *ref, const ga_params_t *p, uint32_t s
     int rc = ga_run_custom(model_fitness, &ctx, p, seed, lo, hi, start, warm, ws, out);
     if (rc == 0 && (p->flags & GA_FLAG_IK) != 0u) {   /* report the joints the hip implies */
         const vec3_um_t hip = { out->genes[GA_GENE_HIP_X], out->genes[GA_GENE_HIP_Y], out->genes[GA_GENE_HIP_Z] };
-        for (uint32_t side = 0; side < 2u; ++side) {
-            uint32_t q[MODEL_JOINTS];
-            ga_leg_ik((model_side_t)side, &hip, &ref->foot_um[side], q);
-            for (uint32_t j = 0; j < 4u; ++j) out->genes[side * 4u + j] = (int32_t)q[j];
-        }
+        uint32_t q[2][MODEL_JOINTS];
+        ga_ik_legs_limited(&r, p, &hip, q[MODEL_RIGHT], q[MODEL_LEFT]);
+        for (uint32_t side = 0; side < 2u; ++side)
+            for (uint32_t j = 0; j < 4u; ++j) out->genes[side * 4u + j] = (int32_t)q[side][j];
     }
     return rc;
 }
@@ -321,7 +337,13 @@ int ga_replan(const ga_instant_ref_t *refs, uint16_t n, uint16_t first, uint16_t
                 pred[g] = clamp32(2 * (int64_t)results[i - 1u].genes[g] - results[i - 2u].genes[g], INT32_MIN, INT32_MAX);
             warm = pred;
         }
-        if (ga_run_instant(&refs[i], p, ga_instant_seed(run_seed, i), warm, ws, &results[i]) != 0)
+        ga_instant_ref_t r = refs[i];
+        r.has_prev_q = 0u;
+        if (i > 0u && p->max_step_bam != 0u) {   /* joint-rate limit from the previous instant */
+            r.has_prev_q = 1u;
+            for (uint32_t g = 0; g < GA_JOINT_GENES; ++g) r.prev_q_bam[g] = results[i - 1u].genes[g];
+        }
+        if (ga_run_instant(&r, p, ga_instant_seed(run_seed, i), warm, ws, &results[i]) != 0)
             return -1;
     }
     return (int)count;

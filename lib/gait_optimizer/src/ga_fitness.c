@@ -41,6 +41,26 @@ void ga_leg_angles(const int32_t genes4[4], uint8_t flags, uint32_t q_bam[MODEL_
     q_bam[4] = (flags & (GA_FLAG_FLAT_ANKLE | GA_FLAG_IK)) != 0u ? (uint32_t)0u - (uint32_t)genes4[0] : 0u;
 }
 
+void ga_ik_legs_limited(const ga_instant_ref_t *ref, const ga_params_t *p, const vec3_um_t *hip,
+                        uint32_t qr[MODEL_JOINTS], uint32_t ql[MODEL_JOINTS])
+{
+    ga_leg_ik(MODEL_RIGHT, hip, &ref->foot_um[MODEL_RIGHT], qr);
+    ga_leg_ik(MODEL_LEFT, hip, &ref->foot_um[MODEL_LEFT], ql);
+    if (p->max_step_bam == 0u || !ref->has_prev_q) return;
+    const int32_t lim = (int32_t)p->max_step_bam;   /* <= 2^29: no overflow below */
+    for (uint32_t side = 0; side < 2u; ++side) {
+        uint32_t *q = side == (uint32_t)MODEL_RIGHT ? qr : ql;
+        for (uint32_t j = 0; j < 4u; ++j) {
+            /* signed difference to the previous joint (both within a half turn of each other) */
+            const int32_t prev = ref->prev_q_bam[side * 4u + j];
+            const int32_t d = (int32_t)(q[j] - (uint32_t)prev);
+            if (d > lim) q[j] = (uint32_t)prev + (uint32_t)lim;
+            else if (d < -lim) q[j] = (uint32_t)prev - (uint32_t)lim;
+        }
+        q[4] = (uint32_t)0u - q[0];   /* the ankle roll follows the (clamped) hip roll */
+    }
+}
+
 int32_t ga_fitness(const ga_instant_ref_t *ref, const ga_params_t *p, const int32_t genes[GA_GENES],
                    ga_terms_t *terms)
 {
@@ -52,8 +72,7 @@ int32_t ga_fitness(const ga_instant_ref_t *ref, const ga_params_t *p, const int3
     model_pose_t full;
     model_pose_lean_t lean;
     if ((p->flags & GA_FLAG_IK) != 0u) {
-        ga_leg_ik(MODEL_RIGHT, &hip, &ref->foot_um[MODEL_RIGHT], qr);
-        ga_leg_ik(MODEL_LEFT, &hip, &ref->foot_um[MODEL_LEFT], ql);
+        ga_ik_legs_limited(ref, p, &hip, qr, ql);   /* with the joint-rate limit, when set */
         /* IK mode: the pose without link centres (issue 8, IK fitness 3,771 -> 2,880 M4
          * instructions, docs/performance.md; within 2 um of model_pose,
          * test_ik_fitness_pose_lean_matches_model_pose) */

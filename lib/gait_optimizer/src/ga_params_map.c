@@ -34,4 +34,6 @@ void ga_params_from_gait(const gait_ga_params_t *u, ga_params_t *o)
     o->band[GA_GENE_HIP_Z] = bz;
     o->w_smooth_q16 = (uint32_t)u->w_smooth_q16;
     o->track_um = u->track_um;
+    /* joint-rate limit mdeg -> bam32 (x 2^32 / 360000) */
+    o->max_step_bam = (uint32_t)div_round_pos((int64_t)u->max_step_mdeg << 32, 360000);
 }
