@@ -71,7 +71,7 @@ def q16(x: float) -> int:
 # as the params file's first defaults (1 deg and 1 mm per unit of depth), a 5 mm gate.
 FAITHFUL = {"ik": 0, "elitism": 0, "warm_start": 0, "predict": 0, "track": 0.0, "flat_ankle": 0,
             "nonuniform": 0, "w_tilt": 0.0, "w_smooth": 0.0, "band_hip": 1.0, "band_hip_z": 1.0,
-            "threshold": 5.0}
+            "threshold": 5.0, "W": 0.5, "max_step": 0.0}
 
 
 def faithful_params(**kw):
