@@ -173,7 +173,8 @@ def test_walk_streams_every_record_to_csv(fake, tmp_path):
     assert r.exit_code == 0, r.output
     from marcha.cli_link import played_instants
     n = played_instants(d.groups[0])
-    assert n == 150                                     # k = 2: 15 start samples + 100 + 1, in windows of 50
+    n_step = P.GaitParams().samples_per_step
+    assert n == 3 * n_step                              # k = 2: (k + 1) windows of one step's samples
     wl = read_log(log)
     assert len(wl) == n and wl.columns["index"].tolist() == list(range(n)) and wl.notes == []
     assert wl.end.startswith(f"walk done: {n} records")
@@ -281,7 +282,7 @@ def test_demo_chain_on_a_port_leaves_log_plots_and_summary(fake, tmp_path):
     assert r.exit_code == 0, r.output
     assert sorted(p.name for p in (out / "plots").iterdir()) == [
         "cycles.png", "fitness_generations.png", "zmp_error.png", "zmp_floor.png"]
-    assert len(read_log(out / "walk_log.csv")) == 150
+    assert len(read_log(out / "walk_log.csv")) == 3 * P.GaitParams().samples_per_step
     assert (out / "params.toml").exists()
     assert "summary:" in r.output and "ZMP error after optimization:  mean 0.50 mm" in r.output
 

@@ -21,6 +21,7 @@ from marcha.sitl import Sitl, build
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 SPEED = 2.0                 # simulated seconds per real second (a tick is 5 ms of real time: robust under load)
 GAIT_NAMES = [s.name for s in P.SPECS["gait"]]
+N = P.GaitParams().samples_per_step   # default samples per step: a walk of k steps logs (k + 1) N records
 
 
 @pytest.fixture(scope="module")
@@ -161,9 +162,9 @@ def test_walk_logs_every_record_and_plots(sitl, tmp_path):
     r = run("walk", "--port", sitl.path, "--steps", 2, "--log", log)
     assert r.exit_code == 0, r.output
     wl = read_log(log)
-    assert len(wl) == 150 and wl.columns["index"].tolist() == list(range(150)) and wl.notes == []
-    late = int(wl.end.split(", ")[1].split()[0])            # "walk done: 150 records, N plan(s) late"
-    assert wl.end == f"walk done: 150 records, {late} plan(s) late"
+    assert len(wl) == 3 * N and wl.columns["index"].tolist() == list(range(3 * N)) and wl.notes == []
+    late = int(wl.end.split(", ")[1].split()[0])            # "walk done: 3N records, M plan(s) late"
+    assert wl.end == f"walk done: {3 * N} records, {late} plan(s) late"
     late_steps = {int(s) for s, f in zip(wl.columns["step"], wl.columns["flags"]) if f & 4}
     assert len(late_steps) == late                           # each late step's instants carry the late flag
     r = run("plot", log, "--out", tmp_path / "png")
@@ -186,10 +187,10 @@ def test_dropped_link_mid_walk_keeps_the_records(sitl, tmp_path):
     assert p.returncode == 7, err
     wl = read_log(log)
     n = len(wl)
-    assert 40 <= n < 250 and wl.columns["index"].tolist() == list(range(n))
+    assert 40 <= n < 5 * N and wl.columns["index"].tolist() == list(range(n))
     assert wl.end.startswith(f"link lost after record {n - 1} (step ")
     assert err.strip().splitlines()[-1].startswith(f"Error: link lost after record {n - 1}")
-    assert f"({n} of 250 records)" in out
+    assert f"({n} of {5 * N} records)" in out
 
 
 def test_port_sitl_starts_one_for_the_command_and_stops_it(tmp_path):
@@ -201,7 +202,7 @@ def test_port_sitl_starts_one_for_the_command_and_stops_it(tmp_path):
     r = run("walk", "--port", "sitl", "--steps", 2, "--log", log, env=env)
     assert r.exit_code == 0, r.output
     wl = read_log(log)
-    assert len(wl) == 150 and wl.meta["cycles_unit"] == f"host ns (SITL at speed {SPEED:g})"
+    assert len(wl) == 3 * N and wl.meta["cycles_unit"] == f"host ns (SITL at speed {SPEED:g})"
     assert float(wl.meta["budget_cycles"]) == 20000 * 1000 / SPEED      # 20 ms instants, in real host ns
     out = subprocess.run(["pgrep", "-f", str(tmp_path / "ee.bin")], capture_output=True, text=True).stdout
     assert out.strip() == ""                                            # no SITL left behind
