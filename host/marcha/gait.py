@@ -341,8 +341,10 @@ def cart_table_hip(p: GaitParams, zmp: np.ndarray, robot: Robot = ROBOT):
     c = the ZMP reference convolved with the normalized kernel r^|k| (held constant beyond the
     walk's ends), plus the homogeneous terms (p0 - c0) r^n and (pN - cN) r^(N-n) that put the walk's
     first and last samples on the reference (the robot stands there). Both parts satisfy the
-    discrete model, so acc = (c - zmp) g / Zc is exactly the second difference of c / dt^2.
-    Velocity: central difference (one-sided at the ends)."""
+    discrete model, so acc = (c - zmp) g / Zc is the second difference of c / dt^2 up to the
+    kernel's truncation (weights below CT_W_MIN dropped: < 0.25 mm/s^2 on the vector walks; the
+    exact residual is in host/tests/test_gait.py). Velocity: central difference (one-sided at the
+    ends). lib/gait computes the same per sample (gait_sample_at, docs/gait.md)."""
     r, k = cart_table_kernel(p, robot)
     n = len(zmp)
     w = r ** np.abs(np.arange(-k, k + 1))
@@ -510,14 +512,26 @@ const int32_t GAIT_HUMAN_BAM[GAIT_HUMAN_ROWS][GAIT_HUMAN_JOINTS] = {{
 
 
 def vector_params() -> dict[str, GaitParams]:
-    """The parameter sets the C cross-check runs: the defaults and a non-default walk."""
+    """The parameter sets the C cross-check runs: the defaults, a non-default walk and two walks with
+    the cart-table hip (hip_mode 1)."""
     from .params import make
     other = make("gait", {"Lp": 45.0, "Ep": 15.0, "k": 4, "T": 1.2, "Tss": 0.84, "Tsd": 0.36, "Hc": 208.0,
                           "Ec": 4.0, "Fc": 20.0, "Lcp": 38.0, "Fp": 45.0, "Dcp": 5.0, "samples_per_step": 30,
                           "phase_shift": 40.0, "map_scale_q1": 0.7, "map_offset_q1": 1.5, "map_scale_q2": 0.3,
                           "map_offset_q2": 30.0, "map_scale_q3": 0.25, "map_offset_q3": 60.0,
                           "map_scale_q4": 0.2, "map_offset_q4": 25.0})
-    return {"DEFAULT": GaitParams(), "OTHER": other}
+    # the cart-table hip (hip_mode 1): 10 ms samples (K 144), and 40 ms with another Zc (K 30)
+    cart = make("gait", {"hip_mode": 1, "samples_per_step": 100, "Ep": 10.0})
+    cart2 = make("gait", {"hip_mode": 1, "Zc": 120.0, "Lp": 45.0, "k": 4, "T": 1.2, "Tss": 0.84, "Tsd": 0.36,
+                          "samples_per_step": 30, "Dcp": 5.0, "Lcp": 38.0, "Fp": 45.0, "Ep": 15.0})
+    return {"DEFAULT": GaitParams(), "OTHER": other, "CART": cart, "CART2": cart2}
+
+
+# (T s, samples_per_step, Zc mm) of the cart-table kernel vectors: the defaults, the vector walks and
+# the corners of the parameter ranges (dt 0.4 ms .. 1.25 s, Zc 100..250 mm; K from 2 to the cap)
+CT_KERNEL_CASES = ((1.0, 50, 166.0), (1.0, 100, 166.0), (1.2, 30, 120.0), (0.2, 500, 250.0), (0.2, 500, 100.0),
+                   (0.2, 64, 100.0), (2.0, 500, 100.0), (0.5, 4, 180.0), (5.0, 4, 100.0), (5.0, 4, 250.0),
+                   (1.0, 20, 250.0), (3.0, 64, 200.0), (1.4, 7, 137.5))
 
 
 def _um(v: float) -> int:
@@ -549,9 +563,20 @@ static const gait_vector_t GAIT_VEC_{tag}[] = {{
 }};
 #define GAIT_VEC_{tag}_COUNT (sizeof GAIT_VEC_{tag} / sizeof GAIT_VEC_{tag}[0])
 """)
+    kern = []
+    for t_s, n_s, zc in CT_KERNEL_CASES:
+        r, k = cart_table_kernel(GaitParams().replace(T=t_s, samples_per_step=n_s, Zc=zc))
+        kern.append(f"    {{ {_um(t_s * 1000.0)}, {n_s}, {_um(zc)}, {int(round(r * 2 ** 30))}, {k} }},")
+    parts.append(f"""/* cart-table kernel (marcha.gait.cart_table_kernel): T us, samples_per_step, Zc um -> r Q30, K */
+static const struct {{ int32_t t_us; uint16_t samples_per_step; int32_t zc_um; int32_t r_q30; uint16_t k; }} GAIT_CT_KERNEL_VEC[] = {{
+{chr(10).join(kern)}
+}};
+#define GAIT_CT_KERNEL_VEC_COUNT (sizeof GAIT_CT_KERNEL_VEC / sizeof GAIT_CT_KERNEL_VEC[0])
+""")
     return f"""/* {GEN_NOTE} */
 /* Cross-check vectors from the double-precision reference (host/marcha/gait.py): every sample of
- * a default walk and of a non-default one. Positions um, velocities um/s, accelerations um/s^2
+ * the walks of vector_params() (the default, a non-default one, two cart-table hip walks) and the
+ * cart-table kernel over the parameter ranges. Positions um, velocities um/s, accelerations um/s^2
  * (rounded from mm), joint angles bam32. */
 #ifndef GAIT_VECTORS_H
 #define GAIT_VECTORS_H

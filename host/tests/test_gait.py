@@ -168,3 +168,138 @@ def test_convex_hull():
     sq = gait.convex_hull([(0, 0), (2, 0), (2, 2), (0, 2), (1, 1), (0, 1)])
     np.testing.assert_array_equal(sq, [[0, 0], [2, 0], [2, 2], [0, 2]])
     assert gait.inside_polygon([1, 1], sq) and not gait.inside_polygon([3, 1], sq)
+
+
+# ---------------------------------------------------------------- the cart-table hip (hip_mode 1)
+CART = gait.vector_params()["CART"]
+CART2 = gait.vector_params()["CART2"]
+
+
+@pytest.mark.parametrize("p", [CART, CART2], ids=["cart", "cart2"])
+def test_cart_table_hip_zmp_is_the_reference(p):
+    # the cart-table ZMP of the hip reference (CoM = hip - (Dcp, 0) at the height Zc, its
+    # acceleration the reference's) is the ZMP reference at every sample
+    ref = gait.reference(p)
+    assert p.hip_mode == 1
+    for i in range(len(ref)):
+        com = [ref.hip[i, 0] - p.Dcp, ref.hip[i, 1], p.Zc]
+        acc = [ref.hip_acc[i, 0], ref.hip_acc[i, 1], 0.0]
+        np.testing.assert_allclose(model.zmp_cart_table(com, acc, ROBOT.g_mm_s2), ref.zmp[i], atol=1e-9)
+
+
+def _kernel_at(p, zmp, centre):
+    """conv[centre]: the normalized kernel r^|k|, k = -K..K, over the clamped ZMP reference."""
+    r, k = gait.cart_table_kernel(p)
+    w = r ** np.abs(np.arange(-k, k + 1))
+    idx = np.clip(centre + np.arange(-k, k + 1), 0, len(zmp) - 1)
+    return (w[:, None] * zmp[idx]).sum(axis=0) / w.sum()
+
+
+@pytest.mark.parametrize("p", [CART, CART2], ids=["cart", "cart2"])
+def test_cart_table_hip_derivatives_are_the_differences(p):
+    ref = gait.reference(p)
+    dt = gait.sample_period(p)
+    h = ref.hip[:, :2]
+    # acceleration = second difference / dt^2 (the discrete cart-table model c - a d2c = zmp,
+    # a = Zc / (g dt^2)), up to the kernel's truncation: the untruncated kernel and the r^n terms
+    # satisfy the model exactly; the truncated one (u_k = r^|k| / S, |k| <= K) leaves the residual
+    #   R[n] = (a / S) (r^(K+1) (dz[n-K] + dz[n+K]) - r^K (dz[n-K-1] + dz[n+K+1])),
+    # dz[m] = zmp[clamp(m)] - zmp[n], so d2c / dt^2 = acc - R g / Zc exactly
+    r, k = gait.cart_table_kernel(p)
+    a = p.Zc / (ROBOT.g_mm_s2 * dt * dt)
+    big_s = (r ** np.abs(np.arange(-k, k + 1))).sum()
+    n = np.arange(1, len(ref) - 1)
+
+    def dz(off):
+        return ref.zmp[np.clip(n + off, 0, len(ref) - 1)] - ref.zmp[n]
+
+    resid = (a / big_s) * (r ** (k + 1) * (dz(-k) + dz(k)) - r ** k * (dz(-k - 1) + dz(k + 1)))
+    d2 = (h[2:] - 2 * h[1:-1] + h[:-2]) / dt ** 2
+    np.testing.assert_allclose(d2, ref.hip_acc[1:-1, :2] - resid * ROBOT.g_mm_s2 / p.Zc, atol=1e-6)
+    # the truncation is small: |R| g / Zc <= 2 r^K (1 + r) max|dz| / (S dt^2), here < 0.25 mm/s^2
+    # on accelerations of ~800 mm/s^2
+    assert np.abs(resid * ROBOT.g_mm_s2 / p.Zc).max() < 0.25
+    assert np.abs(ref.hip_acc[:, 1]).max() > 500
+    # velocity = central difference, one-sided at the two ends
+    np.testing.assert_allclose((h[2:] - h[:-2]) / (2 * dt), ref.hip_vel[1:-1, :2], atol=1e-9)
+    np.testing.assert_allclose((h[1] - h[0]) / dt, ref.hip_vel[0, :2], atol=1e-9)
+    np.testing.assert_allclose((h[-1] - h[-2]) / dt, ref.hip_vel[-1, :2], atol=1e-9)
+
+
+@pytest.mark.parametrize("p", [CART, CART2], ids=["cart", "cart2"])
+def test_cart_table_hip_starts_and_ends_on_the_reference(p):
+    ref = gait.reference(p)
+    for i in (0, -1):
+        np.testing.assert_allclose([ref.hip[i, 0] - p.Dcp, ref.hip[i, 1]], ref.zmp[i], atol=1e-9)
+        np.testing.assert_allclose(ref.hip_acc[i, :2], 0.0, atol=1e-6)
+    np.testing.assert_allclose(ref.zmp[0], [0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(ref.zmp[-1], [(p.k - 1) * p.Lp / 2, 0.0], atol=1e-12)
+
+
+@pytest.mark.parametrize("p", [CART, CART2], ids=["cart", "cart2"])
+def test_cart_table_hip_is_continuous(p):
+    # c = (normalized positive kernel) * zmp + A0 r^n + AL r^(L-n), A0 = zmp[0] - conv[0],
+    # AL = zmp[L] - conv[L]: a convex combination of ZMP values steps at most as far as the ZMP
+    # reference does between two samples, and r^n changes by r^n (1 - r) <= 1 - r per sample, so
+    # per axis |c[n+1] - c[n]| <= max |zmp[m+1] - zmp[m]| + (1 - r) (|A0| + |AL|)
+    ref = gait.reference(p)
+    r, _ = gait.cart_table_kernel(p)
+    c = ref.hip[:, :2] - [p.Dcp, 0.0]
+    a0 = np.abs(ref.zmp[0] - _kernel_at(p, ref.zmp, 0))
+    al = np.abs(ref.zmp[-1] - _kernel_at(p, ref.zmp, len(ref) - 1))
+    bound = np.abs(np.diff(ref.zmp, axis=0)).max(axis=0) + (1 - r) * (a0 + al)
+    step = np.abs(np.diff(c, axis=0)).max(axis=0)
+    assert np.all(step <= bound + 1e-12)
+    # and it is a bound that catches a jump: close to the ZMP reference's own largest step (the
+    # boundary terms add < 1.5 mm here), broken by a jump of twice its size
+    step_zmp = np.abs(np.diff(ref.zmp, axis=0)).max(axis=0)
+    assert np.all(bound <= 1.5 * step_zmp + 1.0)
+    for axis in (0, 1):
+        jumped = c.copy()
+        jumped[len(c) // 2:, axis] += 2 * bound[axis]
+        assert np.abs(np.diff(jumped, axis=0)).max(axis=0)[axis] > bound[axis]
+
+
+def test_cart_table_hip_changes_only_hip_x_y():
+    cart = gait.reference(CART)
+    spec = gait.reference(CART.replace(hip_mode=0))
+    np.testing.assert_array_equal(cart.hip[:, 2], spec.hip[:, 2])
+    np.testing.assert_array_equal(cart.hip_vel[:, 2], spec.hip_vel[:, 2])
+    np.testing.assert_array_equal(cart.hip_acc[:, 2], spec.hip_acc[:, 2])
+    for f in ("t", "step", "phase", "support", "foot", "zmp", "phase_human", "q_right", "q_left"):
+        np.testing.assert_array_equal(getattr(cart, f), getattr(spec, f))
+    assert np.abs(cart.hip[:, :2] - spec.hip[:, :2]).max() > 1.0
+    # instant() (exact at any t) keeps the spec's hip: the cart-table hip exists on the grid only
+    for n in (0, 40, 333, len(cart) - 1):
+        np.testing.assert_allclose(gait.instant(CART, cart.t[n]).hip, spec.hip[n], atol=1e-9)
+
+
+@pytest.mark.parametrize("p", [DEF, OTHER], ids=["default", "other"])
+def test_hip_mode_0_is_the_spec_hip(p):
+    assert p.hip_mode == 0
+    ref = gait.reference(p)
+    for n in range(0, len(ref), 7):
+        m = gait.instant_at(p, *gait.locate_sample(p, n))
+        np.testing.assert_array_equal(ref.hip[n], m.hip)
+        np.testing.assert_array_equal(ref.hip_vel[n], m.hip_vel)
+        np.testing.assert_array_equal(ref.hip_acc[n], m.hip_acc)
+
+
+def test_cart_table_kernel():
+    # r is the root below 1 of a r^2 - (1 + 2a) r + a = 0, a = Zc / (g dt^2); K counts r^k >= 2^-16
+    for t_s, n_s, zc in gait.CT_KERNEL_CASES:
+        p = DEF.replace(T=t_s, samples_per_step=n_s, Zc=zc)
+        r, k = gait.cart_table_kernel(p)
+        a = zc / (ROBOT.g_mm_s2 * (t_s / n_s) ** 2)
+        assert 0 < r < 1 and a * r * r - (1 + 2 * a) * r + a == pytest.approx(0.0, abs=1e-12 * (1 + a))
+        assert k == min(gait.CT_K_MAX, math.floor(math.log(gait.CT_W_MIN) / math.log(r) + 1e-9))
+    assert gait.cart_table_kernel(DEF) == (pytest.approx(0.85764, abs=1e-5), 72)
+
+
+def test_cart_table_baseline_figures():
+    # docs/gait.md records these: the reference is ZMP-consistent for the hip, what remains is the
+    # CoM-vs-hip residual of the unoptimized pose (mostly the x offset Dcp + the pose's CoM offset)
+    b = gait.baseline(gait.reference(DEF.replace(hip_mode=1)))
+    assert b.mean_mm == pytest.approx(9.76, abs=0.1) and b.inside_share == 1.0
+    b = gait.baseline(gait.reference(DEF.replace(hip_mode=1, Dcp=1.4)))
+    assert b.mean_mm == pytest.approx(2.61, abs=0.1) and b.max_mm == pytest.approx(4.74, abs=0.1)

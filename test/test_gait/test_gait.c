@@ -1,7 +1,8 @@
 /* gait: cross-check against the double-precision reference (test/vectors/gait_vectors.h, every
- * sample of a default and a non-default walk: 0.05 mm / 0.01 deg) and the properties of spec 2:
- * continuity, swing landing, still support foot, ZMP reference inside the support polygon,
- * standing start and end. */
+ * sample of a default and a non-default walk and of two cart-table hip walks: 0.05 mm / 0.01 deg;
+ * the cart-table kernel over the parameter ranges) and the properties of spec 2: continuity, swing
+ * landing, still support foot, ZMP reference inside the support polygon, standing start and end;
+ * for hip_mode 1 the cart-table ZMP consistency and continuity of the hip. */
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
@@ -57,12 +58,114 @@ static void check_vec(const gait_params_t *p, const gait_vector_t *v, uint32_t c
 
 static void test_default_walk_matches_python(void) { check_vec(&GAIT_VEC_PARAMS_DEFAULT, GAIT_VEC_DEFAULT, GAIT_VEC_DEFAULT_COUNT); }
 static void test_other_walk_matches_python(void) { check_vec(&GAIT_VEC_PARAMS_OTHER, GAIT_VEC_OTHER, GAIT_VEC_OTHER_COUNT); }
+static void test_cart_table_walk_matches_python(void) { check_vec(&GAIT_VEC_PARAMS_CART, GAIT_VEC_CART, GAIT_VEC_CART_COUNT); }
+static void test_cart_table_walk2_matches_python(void) { check_vec(&GAIT_VEC_PARAMS_CART2, GAIT_VEC_CART2, GAIT_VEC_CART2_COUNT); }
 
 static void test_vector_params_are_valid_and_default_is_the_header_default(void)
 {
     TEST_ASSERT_EQUAL_INT(PARAM_OK, gait_params_check(&GAIT_VEC_PARAMS_DEFAULT, NULL));
     TEST_ASSERT_EQUAL_INT(PARAM_OK, gait_params_check(&GAIT_VEC_PARAMS_OTHER, NULL));
+    TEST_ASSERT_EQUAL_INT(PARAM_OK, gait_params_check(&GAIT_VEC_PARAMS_CART, NULL));
+    TEST_ASSERT_EQUAL_INT(PARAM_OK, gait_params_check(&GAIT_VEC_PARAMS_CART2, NULL));
+    TEST_ASSERT_EQUAL_UINT16(1, GAIT_VEC_PARAMS_CART.hip_mode);
+    TEST_ASSERT_EQUAL_UINT16(1, GAIT_VEC_PARAMS_CART2.hip_mode);
     TEST_ASSERT_EQUAL_MEMORY(&DEF, &GAIT_VEC_PARAMS_DEFAULT, sizeof DEF);
+}
+
+/* ---------------------------------------------------------------- cart-table hip (hip_mode 1) */
+/* r (Q30) and K against marcha.gait.cart_table_kernel over the parameter ranges: dt 0.4 ms ..
+ * 1.25 s, Zc 100..250 mm, K from 2 to the cap */
+static void test_cart_table_kernel_matches_python(void)
+{
+    for (uint32_t c = 0; c < GAIT_CT_KERNEL_VEC_COUNT; c++) {
+        gait_params_t p = DEF;
+        p.t_us = GAIT_CT_KERNEL_VEC[c].t_us;
+        p.samples_per_step = GAIT_CT_KERNEL_VEC[c].samples_per_step;
+        p.zc_um = GAIT_CT_KERNEL_VEC[c].zc_um;
+        uint16_t k = 0;
+        const int32_t r = gait_ct_kernel(&p, &k);
+        TEST_ASSERT_INT32_WITHIN(2, GAIT_CT_KERNEL_VEC[c].r_q30, r);
+        TEST_ASSERT_EQUAL_UINT16(GAIT_CT_KERNEL_VEC[c].k, k);
+    }
+    TEST_ASSERT_INT32_WITHIN(2, GAIT_CT_KERNEL_VEC[0].r_q30, gait_ct_kernel(&DEF, NULL));
+}
+
+/* The cart-table ZMP of the hip (CoM = hip at height Zc): hip - Dcp - (Zc / g) acc equals the ZMP
+ * reference at every sample, to the rounding of the um and um/s^2 outputs (1 um, plus 0.5 um/s^2
+ * times Zc / g < 0.03 um); the walk starts and ends on the reference; everything but hip x, y and
+ * their derivatives is the spec's (hip_mode 0). */
+static void test_cart_table_hip_is_zmp_consistent(void)
+{
+    const gait_params_t *ps[] = { &GAIT_VEC_PARAMS_CART, &GAIT_VEC_PARAMS_CART2 };
+    for (int w = 0; w < 2; w++) {
+        const gait_params_t *p = ps[w];
+        gait_params_t spec = *p;
+        spec.hip_mode = 0;
+        const uint32_t count = gait_sample_count(p);
+        for (uint32_t n = 0; n < count; n++) {
+            gait_sample_t s, q;
+            memset(&s, 0, sizeof s);                        /* unused polygon slots compare equal */
+            memset(&q, 0, sizeof q);
+            TEST_ASSERT_EQUAL_INT(0, gait_sample_at(p, n, &s));
+            TEST_ASSERT_EQUAL_INT(0, gait_sample_at(&spec, n, &q));
+            const int64_t zx = (int64_t)s.hip.x - p->dcp_um - (int64_t)s.hip_acc.x * p->zc_um / MODEL_G_UM_S2;
+            const int64_t zy = (int64_t)s.hip.y - (int64_t)s.hip_acc.y * p->zc_um / MODEL_G_UM_S2;
+            TEST_ASSERT_INT64_WITHIN(2, s.zmp_um[0], zx);
+            TEST_ASSERT_INT64_WITHIN(2, s.zmp_um[1], zy);
+            /* the spec's part is untouched: copy the cart-table fields over and compare everything */
+            q.hip.x = s.hip.x;
+            q.hip.y = s.hip.y;
+            q.hip_vel.x = s.hip_vel.x;
+            q.hip_vel.y = s.hip_vel.y;
+            q.hip_acc.x = s.hip_acc.x;
+            q.hip_acc.y = s.hip_acc.y;
+            TEST_ASSERT_EQUAL_MEMORY(&q, &s, sizeof s);
+            if (n == 0u || n == count - 1u) {
+                TEST_ASSERT_INT32_WITHIN(1, s.zmp_um[0] + p->dcp_um, s.hip.x);
+                TEST_ASSERT_INT32_WITHIN(1, s.zmp_um[1], s.hip.y);
+                TEST_ASSERT_INT32_WITHIN(1, 0, s.hip_acc.x);
+                TEST_ASSERT_INT32_WITHIN(1, 0, s.hip_acc.y);
+            }
+        }
+    }
+}
+
+/* Continuity on the grid: the acceleration is the second difference of the hip over dt^2 (the
+ * discrete cart-table model both parts of c satisfy), the velocity the central difference, and no
+ * step of the hip is larger than the ZMP reference's largest step plus (1 - r) times the two
+ * boundary amplitudes (a normalized positive kernel does not steepen a signal; the r^n terms
+ * change by at most (1 - r) of their amplitude, bounded by the ZMP's range, 2 Lcp and k Lp/2). */
+static void test_cart_table_hip_continuity(void)
+{
+    const gait_params_t *ps[] = { &GAIT_VEC_PARAMS_CART, &GAIT_VEC_PARAMS_CART2 };
+    for (int w = 0; w < 2; w++) {
+        const gait_params_t *p = ps[w];
+        const int64_t dt = gait_sample_period_us(p);
+        const uint32_t count = gait_sample_count(p), s0 = gait_start_samples(p);
+        const int64_t r = gait_ct_kernel(p, NULL);
+        const int64_t one_minus_r = (1 << 30) - r;
+        const int64_t step_bound[2] = {
+            (p->lp_um / 2 + (int64_t)s0 - 1) / s0 + 1 + ((2 * (int64_t)p->k * p->lp_um / 2) * one_minus_r >> 30),
+            (2 * (int64_t)p->lcp_um + s0 - 1) / s0 + 1 + ((2 * 2 * (int64_t)p->lcp_um) * one_minus_r >> 30) };
+        gait_sample_t a, b, c;
+        gait_sample_at(p, 0, &a);
+        gait_sample_at(p, 1, &b);
+        for (uint32_t n = 2; n < count; n++) {
+            gait_sample_at(p, n, &c);
+            const int32_t pa[2] = { a.hip.x, a.hip.y }, pb[2] = { b.hip.x, b.hip.y }, pc[2] = { c.hip.x, c.hip.y };
+            const int32_t vb[2] = { b.hip_vel.x, b.hip_vel.y }, ab[2] = { b.hip_acc.x, b.hip_acc.y };
+            for (int k = 0; k < 2; k++) {
+                /* second difference (um) = acc dt^2: 2 um for the rounding of the three positions */
+                const int64_t d2 = (int64_t)pc[k] - 2 * (int64_t)pb[k] + pa[k];
+                TEST_ASSERT_INT64_WITHIN(2, (int64_t)ab[k] * dt / 1000 * dt / 1000000000, d2);
+                /* central difference = vel * 2 dt, 1 um of rounding */
+                TEST_ASSERT_INT64_WITHIN(1, (int64_t)vb[k] * 2 * dt / 1000000, (int64_t)pc[k] - pa[k]);
+                TEST_ASSERT_TRUE(llabs((int64_t)pc[k] - pb[k]) <= step_bound[k]);
+            }
+            a = b;
+            b = c;
+        }
+    }
 }
 
 static void test_q5_values(void)
@@ -273,6 +376,11 @@ int main(void)
     RUN_TEST(test_vector_params_are_valid_and_default_is_the_header_default);
     RUN_TEST(test_default_walk_matches_python);
     RUN_TEST(test_other_walk_matches_python);
+    RUN_TEST(test_cart_table_walk_matches_python);
+    RUN_TEST(test_cart_table_walk2_matches_python);
+    RUN_TEST(test_cart_table_kernel_matches_python);
+    RUN_TEST(test_cart_table_hip_is_zmp_consistent);
+    RUN_TEST(test_cart_table_hip_continuity);
     RUN_TEST(test_q5_values);
     RUN_TEST(test_hip_continuity);
     RUN_TEST(test_feet_support_still_swing_lands_on_footprint);

@@ -4,6 +4,8 @@
  * gait_params_check) and a sample index, gait_sample_at() gives everything the optimizer starts
  * from at that instant: hip position/velocity/acceleration, both feet, the support, the ZMP
  * reference, the support polygon and the human joint references mapped to robot joint angles.
+ * With hip_mode 1 the hip x, y are the cart-table hip (the CoM whose cart-table ZMP is the ZMP
+ * reference, docs/gait.md "Cart-table hip"), computed per sample from the ZMP reference around it.
  * No arrays over the walk are needed: the firmware plans step by step.
  *
  * Time line (identical to host/marcha/gait.py, documented in docs/gait.md):
@@ -55,6 +57,16 @@ typedef struct {
     uint32_t q_bam[2][MODEL_JOINTS];      /* human joint references mapped to q1..q5 (q5 = 0), by side */
 } gait_sample_t;
 
+/* Cart-table hip (hip_mode 1, docs/gait.md "Cart-table hip"): the ZMP reference convolved with
+ * the normalized kernel r^|k|, k = -K..K, on the sample grid; K counts the weights r^k >= 2^-16
+ * (GAIT_CT_W_MIN_Q30), at most GAIT_CT_K_MAX (marcha.gait CT_W_MIN, CT_K_MAX). */
+#define GAIT_CT_K_MAX 512
+#define GAIT_CT_W_MIN_Q30 (1 << 14)
+
+/* The kernel of a parameter set: returns its decay r (Q30, r = 1 + b/2 - sqrt(b + b^2/4),
+ * b = g dt^2 / Zc) and, when k_out is not NULL, its half-width K (marcha.gait.cart_table_kernel). */
+int32_t gait_ct_kernel(const gait_params_t *p, uint16_t *k_out);
+
 /* human joint table (generated from host/marcha/data/human_gait_schwartz2008_free.csv, flash):
  * GAIT_HUMAN_ROWS rows at equal phase steps from 0 % (right heel strike), signed bam32,
  * columns hip adduction, hip flexion, knee flexion, ankle dorsiflexion (human conventions). */
@@ -70,7 +82,10 @@ uint32_t gait_sample_count(const gait_params_t *p);
 int32_t gait_sample_period_us(const gait_params_t *p);
 
 /* All references at sample n. Returns 0, or -1 when n >= gait_sample_count(p) or p is unusable
- * (zero period or samples); *out is then unchanged. */
+ * (zero period or samples); *out is then unchanged. With hip_mode 1 the hip x, y, their velocity
+ * and acceleration are the cart-table hip (a sum over 2K + 3 samples' ZMP references, and K + 1
+ * more per end of the walk within K + 1 samples of it); hip z and everything else are the same
+ * in both modes. */
 int gait_sample_at(const gait_params_t *p, uint32_t n, gait_sample_t *out);
 
 /* The same addressed by step (0..k-1) and sample in the step (0..N-1; N only for the last step,

@@ -1,9 +1,12 @@
-/* gait: reference trajectories of spec section 2 in fixed point (see gait.h).
+/* gait: reference trajectories of spec section 2 in fixed point (see gait.h), and the cart-table
+ * hip of hip_mode 1 (docs/gait.md "Cart-table hip").
  * The double-precision reference is host/marcha/gait.py; test/test_gait checks this code against
  * it through test/vectors/gait_vectors.h. */
 #include "gait.h"
 
 #include <stddef.h>
+
+#include "fixmath.h"
 
 #define Q30 ((int64_t)1 << 30)
 #define US_PER_S 1000000LL
@@ -179,16 +182,123 @@ static void support_polygon(gait_sample_t *o)
 static int32_t footprint_y(const gait_params_t *p, int32_t j) { return (j % 2 == 0) ? -p->lcp_um : p->lcp_um; }
 static int32_t footprint_x(const gait_params_t *p, int32_t j) { return (int32_t)(((int64_t)j * p->lp_um) / 2); }
 
-static void fill(const gait_params_t *p, int32_t j, int32_t tau_us, int single, gait_sample_t *o)
+/* a + (b - a) num / den rounded to the nearest um (den > 0, 0 <= num <= den). 32-bit: |b - a| is
+ * at most 2 Lcp or Lp/2 (<= 160 mm after gait_params_check) and num <= S0 < 500. */
+static int32_t lerp_um(int32_t a_um, int32_t b_um, int32_t num, int32_t den)
+{
+    const int32_t x = (b_um - a_um) * num;
+    return a_um + (x >= 0 ? (x + den / 2) / den : -((-x + den / 2) / den));
+}
+
+/* The ZMP reference of sample i of step j (j = -1: the start phase; s0 = start samples): the
+ * support footprint in single support, a straight line to the next footprint (the last step: to
+ * the centre between the feet) in double support, from the centre to the first footprint in the
+ * start phase. Tsd is a whole number S0 of sample periods (PHASE_GRID), so the line's fraction
+ * is (i - (N - S0)) / S0: one 32-bit division, no 64-bit one (the cart-table hip calls this ~2K
+ * times a sample). */
+static void zmp_ref(const gait_params_t *p, int32_t j, uint32_t i, uint32_t s0, int32_t out_um[2])
+{
+    if (j < 0) {
+        out_um[0] = 0;
+        out_um[1] = lerp_um(0, footprint_y(p, 0), (int32_t)i, (int32_t)s0);
+        return;
+    }
+    const int32_t fx = footprint_x(p, j), fy = footprint_y(p, j);
+    const uint32_t nss = p->samples_per_step - s0;         /* single-support samples */
+    if (i < nss) {
+        out_um[0] = fx;
+        out_um[1] = fy;
+        return;
+    }
+    int32_t nx = fx, ny = 0;                               /* the last step ends centred between the feet */
+    if (j < (int32_t)p->k - 1) {
+        nx = footprint_x(p, j + 1);
+        ny = footprint_y(p, j + 1);
+    }
+    out_um[0] = lerp_um(fx, nx, (int32_t)(i - nss), (int32_t)s0);
+    out_um[1] = lerp_um(fy, ny, (int32_t)(i - nss), (int32_t)s0);
+}
+
+/* step j (-1 = start) and sample i in it of global sample n (s0 start samples) */
+static int32_t locate(const gait_params_t *p, uint32_t n, uint32_t s0, uint32_t *i)
+{
+    const uint32_t N = p->samples_per_step;
+    if (n < s0) {
+        *i = n;
+        return -1;
+    }
+    int32_t j = (int32_t)((n - s0) / N);
+    *i = (n - s0) % N;
+    if (j >= (int32_t)p->k) {
+        j = (int32_t)p->k - 1;
+        *i = N;
+    }
+    return j;
+}
+
+/* A walker over the sample grid for the cart-table sums: global sample m as (step j, sample i),
+ * moved by one sample without a division. It stops at the walk's ends (the kernel holds the ZMP
+ * reference beyond them). cur_next / cur_prev return 1 when the ZMP reference may have changed,
+ * 0 when it cannot have: the cursor did not move, or it moved inside one single support (where the
+ * reference is the support footprint), so the caller keeps its value. */
+typedef struct {
+    int32_t j;
+    uint32_t i, m;
+} ct_cursor_t;
+
+static void cur_init(const gait_params_t *p, uint32_t m, uint32_t s0, ct_cursor_t *c)
+{
+    c->m = m;
+    c->j = locate(p, m, s0, &c->i);
+}
+
+static int cur_next(const gait_params_t *p, uint32_t s0, uint32_t last, ct_cursor_t *c)
+{
+    if (c->m >= last) return 0;
+    c->m++;
+    c->i++;
+    if (c->j < 0) {
+        if (c->i == s0) {
+            c->j = 0;
+            c->i = 0;
+        }
+        return 1;
+    }
+    if (c->i == p->samples_per_step && c->j < (int32_t)p->k - 1) {
+        c->j++;
+        c->i = 0;
+        return 1;
+    }
+    return c->i >= p->samples_per_step - s0;               /* 0: still in the single support */
+}
+
+static int cur_prev(const gait_params_t *p, uint32_t s0, ct_cursor_t *c)
+{
+    if (c->m == 0u) return 0;
+    c->m--;
+    if (c->i > 0u) {
+        c->i--;
+        return c->j < 0 || c->i + 1u >= p->samples_per_step - s0;   /* 0: came from single support */
+    }
+    if (c->j == 0) {
+        c->j = -1;
+        c->i = s0 - 1u;
+    } else {
+        c->j--;
+        c->i = p->samples_per_step - 1u;
+    }
+    return 1;
+}
+
+static void fill(const gait_params_t *p, int32_t j, uint32_t i, uint32_t s0, int32_t tau_us, int single,
+                 gait_sample_t *o)
 {
     if (j < 0) {                                           /* standing start phase */
         o->phase = GAIT_PHASE_START;
         o->support = GAIT_SUPPORT_BOTH;
         o->foot[MODEL_RIGHT] = (vec3_um_t){ 0, -p->lcp_um, 0 };
         o->foot[MODEL_LEFT] = (vec3_um_t){ 0, p->lcp_um, 0 };
-        const int64_t w = frac_q30(tau_us, p->tsd_us);
-        o->zmp_um[0] = 0;
-        o->zmp_um[1] = (int32_t)mulq30(footprint_y(p, 0), w);
+        zmp_ref(p, j, i, s0, o->zmp_um);
         o->hip = (vec3_um_t){ p->dcp_um, 0, p->hc_um };
         o->hip_vel = (vec3_um_t){ 0, 0, 0 };
         o->hip_acc = (vec3_um_t){ 0, 0, 0 };
@@ -246,23 +356,232 @@ static void fill(const gait_params_t *p, int32_t j, int32_t tau_us, int single, 
         o->foot[sw].z = (int32_t)mulq30(p->ep_um, bump);
         o->phase = GAIT_PHASE_SINGLE;
         o->support = (sup == MODEL_RIGHT) ? GAIT_SUPPORT_RIGHT : GAIT_SUPPORT_LEFT;
-        o->zmp_um[0] = fx;
-        o->zmp_um[1] = fy;
     } else {
         o->foot[sw] = (vec3_um_t){ xb, ys * p->lcp_um, 0 };
         o->phase = GAIT_PHASE_DOUBLE;
         o->support = GAIT_SUPPORT_BOTH;
-        int32_t nx, ny;
-        if (j < (int32_t)p->k - 1) {
-            nx = footprint_x(p, j + 1);
-            ny = footprint_y(p, j + 1);
-        } else {
-            nx = fx;                                       /* end centred between the feet */
-            ny = 0;
+    }
+    zmp_ref(p, j, i, s0, o->zmp_um);
+}
+
+/* ---------------------------------------------------------------- cart-table hip (hip_mode 1) */
+/* The hip x, y whose cart-table ZMP (CoM = hip, height Zc) is the ZMP reference on every sample
+ * (docs/gait.md "Cart-table hip"; the reference is marcha.gait.cart_table_hip):
+ *   c[n] = conv[n] + (zmp[0] - conv[0]) r^n + (zmp[L] - conv[L]) r^(L-n),   L = count - 1,
+ *   conv[n] = sum_{k=-K..K} r^|k| zmp[clamp(n+k)] / sum_{k=-K..K} r^|k|,
+ * hip.x = c.x + Dcp, hip.y = c.y, acc = (c - zmp) g / Zc, vel = central difference of c.
+ * Stateless per sample: every call rebuilds the kernel (r, K, 1/W) and sums over the window. */
+
+/* round(a 2^30 / b) for 0 <= a <= b < 2^62: restoring division, 31 quotient bits (no 64-bit
+ * division call) */
+static int32_t ratio_q30(uint64_t a, uint64_t b)
+{
+    uint64_t q = 0;
+    for (int bit = 0; bit < 31; bit++) {
+        a <<= 1;
+        q <<= 1;
+        if (a >= b) {
+            a -= b;
+            q |= 1u;
         }
-        const int64_t w = frac_q30((int64_t)tau_us - p->tss_us, p->tsd_us);
-        o->zmp_um[0] = (int32_t)(fx + mulq30((int64_t)nx - fx, w));
-        o->zmp_um[1] = (int32_t)(fy + mulq30((int64_t)ny - fy, w));
+    }
+    return (int32_t)((q + 1u) >> 1);
+}
+
+static uint32_t bits64(uint64_t x) { return x ? 64u - (uint32_t)__builtin_clzll(x) : 0u; }
+
+/* r = 1 + b/2 - sqrt(b + b^2/4), b = g dt^2 / Zc, in the cancellation-free form
+ * r = 2 / (2 + b + sqrt(b (4 + b))) = 2D / (2D + M + sqrt(M (M + 4D))) with M = g dt^2 and
+ * D = Zc 10^12 (g um/s^2, dt us, Zc um: the same unit). M <= 9.81e6 * 1.25e6^2 = 1.53e19 fits a
+ * uint64 (dt <= 1.25 s: T <= 5 s, N >= 4); both are shifted right alike (the ratio stays) until
+ * M (M + 4D) fits 64 bits, which keeps >= 22 significant bits in M (b >= 6e-6 at dt 0.4 ms, Zc
+ * 250 mm: r's relative error < 1e-9). */
+static int32_t ct_decay_q30(const gait_params_t *p)
+{
+    const uint64_t dt = (uint64_t)gait_sample_period_us(p);
+    uint64_t m = (uint64_t)MODEL_G_UM_S2 * dt * dt;
+    uint64_t d = (uint64_t)p->zc_um * 1000000000000ull;
+    const uint32_t bm = bits64(m), bd = bits64(d) + 2u;   /* bits of M and of 4D */
+    const uint32_t need = bm + (bd > bm ? bd : bm) + 1u;  /* >= bits of M (M + 4D) */
+    if (need > 64u) {
+        const uint32_t s = (need - 64u + 1u) / 2u;        /* each shift removes one bit from both */
+        m >>= s;
+        d >>= s;
+    }
+    const uint64_t root = fx_isqrt64(m * (m + 4u * d));
+    return ratio_q30(2u * d, 2u * d + m + root);
+}
+
+int32_t gait_ct_kernel(const gait_params_t *p, uint16_t *k_out)
+{
+    const int32_t r = ct_decay_q30(p);
+    int32_t w = (int32_t)Q30;
+    uint16_t k = 0;
+    while (k < GAIT_CT_K_MAX) {
+        const int32_t wn = (int32_t)mulq30(w, r);
+        if (wn < GAIT_CT_W_MIN_Q30) break;
+        w = wn;
+        k++;
+    }
+    if (k_out) *k_out = k;
+    return r;
+}
+
+/* r^e in Q30 (square and multiply; 0 once below the cutoff's square, where no caller looks) */
+static int32_t ct_pow_q30(int32_t r_q30, uint32_t e)
+{
+    int64_t acc = Q30, b = r_q30;
+    while (e && acc >= GAIT_CT_W_MIN_Q30) {
+        if (e & 1u) acc = mulq30(acc, b);
+        e >>= 1;
+        b = mulq30(b, b);
+        if (b == 0) {
+            if (e) acc = 0;
+            break;
+        }
+    }
+    return (int32_t)acc;
+}
+
+/* x * f / 2^30 rounded, for any int64 x (split so no product exceeds 2^63) */
+static int64_t mul_q30_wide(int64_t x, int32_t f_q30)
+{
+    const int64_t hi = x >> 30, lo = x & (Q30 - 1);
+    return hi * f_q30 + ((lo * f_q30 + (Q30 >> 1)) >> 30);
+}
+
+/* x / d rounded to nearest (d > 0) */
+static int64_t div_round(int64_t x, int64_t d) { return x >= 0 ? (x + d / 2) / d : -((-x + d / 2) / d); }
+
+/* normalized weight w / W in Q30 from the unnormalized Q30 weight w and inv = 2^62 / W */
+static int32_t ct_norm(int32_t w_q30, uint32_t inv) { return (int32_t)(((uint64_t)(uint32_t)w_q30 * inv + (1u << 31)) >> 32); }
+
+/* conv[centre] - zmp[centre] (Q30 um, x and y) at an end of the walk (centre 0 or last): the side
+ * beyond the end is held at zmp[centre], so only the inner side counts */
+static void ct_end_sum(const gait_params_t *p, uint32_t centre, int forward, int32_t r, uint16_t K, uint32_t inv,
+                       uint32_t s0, uint32_t last, int64_t out_q30[2])
+{
+    int32_t z0[2], z[2];
+    ct_cursor_t cur;
+    cur_init(p, centre, s0, &cur);
+    zmp_ref(p, cur.j, cur.i, s0, z0);
+    z[0] = z0[0];
+    z[1] = z0[1];
+    int64_t sx = 0, sy = 0;
+    int32_t w = (int32_t)Q30;
+    for (uint32_t d = 1; d <= K; d++) {
+        w = (int32_t)mulq30(w, r);
+        const int32_t wn = ct_norm(w, inv);
+        if (forward ? cur_next(p, s0, last, &cur) : cur_prev(p, s0, &cur)) zmp_ref(p, cur.j, cur.i, s0, z);
+        sx += (int64_t)wn * (z[0] - z0[0]);
+        sy += (int64_t)wn * (z[1] - z0[1]);
+    }
+    out_q30[0] = sx;
+    out_q30[1] = sy;
+}
+
+/* not inlined: the spec-hip path (hip_mode 0) keeps its small frame */
+__attribute__((noinline)) static void cart_table_hip(const gait_params_t *p, uint32_t n, uint32_t s0, uint32_t last,
+                                                    gait_sample_t *o)
+{
+    /* c is needed at lo, n, hi: the velocity is (c[hi] - c[lo]) / ((hi - lo) dt), central inside,
+     * one-sided at the walk's two ends */
+    const uint32_t lo = n > 0u ? n - 1u : 0u, hi = n < last ? n + 1u : last;
+    const int32_t r = ct_decay_q30(p);
+
+    /* kernel pass: K and the weight sum W (Q30) */
+    int32_t w = (int32_t)Q30;
+    int64_t wsum = Q30;
+    uint16_t K = 0;
+    while (K < GAIT_CT_K_MAX) {
+        const int32_t wn = (int32_t)mulq30(w, r);
+        if (wn < GAIT_CT_W_MIN_Q30) break;
+        w = wn;
+        K++;
+        wsum += 2 * (int64_t)w;
+    }
+    /* r^lo and r^(last - hi); a boundary term whose factor is below the cutoff is skipped (this
+     * is not the same as lo > K: with K at its cap r^n stays above 2^-16 beyond K) */
+    const int32_t pow_a = ct_pow_q30(r, lo), pow_b = ct_pow_q30(r, last - hi);
+    /* 1/W as a 32-bit factor: W >= 2^30 (1 + 2^-15) when K >= 1, so 2^62 / W < 2^32 */
+    const uint64_t inv64 = ((uint64_t)1 << 62) / (uint64_t)wsum;
+    const uint32_t inv = inv64 > 0xFFFFFFFFull ? 0xFFFFFFFFu : (uint32_t)inv64;
+
+    /* the three sums conv[lo|n|hi] - zmp[n] in one pass outwards from n: at distance d the
+     * samples n + d (a) and n - d (b), weights w'(d-1), w'(d), w'(d+1) normalized (0 beyond K):
+     *   centre n:      w'(d) (a + b)
+     *   centre n +- 1: w'(d-1) a + w'(d+1) b  and  w'(d+1) a + w'(d-1) b,
+     * kept as their sum (w'(d-1) + w'(d+1)) (a + b) and difference (w'(d-1) - w'(d+1)) (a - b):
+     * three multiply-accumulates an axis. Relative to zmp[n] the terms stay small: a window
+     * spans K dt < 3 s (K dt = 11.1 sqrt(Zc/g) x / (2 asinh(x/2)), x = sqrt(b) <= 12.4), i.e. at
+     * most 16 steps of T >= 0.2 s, over which the ZMP reference moves < 16 * 160 mm < 2^22 um; the
+     * normalized weights sum to 2^30, so a sum stays below 2^52. */
+    int32_t zn[2], za[2], zb[2];
+    ct_cursor_t fwd, bwd;
+    cur_init(p, n, s0, &fwd);
+    zmp_ref(p, fwd.j, fwd.i, s0, zn);
+    bwd = fwd;
+    za[0] = zb[0] = zn[0];
+    za[1] = zb[1] = zn[1];
+    int64_t sc_x = 0, sc_y = 0, st_x = 0, st_y = 0, sd_x = 0, sd_y = 0;
+    int32_t w_next = K >= 1u ? (int32_t)mulq30(Q30, r) : 0;            /* unnormalized w(d + 1) */
+    int32_t wm = ct_norm((int32_t)Q30, inv), wc = ct_norm(w_next, inv);
+    int32_t w_ahead = K >= 2u ? (int32_t)mulq30(w_next, r) : 0;        /* w(d + 2) */
+    for (uint32_t d = 1; d <= (uint32_t)K + 1u; d++) {
+        const int32_t wp = d + 1u <= K ? ct_norm(w_ahead, inv) : 0;
+        if (cur_next(p, s0, last, &fwd)) zmp_ref(p, fwd.j, fwd.i, s0, za);   /* held at the ends */
+        if (cur_prev(p, s0, &bwd)) zmp_ref(p, bwd.j, bwd.i, s0, zb);
+        const int32_t ws = wm + wp, wd = wm - wp;
+        const int32_t ax = za[0] - zn[0], bx = zb[0] - zn[0], ay = za[1] - zn[1], by = zb[1] - zn[1];
+        sc_x += (int64_t)wc * (ax + bx);
+        st_x += (int64_t)ws * (ax + bx);
+        sd_x += (int64_t)wd * (ax - bx);
+        sc_y += (int64_t)wc * (ay + by);
+        st_y += (int64_t)ws * (ay + by);
+        sd_y += (int64_t)wd * (ay - by);
+        wm = wc;
+        wc = wp;
+        w_ahead = d + 2u <= K ? (int32_t)mulq30(w_ahead, r) : 0;
+    }
+    /* centre n, n + 1, n - 1 (the sum of the two side sums is even: 2 w'(d-1) a + 2 w'(d+1) b) */
+    const int64_t s_c[2] = { sc_x, sc_y };
+    const int64_t s_p[2] = { (st_x + sd_x) / 2, (st_y + sd_y) / 2 }, s_m[2] = { (st_x - sd_x) / 2, (st_y - sd_y) / 2 };
+
+    /* boundary terms (zmp[0] - conv[0]) r^m and (zmp[L] - conv[L]) r^(L-m) for m = lo, n, hi */
+    int64_t a0[2] = { 0, 0 }, al[2] = { 0, 0 };
+    int32_t ra[3] = { 0, 0, 0 }, rb[3] = { 0, 0, 0 };                  /* r^(lo+i), r^(last-hi+i) */
+    if (pow_a >= GAIT_CT_W_MIN_Q30) {
+        ct_end_sum(p, 0u, 1, r, K, inv, s0, last, a0);
+        ra[0] = pow_a;
+        for (int q = 1; q < 3; q++) ra[q] = (int32_t)mulq30(ra[q - 1], r);
+    }
+    if (pow_b >= GAIT_CT_W_MIN_Q30) {
+        ct_end_sum(p, last, 0, r, K, inv, s0, last, al);
+        rb[0] = pow_b;
+        for (int q = 1; q < 3; q++) rb[q] = (int32_t)mulq30(rb[q - 1], r);
+    }
+    const int32_t dt = gait_sample_period_us(p);
+    for (int c = 0; c < 2; c++) {
+        /* e_m = c[m] - zmp[n], Q30 um (a0, al hold conv - zmp at the ends: the terms subtract) */
+        const int64_t s_lo = lo < n ? s_m[c] : s_c[c], s_hi = hi > n ? s_p[c] : s_c[c];
+        const int64_t e_lo = s_lo - mul_q30_wide(a0[c], ra[0]) - mul_q30_wide(al[c], rb[hi - lo]);
+        const int64_t e_n = s_c[c] - mul_q30_wide(a0[c], ra[n - lo]) - mul_q30_wide(al[c], rb[hi - n]);
+        const int64_t e_hi = s_hi - mul_q30_wide(a0[c], ra[hi - lo]) - mul_q30_wide(al[c], rb[0]);
+        const int32_t pos = (int32_t)(zn[c] + div_round(e_n, Q30));
+        /* acc = (c - zmp) g / Zc: e in Q16 um (|e| < 2^22 um) times g < 2^23.3 stays below 2^62 */
+        const int32_t acc = (int32_t)div_round(div_round(e_n, (int64_t)1 << 14) * MODEL_G_UM_S2, (int64_t)p->zc_um << 16);
+        /* vel: the difference in Q14 um (< 2^37) times 10^6 < 2^57 */
+        const int64_t de_q14 = div_round(e_hi - e_lo, (int64_t)1 << 16);
+        const int32_t vel = (int32_t)div_round(de_q14 * US_PER_S, ((int64_t)(hi - lo) * dt) << 14);
+        if (c == 0) {
+            o->hip.x = pos + p->dcp_um;
+            o->hip_vel.x = vel;
+            o->hip_acc.x = acc;
+        } else {
+            o->hip.y = pos;
+            o->hip_vel.y = vel;
+            o->hip_acc.y = acc;
+        }
     }
 }
 
@@ -272,26 +591,15 @@ int gait_sample_at(const gait_params_t *p, uint32_t n, gait_sample_t *out)
     if (count == 0u || n >= count || out == NULL) return -1;
     const int32_t dt = gait_sample_period_us(p);
     const uint32_t s0 = gait_start_samples(p), N = p->samples_per_step;
-    int32_t j;
     uint32_t i;
-    int single = 0;
-    if (n < s0) {
-        j = -1;
-        i = n;
-    } else {
-        j = (int32_t)((n - s0) / N);
-        i = (n - s0) % N;
-        if (j >= (int32_t)p->k) {
-            j = (int32_t)p->k - 1;
-            i = N;
-        }
-        single = i < N - s0;
-    }
+    const int32_t j = locate(p, n, s0, &i);
+    const int single = j >= 0 && i < N - s0;
     out->n = n;
     out->t_us = (int32_t)n * dt;
     out->step = (int16_t)j;
     out->i = (uint16_t)i;
-    fill(p, j, (int32_t)i * dt, single, out);
+    fill(p, j, i, s0, (int32_t)i * dt, single, out);
+    if (p->hip_mode == 1u) cart_table_hip(p, n, s0, count - 1u, out);
     if (n == count - 1u) out->phase = GAIT_PHASE_END;
     support_polygon(out);
     gait_joint_refs(p, out->t_us, out->phase_human, out->q_bam);
