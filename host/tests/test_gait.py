@@ -8,6 +8,9 @@ from marcha import gait, model, params
 from marcha.robot import ROBOT
 
 DEF = params.GaitParams()
+# the spec's reference (section 2 as written: quintic hip, 50 samples per step, 20 mm foot lift):
+# the joint map is fitted on it and the baseline figures of docs/gait.md are its figures
+SPEC = DEF.replace(hip_mode=0, samples_per_step=50, Ep=20.0)
 OTHER = gait.vector_params()["OTHER"]
 EPS = 1e-7
 
@@ -88,7 +91,8 @@ def test_starts_and_ends_standing(p):
         np.testing.assert_allclose(ref.foot[i], [[x, -p.Lcp, 0], [x, p.Lcp, 0]], atol=1e-12)
         np.testing.assert_allclose(ref.zmp[i], [x, 0.0], atol=1e-12)
         np.testing.assert_allclose(ref.hip[i], [x + p.Dcp, 0.0, p.Hc], atol=1e-9)
-        np.testing.assert_allclose(ref.hip_vel[i], 0.0, atol=1e-9)
+        if p.hip_mode == 0:    # the cart-table hip starts and ends on the reference, not at rest
+            np.testing.assert_allclose(ref.hip_vel[i], 0.0, atol=1e-9)
         np.testing.assert_allclose(ref.hip_acc[i], 0.0, atol=1e-9)
     assert ref.phase[0] == gait.PHASE_START and ref.phase[-1] == gait.PHASE_END
     # first and last swing move the foot by Lp/2, the others by Lp
@@ -97,9 +101,12 @@ def test_starts_and_ends_standing(p):
 
 
 def test_common_time_grid():
+    for p in (DEF, SPEC):
+        ref = gait.reference(p)
+        n = p.samples_per_step
+        assert len(ref) == round(0.3 * n) + 6 * n + 1            # start phase Tsd, 6 steps, the end
+        np.testing.assert_allclose(np.diff(ref.t), 1.0 / n)
     ref = gait.reference(DEF)
-    assert len(ref) == 15 + 6 * 50 + 1
-    np.testing.assert_allclose(np.diff(ref.t), 0.02)
     assert ref.q_right.shape == (len(ref), 5) and ref.hip.shape == (len(ref), 3)
 
 
@@ -133,7 +140,7 @@ def test_joint_map_signs_and_mirror():
 
 
 def test_default_map_gives_a_sensible_pose():
-    ref = gait.reference(DEF)
+    ref = gait.reference(SPEC)
     b = gait.baseline(ref)
     for side, q in ((0, ref.q_right), (1, ref.q_left)):
         qd = np.degrees(q if side == 0 else -q)
@@ -149,16 +156,16 @@ def test_default_map_gives_a_sensible_pose():
 
 def test_default_map_is_the_fitted_optimum():
     # the documented least-squares choice: no single coefficient step improves the residual
-    r0 = np.sum(gait.map_residuals(DEF) ** 2)
+    r0 = np.sum(gait.map_residuals(SPEC) ** 2)
     for f in ("map_offset_q2", "map_offset_q3", "map_scale_q2"):
         for dv in (-0.05, 0.05):
-            p = DEF.replace(**{f: getattr(DEF, f) + dv})
+            p = SPEC.replace(**{f: getattr(SPEC, f) + dv})
             assert np.sum(gait.map_residuals(p) ** 2) >= r0 * (1 - 1e-6)
 
 
 def test_baseline_figures():
-    b = gait.baseline(gait.reference(DEF))
-    # docs/gait.md records these; the optimizer must beat them
+    b = gait.baseline(gait.reference(SPEC))
+    # docs/gait.md records these (the spec's hip); the optimizer must beat them
     assert b.mean_mm == pytest.approx(20.5, abs=0.3)
     assert b.max_mm == pytest.approx(51.4, abs=0.5)
     assert b.inside_share == pytest.approx(0.772, abs=0.01)
