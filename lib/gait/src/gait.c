@@ -412,17 +412,31 @@ static int32_t ct_decay_q30(const gait_params_t *p)
     return ratio_q30(2u * d, 2u * d + m + root);
 }
 
-int32_t gait_ct_kernel(const gait_params_t *p, uint16_t *k_out)
+/* The kernel: decay r (returned, Q30), half-width K (weights r^k >= the cutoff, k <= K) and the
+ * weight sum W = 1 + 2 (r + ... + r^K), Q30 */
+static int32_t ct_kernel(const gait_params_t *p, uint16_t *k_out, int64_t *wsum_out)
 {
     const int32_t r = ct_decay_q30(p);
     int32_t w = (int32_t)Q30;
+    int64_t wsum = Q30;
     uint16_t k = 0;
     while (k < GAIT_CT_K_MAX) {
         const int32_t wn = (int32_t)mulq30(w, r);
         if (wn < GAIT_CT_W_MIN_Q30) break;
         w = wn;
         k++;
+        wsum += 2 * (int64_t)w;
     }
+    *k_out = k;
+    *wsum_out = wsum;
+    return r;
+}
+
+int32_t gait_ct_kernel(const gait_params_t *p, uint16_t *k_out)
+{
+    uint16_t k;
+    int64_t wsum;
+    const int32_t r = ct_kernel(p, &k, &wsum);
     if (k_out) *k_out = k;
     return r;
 }
@@ -487,19 +501,9 @@ __attribute__((noinline)) static void cart_table_hip(const gait_params_t *p, uin
     /* c is needed at lo, n, hi: the velocity is (c[hi] - c[lo]) / ((hi - lo) dt), central inside,
      * one-sided at the walk's two ends */
     const uint32_t lo = n > 0u ? n - 1u : 0u, hi = n < last ? n + 1u : last;
-    const int32_t r = ct_decay_q30(p);
-
-    /* kernel pass: K and the weight sum W (Q30) */
-    int32_t w = (int32_t)Q30;
-    int64_t wsum = Q30;
-    uint16_t K = 0;
-    while (K < GAIT_CT_K_MAX) {
-        const int32_t wn = (int32_t)mulq30(w, r);
-        if (wn < GAIT_CT_W_MIN_Q30) break;
-        w = wn;
-        K++;
-        wsum += 2 * (int64_t)w;
-    }
+    uint16_t K;
+    int64_t wsum;
+    const int32_t r = ct_kernel(p, &K, &wsum);
     /* r^lo and r^(last - hi); a boundary term whose factor is below the cutoff is skipped (this
      * is not the same as lo > K: with K at its cap r^n stays above 2^-16 beyond K) */
     const int32_t pow_a = ct_pow_q30(r, lo), pow_b = ct_pow_q30(r, last - hi);
