@@ -314,14 +314,10 @@ static int p_slice(void *ctx, app_instant_t *out)
     sample_of(pl, pl->step, pl->done, &s);
     instant_ref(&s, &r);
     uint32_t n = (uint32_t)pl->step * pl->n + pl->done;
-    int32_t warm[GA_GENES];
-    for (uint8_t g = 0; g < GA_GENES; g++)   /* GA_FLAG_PREDICT: constant-velocity guess, as ga_replan */
-        warm[g] = (pl->ga.flags & GA_FLAG_PREDICT) && pl->has_warm > 1u ? 2 * pl->warm[g] - pl->warm_prev[g] : pl->warm[g];
-    if (pl->has_warm && pl->ga.max_step_bam != 0u) {   /* joint-rate limit from the last instant, as ga_replan */
-        r.has_prev_q = 1u;
-        for (uint8_t g = 0; g < GA_JOINT_GENES; g++) r.prev_q_bam[g] = pl->warm[g];
-    }
-    if (ga_run_instant(&r, &pl->ga, ga_instant_seed(pl->gau.seed, n), pl->has_warm ? warm : 0, &pl->ws, &res) != 0)
+    int32_t pred[GA_GENES];   /* warm start, prediction and rate limit from the last instants, as ga_replan */
+    const int32_t *warm = ga_link_previous(&pl->ga, pl->has_warm ? pl->warm : 0, pl->has_warm > 1u ? pl->warm_prev : 0,
+                                           &r, pred);
+    if (ga_run_instant(&r, &pl->ga, ga_instant_seed(pl->gau.seed, n), warm, &pl->ws, &res) != 0)
         return -1;
     app_instant_t *in = &out[pl->done];
     /* before: the reference pose's ZMP (without the rate limit: the unoptimized pose) */

@@ -173,6 +173,13 @@ int ga_run_custom(ga_fitness_fn fit, const void *ctx, const ga_params_t *p, uint
 /* Seed of instant i under a run seed (both languages): seed ^ (i * 0x9E3779B9). */
 uint32_t ga_instant_seed(uint32_t run_seed, uint32_t instant);
 
+/* Links instant i to the instants before it, as ga_replan does: prev (prev2) are the best genes of
+ * instant i-1 (i-2), 0 when there is none. Sets r's joint-rate-limit joints from prev (when
+ * max_step is set) and returns the warm genes: prev, or with GA_FLAG_PREDICT and prev2 the
+ * constant-velocity guess 2 prev - prev2 (saturated) written into warm[]; 0 without prev. */
+const int32_t *ga_link_previous(const ga_params_t *p, const int32_t *prev, const int32_t *prev2,
+                                ga_instant_ref_t *r, int32_t warm[GA_GENES]);
+
 /* Replan instants first..first+count-1 of a step (or a whole gait) into results[], in slices
  * as the caller likes: instant i warm-starts from results[i-1] when i > 0 (with
  * GA_FLAG_PREDICT and i > 1: from 2 results[i-1] - results[i-2]). Returns the number of

@@ -325,24 +325,30 @@ int ga_run_instant(const ga_instant_ref_t *ref, const ga_params_t *p, uint32_t s
     return rc;
 }
 
+const int32_t *ga_link_previous(const ga_params_t *p, const int32_t *prev, const int32_t *prev2,
+                                ga_instant_ref_t *r, int32_t warm[GA_GENES])
+{
+    r->has_prev_q = 0u;
+    if (prev == 0) return 0;
+    if (p->max_step_bam != 0u) {   /* joint-rate limit from the previous instant */
+        r->has_prev_q = 1u;
+        for (uint32_t g = 0; g < GA_JOINT_GENES; ++g) r->prev_q_bam[g] = prev[g];
+    }
+    if ((p->flags & GA_FLAG_PREDICT) == 0u || prev2 == 0) return prev;
+    for (uint32_t g = 0; g < GA_GENES; ++g)   /* constant-velocity guess */
+        warm[g] = clamp32(2 * (int64_t)prev[g] - prev2[g], INT32_MIN, INT32_MAX);
+    return warm;
+}
+
 int ga_replan(const ga_instant_ref_t *refs, uint16_t n, uint16_t first, uint16_t count,
               const ga_params_t *p, uint32_t run_seed, ga_workspace_t *ws, ga_result_t *results)
 {
     if (ga_params_check(p) != 0 || (uint32_t)first + count > n) return -1;
     for (uint32_t i = first; i < (uint32_t)first + count; ++i) {
-        const int32_t *warm = i > 0u ? results[i - 1u].genes : 0;
-        int32_t pred[GA_GENES];
-        if ((p->flags & GA_FLAG_PREDICT) != 0u && i > 1u) {
-            for (uint32_t g = 0; g < GA_GENES; ++g)
-                pred[g] = clamp32(2 * (int64_t)results[i - 1u].genes[g] - results[i - 2u].genes[g], INT32_MIN, INT32_MAX);
-            warm = pred;
-        }
         ga_instant_ref_t r = refs[i];
-        r.has_prev_q = 0u;
-        if (i > 0u && p->max_step_bam != 0u) {   /* joint-rate limit from the previous instant */
-            r.has_prev_q = 1u;
-            for (uint32_t g = 0; g < GA_JOINT_GENES; ++g) r.prev_q_bam[g] = results[i - 1u].genes[g];
-        }
+        int32_t pred[GA_GENES];
+        const int32_t *warm = ga_link_previous(p, i > 0u ? results[i - 1u].genes : 0,
+                                               i > 1u ? results[i - 2u].genes : 0, &r, pred);
         if (ga_run_instant(&r, p, ga_instant_seed(run_seed, i), warm, ws, &results[i]) != 0)
             return -1;
     }
