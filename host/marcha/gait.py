@@ -519,7 +519,7 @@ def vector_params() -> dict[str, GaitParams]:
                           "Ec": 4.0, "Fc": 20.0, "Lcp": 38.0, "Fp": 45.0, "Dcp": 5.0, "samples_per_step": 30,
                           "phase_shift": 40.0, "map_scale_q1": 0.7, "map_offset_q1": 1.5, "map_scale_q2": 0.3,
                           "map_offset_q2": 30.0, "map_scale_q3": 0.25, "map_offset_q3": 60.0,
-                          "map_scale_q4": 0.2, "map_offset_q4": 25.0})
+                          "map_scale_q4": 0.2, "map_offset_q4": 25.0, "hip_mode": 0})   # the spec's hip
     # the cart-table hip (hip_mode 1): 10 ms samples (K 144), and 40 ms with another Zc (K 30)
     cart = make("gait", {"hip_mode": 1, "samples_per_step": 100, "Ep": 10.0})
     cart2 = make("gait", {"hip_mode": 1, "Zc": 120.0, "Lp": 45.0, "k": 4, "T": 1.2, "Tss": 0.84, "Tsd": 0.36,
@@ -564,7 +564,8 @@ static const gait_vector_t GAIT_VEC_{tag}[] = {{
 #define GAIT_VEC_{tag}_COUNT (sizeof GAIT_VEC_{tag} / sizeof GAIT_VEC_{tag}[0])
 """)
     kern = []
-    for t_s, n_s, zc in CT_KERNEL_CASES:
+    d = GaitParams()
+    for t_s, n_s, zc in ((d.T, d.samples_per_step, d.Zc),) + CT_KERNEL_CASES:   # the defaults first
         r, k = cart_table_kernel(GaitParams().replace(T=t_s, samples_per_step=n_s, Zc=zc))
         kern.append(f"    {{ {_um(t_s * 1000.0)}, {n_s}, {_um(zc)}, {int(round(r * 2 ** 30))}, {k} }},")
     parts.append(f"""/* cart-table kernel (marcha.gait.cart_table_kernel): T us, samples_per_step, Zc um -> r Q30, K */

@@ -150,7 +150,8 @@ def gen_optimizer_vectors() -> str:
     out.append(f"#define OPT_MODEL_CASES {len(cases)}")
     out.append("typedef struct { const char *name; ga_params_t p; int32_t lo[OPT_MODEL_N][11], hi[OPT_MODEL_N][11];\n"
                "                 int32_t ref_fitness[OPT_MODEL_N]; int32_t fitness[OPT_MODEL_N]; int32_t zmp_err[OPT_MODEL_N];\n"
-               "                 int32_t foot_err[OPT_MODEL_N]; uint8_t skipped[OPT_MODEL_N]; } opt_model_vector_t;")
+               "                 int32_t foot_err[OPT_MODEL_N]; uint8_t skipped[OPT_MODEL_N];\n"
+               "                 int32_t genes[OPT_MODEL_N][11]; } opt_model_vector_t;")
     out.append("static const opt_model_vector_t OPT_MODEL[OPT_MODEL_CASES] = {")
     for name, fp in cases:
         res = op.replan(refs, fp, MODEL_RUN_SEED)
@@ -162,7 +163,8 @@ def gen_optimizer_vectors() -> str:
                    f"      {{ {_ints([r.fitness_um for r in res])} }},\n"
                    f"      {{ {_ints([np.floor(r.terms.zmp_err * 1000) for r in res])} }},\n"
                    f"      {{ {_ints([np.floor(r.terms.foot_err.mean() * 1000) for r in res])} }},\n"
-                   f"      {{ {_ints([int(r.skipped) for r in res])} }} }},")
+                   f"      {{ {_ints([int(r.skipped) for r in res])} }},\n"
+                   f"      {{ {', '.join('{ ' + _ints(r.genes) + ' }' for r in res)} }} }},")
     out.append("};\n")
     # fitness terms on random genes within the ranges of instant 3
     fp = cases[1][1]

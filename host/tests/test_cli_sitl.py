@@ -203,7 +203,7 @@ def test_port_sitl_starts_one_for_the_command_and_stops_it(tmp_path):
     assert r.exit_code == 0, r.output
     wl = read_log(log)
     assert len(wl) == 3 * N and wl.meta["cycles_unit"] == f"host ns (SITL at speed {SPEED:g})"
-    assert float(wl.meta["budget_cycles"]) == 20000 * 1000 / SPEED      # 20 ms instants, in real host ns
+    assert float(wl.meta["budget_cycles"]) == 1e9 / N / SPEED           # one instant (T 1 s / N), in real host ns
     out = subprocess.run(["pgrep", "-f", str(tmp_path / "ee.bin")], capture_output=True, text=True).stdout
     assert out.strip() == ""                                            # no SITL left behind
 
@@ -231,21 +231,21 @@ def test_legacy_moves_the_simulated_servos(sitl, tmp_path):
 
 
 def test_samples_per_step_above_the_firmware_limit_is_refused_before_sending(sitl, tmp_path):
-    # the definition allows up to 500 samples per step (offline); its firmware_max 64 is APP_MAX_INSTANTS
+    # the definition allows up to 500 samples per step (offline); its firmware_max 80 is APP_MAX_INSTANTS
     spec = next(s for s in P.SPECS["gait"] if s.name == "samples_per_step")
-    assert (spec.max, spec.firmware_max) == (500, 64)
+    assert (spec.max, spec.firmware_max) == (500, 80)
     header = (Path(__file__).resolve().parents[2] / "lib/gait_params/include/gait_params.h").read_text()
-    assert "#define GAIT_P_SAMPLES_PER_STEP_FIRMWARE_MAX 64u" in header
+    assert "#define GAIT_P_SAMPLES_PER_STEP_FIRMWARE_MAX 80u" in header
     app_config = (Path(__file__).resolve().parents[2] / "lib/app/include/app_config.h").read_text()
     assert "#define APP_MAX_INSTANTS GAIT_P_SAMPLES_PER_STEP_FIRMWARE_MAX" in app_config
-    for n in (80, 100, 500):                       # (65 is no divisor of T = 1 s in us)
+    for n in (100, 200, 500):                      # (81 is no divisor of T = 1 s in us)
         p = tmp_path / f"n{n}.toml"
         p.write_text(f"[gait]\nsamples_per_step = {n}\n")
         assert P.load_params(p).gait.samples_per_step == n           # plan/optimize may use it
         r = run("upload", p, "--port", sitl.path)
         assert r.exit_code == 1, r.output                             # bad input, not a firmware NACK (5)
         assert r.stderr.strip().startswith(f"Error: {p}: gait.samples_per_step = {n} samples is not allowed: "
-                                           "allowed range 4..64 samples (the firmware takes at most 64")
+                                           "allowed range 4..80 samples (the firmware takes at most 80")
     p = tmp_path / "n40.toml"
     p.write_text("[gait]\nsamples_per_step = 40\n")
     assert run("upload", p, "--port", sitl.path).exit_code == 0             # within the firmware's limit
@@ -260,5 +260,5 @@ def test_samples_per_step_above_the_firmware_limit_is_refused_before_sending(sit
     from marcha.link import Nack
     with pytest.raises(Nack) as e:
         c.set_params(0, vals)
-    assert "PARAM" in str(e.value) and "100 outside 4..64" in str(e.value)
+    assert "PARAM" in str(e.value) and "100 outside 4..80" in str(e.value)
     assert c.get_params(0) == before

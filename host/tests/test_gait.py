@@ -281,7 +281,7 @@ def test_cart_table_hip_changes_only_hip_x_y():
         np.testing.assert_allclose(gait.instant(CART, cart.t[n]).hip, spec.hip[n], atol=1e-9)
 
 
-@pytest.mark.parametrize("p", [DEF, OTHER], ids=["default", "other"])
+@pytest.mark.parametrize("p", [SPEC, OTHER], ids=["spec", "other"])
 def test_hip_mode_0_is_the_spec_hip(p):
     assert p.hip_mode == 0
     ref = gait.reference(p)
@@ -300,7 +300,7 @@ def test_cart_table_kernel():
         a = zc / (ROBOT.g_mm_s2 * (t_s / n_s) ** 2)
         assert 0 < r < 1 and a * r * r - (1 + 2 * a) * r + a == pytest.approx(0.0, abs=1e-12 * (1 + a))
         assert k == min(gait.CT_K_MAX, math.floor(math.log(gait.CT_W_MIN) / math.log(r) + 1e-9))
-    assert gait.cart_table_kernel(DEF) == (pytest.approx(0.85764, abs=1e-5), 72)
+    assert gait.cart_table_kernel(SPEC) == (pytest.approx(0.85764, abs=1e-5), 72)   # dt 20 ms, Zc 166 mm
 
 
 def test_cart_table_baseline_figures():

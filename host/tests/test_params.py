@@ -8,10 +8,16 @@ def test_defaults_are_valid_and_match_the_issue():
     g = P.GaitParams()
     P.check_gait(g)
     P.check_ga(P.GaParams())
-    assert (g.Lp, g.Ep, g.T, g.Tss, g.Tsd) == (60.0, 20.0, 1.0, 0.7, 0.3)
+    # Ep 10 mm (the issue's example: 20) and 80 samples per step keep the reference's own joint
+    # motion under 1 deg per instant (docs/optimizer.md); the spec's hip is hip_mode 0
+    assert (g.Lp, g.Ep, g.T, g.Tss, g.Tsd, g.samples_per_step, g.hip_mode) == (60.0, 10.0, 1.0, 0.7, 0.3, 80, 1)
     assert 205.0 <= g.Hc <= 215.0 < 222.76
     ga = P.GaParams()
-    assert (ga.pop, ga.gens, ga.W, ga.Pc, ga.Pm, ga.lam) == (12, 12, 0.5, 0.8, 0.1, 0.4)
+    # the source's pop, gens, Pc, Pm, lambda; W 4 with the IK mode and the rate limit (the source's
+    # W 0.5 stays in the faithful GA, marcha.optimizer.FAITHFUL)
+    assert (ga.pop, ga.gens, ga.W, ga.Pc, ga.Pm, ga.lam, ga.max_step) == (12, 12, 4.0, 0.8, 0.1, 0.4, 1.0)
+    from marcha.optimizer import FAITHFUL
+    assert FAITHFUL["W"] == 0.5 and FAITHFUL["max_step"] == 0.0
 
 
 def test_every_field_has_a_description_unit_and_c_form():
@@ -24,7 +30,7 @@ def test_every_field_has_a_description_unit_and_c_form():
 def test_c_values_scale_to_um_and_us():
     c = P.GaitParams().c_values()
     assert c["lp_um"] == 60000 and c["t_us"] == 1000000 and c["tsd_us"] == 300000
-    assert c["phase_shift_mpct"] == 50000 and c["samples_per_step"] == 50
+    assert c["phase_shift_mpct"] == 50000 and c["samples_per_step"] == 80
 
 
 @pytest.mark.parametrize("field,value,lo,hi", [("Lp", 130.0, 0.0, 120.0), ("k", 1, 2, 200),
@@ -49,7 +55,7 @@ def test_grid_rules():
         P.make("gait", {"samples_per_step": 7})
     assert e.value.rule == "SAMPLE_PERIOD"
     with pytest.raises(P.ParamError) as e:
-        P.make("gait", {"Tss": 0.69, "Tsd": 0.31})  # dt = 20 ms
+        P.make("gait", {"Tss": 0.69, "Tsd": 0.31, "samples_per_step": 50})  # dt = 20 ms
     assert e.value.rule == "PHASE_GRID" and (e.value.lo, e.value.hi) == (0.3, 0.32)
 
 

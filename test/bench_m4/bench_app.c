@@ -9,9 +9,10 @@ static app_marcha_planner_t bapl;
 static app_planner_port_t bport;
 static app_instant_t bwin[APP_MAX_INSTANTS];
 
-/* not counted: planner with default parameters (n = 50 samples per step, harmonics 10 -> h = 5),
+/* not counted: planner with default parameters (n = 80 samples per step, harmonics 10 -> h = 5),
  * window 1 filled with its reference poses plus a +-1 deg ripple on every joint, the GA done,
- * window 0 complete (its last sample is the join); idx 1: n = 64, h = 8 (the worst n x h = 512) */
+ * window 0 complete (its last sample is the join); idx 1: n = 64, h = 8 (the worst n x h = 512 =
+ * APP_SMOOTH_WORK_MAX, which caps h at 6 for n = 80) */
 void bench_app_setup(uint32_t idx)
 {
     app_marcha_planner_init(&bapl, &bport);

@@ -7,11 +7,12 @@
 #include "gait_optimizer.h"
 #include "vectors/optimizer_vectors.h"
 
+/* the budget's step (issue 8: 50 instants, pop 12, 12 generations); the default gait's step has
+ * 80 (docs/performance.md) */
 #define BENCH_STEP_INSTANTS 50u
 #define BENCH_SMOOTH_TRAJ GA_JOINT_GENES   /* the 8 optimized joint trajectories */
 
 static ga_instant_ref_t refs[OPT_MODEL_N];
-static ga_instant_ref_t step_refs[BENCH_STEP_INSTANTS];
 static ga_result_t step_results[BENCH_STEP_INSTANTS];
 static ga_workspace_t ws;
 static ga_params_t worst;     /* the source's joint-gene GA (OPT_MODEL[0], "faithful") */
@@ -39,9 +40,6 @@ void bench_ga_setup(void)
         (void)model_zmp_coeffs(&acc, MODEL_ZMP_CORRECTED, &r->zmp_k);
         r->zmp_ref_um[0] = v->zmp_ref[0];
         r->zmp_ref_um[1] = v->zmp_ref[1];
-    }
-    for (uint32_t i = 0; i < BENCH_STEP_INSTANTS; ++i) {
-        step_refs[i] = refs[i % OPT_MODEL_N];
     }
     worst = OPT_MODEL[0].p;
     worst.pop = 12u;
@@ -161,8 +159,16 @@ void bench_ga_instant_ik(uint32_t idx) { ga_instant_case(idx, &worst_ik); }
 
 static void replan_case(uint32_t idx, const ga_params_t *p)
 {
-    int rc = ga_replan(step_refs, (uint16_t)BENCH_STEP_INSTANTS, 0u, (uint16_t)BENCH_STEP_INSTANTS, p,
-                       4242u + idx, &ws, step_results);
+    /* ga_replan's loop over the cross-check references taken cyclically (no copy of a step's
+     * references: the harness's RAM holds the firmware too) */
+    int rc = ga_params_check(p) != 0 ? -1 : (int)BENCH_STEP_INSTANTS;
+    for (uint32_t i = 0; rc > 0 && i < BENCH_STEP_INSTANTS; ++i) {
+        ga_instant_ref_t r = refs[i % OPT_MODEL_N];
+        int32_t pred[GA_GENES];
+        const int32_t *warm = ga_link_previous(p, i > 0u ? step_results[i - 1u].genes : 0,
+                                               i > 1u ? step_results[i - 2u].genes : 0, &r, pred);
+        if (ga_run_instant(&r, p, ga_instant_seed(4242u + idx, i), warm, &ws, &step_results[i]) != 0) rc = -1;
+    }
     bench_out_n = 0u;
     bench_out[bench_out_n++] = rc;
     int32_t evals = 0;

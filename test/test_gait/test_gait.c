@@ -16,10 +16,20 @@
 #define TOL_VEL_UM_S 50         /* 0.05 mm/s */
 #define TOL_ACC_UM_S2 500       /* 0.5 mm/s^2 */
 
-void setUp(void) {}
 void tearDown(void) {}
 
 static const gait_params_t DEF = GAIT_PARAMS_DEFAULT_INIT;
+/* the spec's reference (section 2 as written: quintic hip, 50 samples per step, 20 mm foot lift),
+ * whose properties (Q5 jerk bounds, standing still at both ends, 20 ms grid) the spec tests check */
+static gait_params_t SPEC;
+static void spec_init(void)
+{
+    SPEC = DEF;
+    SPEC.hip_mode = 0;
+    SPEC.samples_per_step = 50;
+    SPEC.ep_um = 20000;
+}
+void setUp(void) { spec_init(); }
 
 static void check_vec(const gait_params_t *p, const gait_vector_t *v, uint32_t count)
 {
@@ -194,7 +204,7 @@ static int32_t iabs(int32_t v) { return v < 0 ? -v : v; }
  * mean of the two accelerations, up to the curvature term; a jump of 1 mm would fail. */
 static void test_hip_continuity(void)
 {
-    const gait_params_t *ps[] = { &DEF, &GAIT_VEC_PARAMS_OTHER };
+    const gait_params_t *ps[] = { &SPEC, &GAIT_VEC_PARAMS_OTHER };
     for (int w = 0; w < 2; w++) {
         const gait_params_t *p = ps[w];
         const int64_t dt = gait_sample_period_us(p);
@@ -300,7 +310,7 @@ static void assert_standing(const gait_params_t *p, const gait_sample_t *s, int3
 
 static void test_walk_starts_and_ends_standing(void)
 {
-    const gait_params_t *ps[] = { &DEF, &GAIT_VEC_PARAMS_OTHER };
+    const gait_params_t *ps[] = { &SPEC, &GAIT_VEC_PARAMS_OTHER };
     for (int w = 0; w < 2; w++) {
         const gait_params_t *p = ps[w];
         gait_sample_t s;
@@ -330,17 +340,17 @@ static void test_addressing(void)
     gait_sample_t a, b;
     memset(&a, 0, sizeof a);
     memset(&b, 0, sizeof b);
-    const uint32_t s0 = gait_start_samples(&DEF);
+    const uint32_t s0 = gait_start_samples(&SPEC);
     TEST_ASSERT_EQUAL_UINT32(15, s0);                   /* Tsd 0.3 s at 20 ms */
-    TEST_ASSERT_EQUAL_UINT32(15 + 6 * 50 + 1, gait_sample_count(&DEF));
-    TEST_ASSERT_EQUAL_INT(0, gait_sample(&DEF, 2, 7, &a));
-    TEST_ASSERT_EQUAL_INT(0, gait_sample_at(&DEF, s0 + 2 * 50 + 7, &b));
+    TEST_ASSERT_EQUAL_UINT32(15 + 6 * 50 + 1, gait_sample_count(&SPEC));
+    TEST_ASSERT_EQUAL_INT(0, gait_sample(&SPEC, 2, 7, &a));
+    TEST_ASSERT_EQUAL_INT(0, gait_sample_at(&SPEC, s0 + 2 * 50 + 7, &b));
     TEST_ASSERT_EQUAL_MEMORY(&a, &b, sizeof a);
-    TEST_ASSERT_EQUAL_INT(-1, gait_sample_at(&DEF, gait_sample_count(&DEF), &a));
-    TEST_ASSERT_EQUAL_INT(-1, gait_sample(&DEF, 6, 0, &a));
-    TEST_ASSERT_EQUAL_INT(-1, gait_sample(&DEF, 1, 50, &a));
-    TEST_ASSERT_EQUAL_INT(0, gait_sample(&DEF, 5, 50, &a));
-    gait_params_t bad = DEF;
+    TEST_ASSERT_EQUAL_INT(-1, gait_sample_at(&SPEC, gait_sample_count(&SPEC), &a));
+    TEST_ASSERT_EQUAL_INT(-1, gait_sample(&SPEC, 6, 0, &a));
+    TEST_ASSERT_EQUAL_INT(-1, gait_sample(&SPEC, 1, 50, &a));
+    TEST_ASSERT_EQUAL_INT(0, gait_sample(&SPEC, 5, 50, &a));
+    gait_params_t bad = SPEC;
     bad.samples_per_step = 0;
     TEST_ASSERT_EQUAL_UINT32(0, gait_sample_count(&bad));
     TEST_ASSERT_EQUAL_INT(-1, gait_sample_at(&bad, 0, &a));

@@ -168,7 +168,11 @@ static void test_fitness_terms_match_python(void)
     }
 }
 
-/* Same params and seed: final per-instant ZMP errors within 0.1 mm where both GAs made the same
+/* Same params and seed, and per instant the same inputs: instant i is linked (ga_link_previous:
+ * warm start, prediction, the rate limit's previous joints) to Python's results of instants i-1
+ * and i-2, as ga_replan links to its own, so that a difference cannot be carried on along the
+ * chain (the constant-velocity prediction carries a 10 um decision difference on linearly, 10 um
+ * more per instant). Final per-instant ZMP errors within 0.1 mm where both GAs made the same
  * decisions; a 1-2 um fitness difference can flip a tournament, after which the runs are two
  * different samples of the same search. The bound: all instants agree in gate decision and
  * within ZMP_AGREE_UM on at least 3/4 of the instants, and the mean |difference| < 0.5 mm. */
@@ -177,7 +181,12 @@ static void test_model_ga_matches_python_per_instant(void)
     load_refs();
     for (int c = 0; c < OPT_MODEL_CASES; ++c) {
         const opt_model_vector_t *v = &OPT_MODEL[c];
-        TEST_ASSERT_EQUAL_INT(OPT_MODEL_N, ga_replan(refs, OPT_MODEL_N, 0, OPT_MODEL_N, &v->p, OPT_MODEL_RUN_SEED, &ws, res));
+        for (int i = 0; i < OPT_MODEL_N; ++i) {
+            ga_instant_ref_t r = refs[i];
+            int32_t pred[GA_GENES];
+            const int32_t *warm = ga_link_previous(&v->p, i > 0 ? v->genes[i - 1] : 0, i > 1 ? v->genes[i - 2] : 0, &r, pred);
+            TEST_ASSERT_EQUAL_INT(0, ga_run_instant(&r, &v->p, ga_instant_seed(OPT_MODEL_RUN_SEED, (uint32_t)i), warm, &ws, &res[i]));
+        }
         int agree = 0;
         int64_t sum = 0;
         for (int i = 0; i < OPT_MODEL_N; ++i) {
@@ -222,7 +231,7 @@ static void test_joint_rate_limit_holds(void)
         }
         TEST_ASSERT_EQUAL_UINT32(p->max_step_bam, worst);
     }
-    TEST_ASSERT_EQUAL_INT(2, cases);
+    TEST_ASSERT_EQUAL_INT(3, cases);   /* the [ga] defaults, limit_ik, limit_joints */
 }
 
 static void test_ga_stays_in_bands_limits_and_never_worsens(void)
