@@ -11,9 +11,9 @@ from marcha.optimize import played, walks
 DEF = params.GaitParams()
 
 
-def test_tick_trajectory_interpolates_and_holds_the_window_end():
-    # joint 0 = the sample index: inside a window the goal is the linear interpolation at the tick
-    # (10 ms ticks, 12.5 ms instants), over a window's last instant the goal holds that instant
+def test_tick_trajectory_interpolates_across_window_ends():
+    # joint 0 = the sample index: at every tick the goal is the linear interpolation at the tick
+    # (10 ms ticks, 12.5 ms instants), over a window's last instant into the next window's first
     p = DEF
     n = gait.sample_count(p)
     q = np.zeros((n, 10))
@@ -22,12 +22,19 @@ def test_tick_trajectory_interpolates_and_holds_the_window_end():
     dt = gait.sample_period(p)
     assert dt == pytest.approx(0.0125)
     np.testing.assert_allclose(tt.q[:5, 0] * 1e3, [0.0, 0.8, 1.6, 2.4, 3.2], atol=1e-9)
-    # window 0 spans 80 instants = 1 s; ticks at 0.99 s lie in its last instant (0.9875..1.0): held
+    # window 0 spans 80 instants = 1 s; the tick at 0.99 s lies in its last instant (0.9875..1.0):
+    # 0.2 of the way to instant 80, window 1's first (lib/app held instant 79 there until issue 14)
     k = int(round(0.99 / played.TICK_S))
-    assert tt.q[k, 0] * 1e3 == pytest.approx(79.0)
+    assert tt.q[k, 0] * 1e3 == pytest.approx(79.2)
     assert tt.q[k + 1, 0] * 1e3 == pytest.approx(80.0)            # 1.00 s: the next window's first
-    assert tt.q[-1, 0] * 1e3 == pytest.approx(n - 1)               # the last instant held to the end
+    # the walk as one line: every tick's goal is the sample index at its time, up to the final sample
+    w_end = (n - 1) * dt
+    inside = tt.t <= w_end + 1e-9
+    np.testing.assert_allclose(tt.q[inside, 0] * 1e3, tt.t[inside] / dt, atol=1e-9)
+    np.testing.assert_allclose(tt.q[~inside, 0] * 1e3, n - 1)      # then the final sample
+    assert (~inside).sum() == 700 - 631
     assert len(tt.t) == 700        # 7 windows of 80 instants, ticks 0 .. 6.99 s (at 7 s the walk is done)
+    assert tt.sample[k] == 79 and tt.sample[-1] == n - 1
 
 
 def test_quantization_is_the_servo_unit():

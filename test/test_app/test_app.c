@@ -7,6 +7,7 @@
 #include "app_planner_marcha.h"
 #include "dxl_sim.h"
 #include "../vectors/gait_params_vectors.h"
+#include "../vectors/playback_vectors.h"
 #include "robot_model_constants.h"
 #include "unity.h"
 
@@ -58,9 +59,20 @@ static uint32_t bus_writes;            /* ticks that wrote at least one goal */
 static uint32_t bus_ticks;
 static int bus_torque = -1;
 static uint8_t fault_id_next;
+#define TICK_LOG_MAX 64
+static uint32_t tick_log_us[TICK_LOG_MAX];          /* clock of each tick since tick_log_n was reset */
+static int32_t tick_log_q[TICK_LOG_MAX][APP_JOINTS]; /* and the goals it sent */
+static int tick_log_n;
+static uint32_t last_tick_us;                        /* clock of the last tick */
 static int fake_bus_tick(void *c, const int32_t q[APP_JOINTS], uint16_t mask, app_bus_report_t *rep)
 {
     (void)c;
+    last_tick_us = clock_us;
+    if (tick_log_n < TICK_LOG_MAX) {
+        tick_log_us[tick_log_n] = clock_us;
+        memcpy(tick_log_q[tick_log_n], q, sizeof tick_log_q[0]);
+        tick_log_n++;
+    }
     for (uint8_t j = 0; j < APP_JOINTS; j++)
         if (mask & (1u << j)) bus_goal[j] = q[j];
     bus_mask = mask;
@@ -122,8 +134,11 @@ static int fp_configure(void *c, const ps_record_t *p) { (void)c; memcpy(cfg, p-
 static uint16_t fp_steps(void *c) { (void)c; return (uint16_t)cfg[P_STEPS]; }
 static uint16_t fp_instants(void *c) { (void)c; return (uint16_t)cfg[P_INST]; }
 static uint32_t fp_instant_us(void *c) { (void)c; return (uint32_t)cfg[P_INST_US]; }
+static const int32_t (*vec_q)[APP_JOINTS];   /* when set: the planner's instants, q[step * instants + i] */
+static int refs_of_step1_inst0;              /* reference() calls for step 1, instant 0 */
 static int32_t planned_q(uint16_t step, uint16_t i, uint8_t j)
 {
+    if (vec_q) return vec_q[(uint32_t)step * (uint32_t)cfg[P_INST] + i][j];
     /* millidegrees to bam32: 2^32 / 360000 ~ 11930.46 */
     int32_t mdeg = (int32_t)((step * 100 + i) % 7) * cfg[P_AMP] / 7 - cfg[P_AMP] / 2;
     if (j == 2 || j == 7) mdeg = -mdeg / 2 - 5000;   /* knees stay bent (limits) */
@@ -145,11 +160,20 @@ static int fp_slice(void *c, app_instant_t *out)
     in->flags = APP_INST_OPTIMIZED;
     return ++plan_done;
 }
+/* the reference pose of the fake: another pattern than the plan's, so that a test sees which is played */
+static int32_t reference_q(uint16_t step, uint16_t i, uint8_t j)
+{
+    int32_t mdeg = (int32_t)((step * 100 + i) % 5) * cfg[P_AMP] / 5 - cfg[P_AMP] / 3;
+    if (j == 2 || j == 7) mdeg = -mdeg / 2 - 8000;
+    return (int32_t)((int64_t)mdeg * 4294967296LL / 360000);
+}
 static void fp_reference(void *c, uint16_t step, uint16_t i, app_instant_t *out)
 {
     (void)c;
     memset(out, 0, sizeof *out);
+    for (uint8_t j = 0; j < APP_JOINTS; j++) out->q_bam[j] = reference_q(step, i, j);
     out->zmp_ref_um[0] = -(step * 1000 + i);
+    refs_of_step1_inst0 += step == 1 && i == 0;
 }
 static void fp_stand(void *c, int32_t q[APP_JOINTS]) { (void)c; memset(q, 0, APP_JOINTS * sizeof q[0]); }
 
@@ -263,6 +287,9 @@ void setUp(void)
     bus_torque = -1;
     fault_id_next = 0;
     planner_stalled = 0;
+    vec_q = 0;
+    refs_of_step1_inst0 = 0;
+    tick_log_n = 0;
     slice_cost_us = 0;
     slice_once_us = 0;
     plans_begun = 0;
@@ -533,6 +560,150 @@ static void test_late_plan_plays_reference_pose_and_says_so(void)
     TEST_ASSERT_EQUAL_INT32(-1000, l->zmp_ref_x_um);   /* reference instant 0 of step 1 */
     TEST_ASSERT_TRUE(l->flags & APP_INST_LATE);
     TEST_ASSERT_EQUAL_UINT16(1, status().plans_late);
+}
+
+/* the goals (clamped as the application clamps them) a part of the way from instant a to instant b */
+static void expect_between(const int32_t *qa, const int32_t *qb, int64_t num, int64_t den)
+{
+    int32_t want[APP_JOINTS];
+    for (uint8_t k = 0; k < APP_JOINTS; k++) want[k] = (int32_t)(qa[k] + ((int64_t)qb[k] - qa[k]) * num / den);
+    app_clamp_joints(want);
+    for (uint8_t j = 0; j < APP_JOINTS; j++) TEST_ASSERT_EQUAL_INT32(want[j], bus_goal[j]);
+}
+static void planned_pose(uint16_t step, uint16_t i, int32_t *q)
+{
+    for (uint8_t j = 0; j < APP_JOINTS; j++) q[j] = planned_q(step, i, j);
+}
+static void reference_pose(uint16_t step, uint16_t i, int32_t *q)
+{
+    for (uint8_t j = 0; j < APP_JOINTS; j++) q[j] = reference_q(step, i, j);
+}
+
+static void test_last_instant_of_a_window_moves_into_the_next_plan(void)
+{
+    /* 8 instants of 20 ms a step: the last instant of step 0 spans 140..160 ms; its tick at 150 ms
+     * is halfway to step 1's first planned instant (it held instant 7 until issue 14) */
+    hello();
+    torque_on();
+    plan_until_ready();
+    send_empty(HL_MSG_START);
+    app_poll(&app);
+    uint32_t t0 = app.step_t0_us;
+    int32_t a[APP_JOINTS], b[APP_JOINTS];
+    planned_pose(0, 7, a);
+    planned_pose(1, 0, b);
+    run_us(t0 + 140000u - clock_us);
+    expect_between(a, b, 0, 1);
+    run_us(10000);
+    TEST_ASSERT_TRUE(app.plan_ready && app.plan_step == 1);   /* step 1 was planned in time */
+    expect_between(a, b, 1, 2);
+    for (uint8_t j = 0; j < APP_JOINTS; j++) {   /* strictly between where the two instants differ */
+        if (a[j] == b[j]) continue;
+        TEST_ASSERT_TRUE(bus_goal[j] != a[j] && bus_goal[j] != b[j]);
+    }
+    run_us(10000);   /* 160 ms: step 1, instant 0 */
+    TEST_ASSERT_EQUAL_UINT16(1, app.step);
+    expect_between(b, b, 0, 1);
+    TEST_ASSERT_EQUAL_INT(-1, find_event(HL_EVENT_PLAN_LATE, 0));
+}
+
+static void test_last_instant_moves_into_the_reference_pose_when_the_next_plan_is_late(void)
+{
+    hello();
+    torque_on();
+    plan_until_ready();
+    planner_stalled = 1;   /* step 1 will not be ready */
+    slice_cost_us = 100;   /* (the stalled slices still take time) */
+    send_empty(HL_MSG_START);
+    app_poll(&app);
+    uint32_t t0 = app.step_t0_us;
+    int32_t a[APP_JOINTS], b[APP_JOINTS], c[APP_JOINTS];
+    planned_pose(0, 7, a);
+    reference_pose(1, 0, b);   /* what step 1 then plays */
+    reference_pose(1, 1, c);
+    run_us(t0 + 150000u - clock_us);
+    TEST_ASSERT_EQUAL_INT(-1, find_event(HL_EVENT_PLAN_LATE, 0));   /* not yet due */
+    TEST_ASSERT_EQUAL_UINT32(t0 + 150000u, last_tick_us);            /* the slices never delay a tick */
+    expect_between(a, b, 1, 2);
+    run_us(10000);   /* 160 ms: step 1 plays its reference pose from instant 0, the same pose */
+    TEST_ASSERT_GREATER_OR_EQUAL(0, find_event(HL_EVENT_PLAN_LATE, 0));
+    TEST_ASSERT_EQUAL_UINT16(1, app.step);
+    TEST_ASSERT_EQUAL_UINT32(t0 + 160000u, last_tick_us);
+    expect_between(b, c, 0, 1);
+    run_us(10000);   /* 170 ms: halfway from reference instant 0 to 1 */
+    TEST_ASSERT_EQUAL_UINT32(t0 + 170000u, last_tick_us);
+    expect_between(b, c, 1, 2);
+    TEST_ASSERT_EQUAL_INT(1, refs_of_step1_inst0);   /* computed once, for both steps' use */
+    const hl_log_t *l = &last_of(HL_MSG_LOG)->log;
+    TEST_ASSERT_EQUAL_UINT16(1, l->step);
+    TEST_ASSERT_EQUAL_INT32(-1000, l->zmp_ref_x_um);   /* logged as the late reference instant 0 */
+    TEST_ASSERT_TRUE(l->flags & APP_INST_LATE);
+}
+
+static void test_final_step_ends_on_its_last_instant_without_a_jump(void)
+{
+    /* 3 steps: over step 2's last instant (the walk's final pose) the goals stay on it, at the
+     * tick that ends the walk (WALK_DONE) and after it */
+    hello();
+    torque_on();
+    plan_until_ready();
+    send_empty(HL_MSG_START);
+    app_poll(&app);
+    uint32_t t0 = app.step_t0_us;
+    int32_t a[APP_JOINTS], b[APP_JOINTS];
+    planned_pose(2, 6, a);
+    planned_pose(2, 7, b);
+    run_us(t0 + 2u * 160000u + 130000u - clock_us);   /* step 2, halfway from instant 6 to 7 */
+    TEST_ASSERT_EQUAL_UINT16(2, app.step);
+    expect_between(a, b, 1, 2);
+    for (uint32_t k = 0; k < 4u; k++) {   /* 140, 150 ms: the last instant; 160 ms: WALK_DONE; 170 ms */
+        run_us(10000);
+        expect_between(b, b, 0, 1);
+    }
+    TEST_ASSERT_EQUAL_UINT8(HL_STATE_IDLE, app.state);
+    TEST_ASSERT_GREATER_OR_EQUAL(0, find_event(HL_EVENT_WALK_DONE, 0));
+}
+
+/* lib/app against the host's model of its playback (marcha.gait.playback, generated vectors): the
+ * goals of every tick of the walk, exactly */
+static void test_playback_is_the_python_model(void)
+{
+    TEST_ASSERT_EQUAL_UINT32(APP_TICK_US, PLAYBACK_VEC_TICK_US);
+    for (uint32_t c = 0; c < PLAYBACK_VEC_COUNT; c++) {
+        const playback_vector_t *v = &PLAYBACK_VEC[c];
+        setUp();
+        hello();
+        torque_on();
+        hl_msg_t m;
+        m.set_params.group = HL_GROUP_GAIT;
+        m.set_params.count = 4;
+        int32_t p[4] = { v->steps, v->instants, (int32_t)v->inst_us, 10000 };
+        memcpy(m.set_params.values, p, sizeof p);
+        host_send(HL_MSG_SET_PARAMS, &m);
+        app_poll(&app);
+        TEST_ASSERT_EQUAL_UINT8(HL_MSG_ACK, got[n_got - 1].type);
+        vec_q = v->q;
+        plan_until_ready();
+        send_empty(HL_MSG_START);
+        app_poll(&app);
+        uint32_t t0 = app.step_t0_us;
+        tick_log_n = 0;
+        run_us(t0 + (uint32_t)v->ticks * APP_TICK_US + 20000u - clock_us);
+        TEST_ASSERT_EQUAL_UINT8(HL_STATE_IDLE, app.state);
+        TEST_ASSERT_EQUAL_INT(-1, find_event(HL_EVENT_PLAN_LATE, 0));
+        uint16_t seen = 0;
+        for (int k = 0; k < tick_log_n; k++) {
+            uint32_t dt = tick_log_us[k] - t0;
+            if ((int32_t)dt < 0 || dt % APP_TICK_US != 0u) continue;
+            uint32_t tick = dt / APP_TICK_US;
+            int32_t want[APP_JOINTS];
+            memcpy(want, v->goal[tick < v->ticks ? tick : v->ticks - 1u], sizeof want);   /* then it stays */
+            app_clamp_joints(want);
+            for (uint8_t j = 0; j < APP_JOINTS; j++) TEST_ASSERT_EQUAL_INT32(want[j], tick_log_q[k][j]);
+            seen++;
+        }
+        TEST_ASSERT_EQUAL_UINT16(v->ticks + 3u, seen);   /* the walk's ticks, WALK_DONE's and two after */
+    }
 }
 
 static void test_estop_torque_off_within_one_tick_and_latched(void)
@@ -1414,6 +1585,10 @@ int main(void)
     RUN_TEST(test_servo_tick_is_fixed_rate_even_with_planning_slices);
     RUN_TEST(test_walk_plays_every_planned_instant_and_logs_in_order);
     RUN_TEST(test_late_plan_plays_reference_pose_and_says_so);
+    RUN_TEST(test_last_instant_of_a_window_moves_into_the_next_plan);
+    RUN_TEST(test_last_instant_moves_into_the_reference_pose_when_the_next_plan_is_late);
+    RUN_TEST(test_final_step_ends_on_its_last_instant_without_a_jump);
+    RUN_TEST(test_playback_is_the_python_model);
     RUN_TEST(test_estop_torque_off_within_one_tick_and_latched);
     RUN_TEST(test_stop_ramps_to_standing_from_the_next_tick);
     RUN_TEST(test_link_loss_stops_the_walk);

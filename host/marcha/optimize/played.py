@@ -1,10 +1,10 @@
 """The figures of the trajectory the servos receive ("played trajectory").
 
 The firmware (lib/app walk_tick) plays a walk in windows of N = samples_per_step instants: every
-10 ms servo tick its goals are the linear interpolation between instant i and i + 1 of the window,
-and over the window's last instant it holds that instant's pose (it does not interpolate into the
-next window). ``tick_trajectory`` reproduces that on the joints (and on the planned hip),
-optionally rounded to the AX servo unit (300/1023 deg). The body is placed at the planned hip,
+10 ms servo tick its goals are the linear interpolation between the two instants around the tick,
+over a window's last instant into the next window's first (marcha.gait.playback, the one model of
+that timing, which the physics playback shares). ``tick_trajectory`` reproduces that on the joints
+(and on the planned hip), optionally rounded to the AX servo unit (300/1023 deg). The body is placed at the planned hip,
 or (``place="stance"``) by the joints alone: the support sole of the sample being played on its
 reference footprint (the mean of the two in double support). ``played_figures`` then takes
 the multi-body ZMP of that trajectory by finite differences of the link centres at the tick
@@ -23,11 +23,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from marcha.gait import playback
 from marcha.gait import reference as gait
 from marcha.model import kinematics as kin
 from marcha.model.robot import ROBOT, Robot
 
-TICK_S = 0.010                    # lib/app APP_TICK_US
+TICK_S = playback.TICK_S          # lib/app APP_TICK_US
 UNITS_PER_DEG = 1023.0 / 300.0    # AX-18A position unit
 
 
@@ -41,26 +42,16 @@ class TickTrajectory:
 
 def tick_trajectory(p, q, hip, tick_s: float = TICK_S, quantize: bool = True) -> TickTrajectory:
     """The servo goals of a walk (joints (n, 10) rad per gait sample, hips (n, 3) mm) at every tick,
-    as lib/app walk_tick plays them: windows of samples_per_step instants of T/N each, linear
-    interpolation inside a window, the window's last instant held; ticks until the last window ends."""
+    as lib/app walk_tick plays them (marcha.gait.playback: windows of samples_per_step instants,
+    linear interpolation between instants, across window boundaries too; ticks until the last window
+    ends)."""
     q, hip = np.asarray(q, dtype=float), np.asarray(hip, dtype=float)
-    n, big_n, dt = len(q), p.samples_per_step, gait.sample_period(p)
-    windows = -(-n // big_n)
-    win_s = big_n * dt
-    tk = np.arange(int(np.floor(windows * win_s / tick_s - 1e-9)) + 1) * tick_s
-    w = np.minimum(np.floor(tk / win_s + 1e-12).astype(int), windows - 1)
-    tin = tk - w * win_s
-    i = np.minimum(np.floor(tin / dt + 1e-9).astype(int), big_n - 1)
-    frac = np.clip((tin - i * dt) / dt, 0.0, 1.0)
-    g0 = np.minimum(w * big_n + i, n - 1)
-    last = i + 1 >= big_n
-    g1 = np.where(last, g0, np.minimum(g0 + 1, n - 1))
-    frac = np.where(last, 0.0, frac)[:, None]
-    qt = q[g0] + (q[g1] - q[g0]) * frac
+    tk = playback.ticks(len(q), p.samples_per_step, playback.sample_period_us(p), int(round(tick_s * 1e6)))
+    qt = tk.at(q)
     if quantize:
         a = np.degrees(qt) * UNITS_PER_DEG
         qt = np.radians(np.sign(a) * np.floor(np.abs(a) + 0.5) / UNITS_PER_DEG)
-    return TickTrajectory(tk, qt, hip[g0] + (hip[g1] - hip[g0]) * frac, g0)
+    return TickTrajectory(tk.t, qt, tk.at(hip), tk.i0)
 
 
 def multibody_zmp(centres: np.ndarray, masses: np.ndarray, h: float, g_mm_s2: float = ROBOT.g_mm_s2) -> np.ndarray:

@@ -2,7 +2,8 @@
 
 A trajectory (joint angles per gait instant, from `marcha plan` / `marcha optimize` CSVs or made
 in-process from a parameter file) is played as the firmware plays it: every 10 ms servo tick the
-goals are the linear interpolation between the two instants around the tick (lib/app walk_tick),
+goals are the linear interpolation between the two instants around the tick (lib/app walk_tick,
+modelled once in marcha.gait.playback, as the played trajectory of marcha.optimize.played),
 clamped to the joint limits and converted to AX units with the joint map (half away from zero),
 then the physics runs 10 ms. Each tick records the torso, soles, contact and torques; ``metrics``
 turns the record into the walking figures, comparing with the gait reference (ZMP, feet, phases).
@@ -15,13 +16,14 @@ from pathlib import Path
 
 import numpy as np
 
+from marcha.gait import playback
 from marcha.gait import reference as gait
 from marcha.model import kinematics as kin
 from marcha.model.robot import ROBOT
 from marcha.physics.servo import CENTRE, UNITS_PER_DEG
 from marcha.physics.world import N_JOINTS, Variant, World
 
-TICK_S = 0.010            # lib/app APP_TICK_US
+TICK_S = playback.TICK_S  # lib/app APP_TICK_US
 SETTLE_S = 0.5            # standing at the first pose before the walk starts
 END_S = 1.0               # standing at the last pose after it ends
 FALL_TILT_DEG = 45.0
@@ -102,12 +104,16 @@ def trajectory(ref: gait.GaitRef, q, hip, label: str) -> Trajectory:
 
 
 def tick_goals(traj: Trajectory, world: World) -> np.ndarray:
-    """Goal units (K, 10) of the servo ticks at 0, 10, 20 ms ... over the trajectory, as the firmware:
-    linear interpolation between instants, clamp to the joint limits, joint map, half away from zero."""
+    """Goal units (K, 10) of the servo ticks at 0, 10, 20 ms ... over the trajectory, as the firmware
+    (marcha.gait.playback: linear interpolation between instants, across window boundaries too),
+    clamped to the joint limits, joint map, half away from zero. The ticks end at the trajectory's
+    last instant: the firmware's further ticks (to the end of the last window) send that final pose,
+    as the standing after the walk (END_S) does."""
     from marcha.physics.model import joint_limits_rad
-    t = traj.t - traj.t[0]
-    tk = np.arange(int(np.floor(t[-1] / TICK_S + 1e-9)) + 1) * TICK_S
-    q = np.stack([np.interp(tk, t, traj.q[:, j]) for j in range(N_JOINTS)], 1)
+    p = traj.ref.params
+    tk = playback.ticks(len(traj.q), p.samples_per_step, playback.sample_period_us(p), playback.TICK_US)
+    keep = tk.t <= traj.duration_s + 1e-9
+    q = tk.at(traj.q)[keep]
     lo = np.concatenate([joint_limits_rad(kin.RIGHT)[0], joint_limits_rad(kin.LEFT)[0]])
     hi = np.concatenate([joint_limits_rad(kin.RIGHT)[1], joint_limits_rad(kin.LEFT)[1]])
     q = np.clip(q, lo, hi)

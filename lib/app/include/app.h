@@ -76,6 +76,9 @@ typedef struct {
     app_instant_t buf[2][APP_MAX_INSTANTS];
     app_instant_t ref_scratch[2]; /* reference instants i and i+1 for a late step */
     int32_t ref_idx[2];           /* instant held in each ref_scratch slot, -1 none */
+    app_instant_t next_ref;       /* reference instant 0 of step next_ref_step (its plan was late at
+                                     the end of the step before: the last instant moves to it) */
+    int32_t next_ref_step;        /* -1 none */
 
     /* planning */
     uint8_t plan_active;

@@ -90,6 +90,7 @@ void app_init(app_t *a, const app_ports_t *ports)
     a->legacy_n = a->legacy_bad = 0;
     a->legacy_lines = a->legacy_rejected = 0;
     a->ref_idx[0] = a->ref_idx[1] = -1;
+    a->next_ref_step = -1;
 
     ps_record_t defaults;
     uint8_t expect[PS_GROUPS];

@@ -1,5 +1,6 @@
-/* lib/app: the fixed-rate servo tick: walk playback (interpolated between planned instants, the
- * reference pose when a plan is late), the stopping ramp, link supervision, servo faults, LOG records. */
+/* lib/app: the fixed-rate servo tick: walk playback (interpolated between planned instants, across
+ * window boundaries too; the reference pose when a plan is late), the stopping ramp, link
+ * supervision, servo faults, LOG records. */
 #include "app_internal.h"
 
 static void send_log(app_t *a, const app_instant_t *in, uint16_t instant, uint32_t t)
@@ -71,17 +72,40 @@ static const app_instant_t *played_instant(app_t *a, uint16_t i)
     return &a->ref_scratch[slot];
 }
 
+/* The pose the walk plays at the start of the next step: the goal over the last instant of a
+ * window moves to it. Its plan when that is ready; when it is late, the reference pose of its first
+ * instant (what app_enter_step then plays; computed once and kept for it); 0 on the final step:
+ * the walk ends on its last instant (the final standing sample) and the goals stay there. */
+static const app_instant_t *next_first_instant(app_t *a)
+{
+    uint16_t next = (uint16_t)(a->step + 1u);
+    if (next >= a->steps) return 0;
+    if (a->plan_ready && a->plan_step == next) return &a->buf[a->plan_buf][0];
+    if (a->next_ref_step != (int32_t)next) {
+        a->io.planner.reference(a->io.planner.ctx, next, 0, &a->next_ref);
+        a->next_ref.flags |= APP_INST_LATE;
+        a->next_ref.cycles = 0;
+        a->next_ref_step = (int32_t)next;
+    }
+    return &a->next_ref;
+}
+
 void app_enter_step(app_t *a, uint16_t step, uint32_t t0)
 {
     a->step = step;
     a->step_t0_us = t0;
     a->played_inst = -1;
+    if (step == 0) a->next_ref_step = -1;   /* a new walk: nothing cached from the last one */
     if (a->plan_ready && a->plan_step == step) {
         a->play_buf = a->plan_buf;
         a->play_ref = 0;
     } else {
         a->play_ref = 1;   /* the plan is late: reference pose, logged */
         a->ref_idx[0] = a->ref_idx[1] = -1;
+        if (a->next_ref_step == (int32_t)step) {   /* its instant 0, computed during the last step's end */
+            a->ref_scratch[0] = a->next_ref;
+            a->ref_idx[0] = 0;
+        }
         a->plans_late++;
         app_send_event(a, HL_EVENT_PLAN_LATE, 0, step);
     }
@@ -116,12 +140,13 @@ static void walk_tick(app_t *a, uint32_t now)
         }
     }
     const app_instant_t *p0 = played_instant(a, i);
-    if (i + 1u < a->n_inst) {
-        const app_instant_t *p1 = played_instant(a, (uint16_t)(i + 1u));
+    /* over the window's last instant the goals move on to the next step's first instant: the walk
+     * is one line through all its instants, with no hold at a window's end */
+    const app_instant_t *p1 = i + 1u < a->n_inst ? played_instant(a, (uint16_t)(i + 1u)) : next_first_instant(a);
+    if (p1)
         interpolate(p0, p1, frac, a->inst_us, a->goal);
-    } else {
-        for (uint8_t j = 0; j < APP_JOINTS; j++) a->goal[j] = p0->q_bam[j];
-    }
+    else
+        for (uint8_t j = 0; j < APP_JOINTS; j++) a->goal[j] = p0->q_bam[j];   /* the final pose */
 }
 
 static void ramp_tick(app_t *a, uint32_t now)
