@@ -59,20 +59,33 @@ static uint32_t bus_writes;            /* ticks that wrote at least one goal */
 static uint32_t bus_ticks;
 static int bus_torque = -1;
 static uint8_t fault_id_next;
-#define TICK_LOG_MAX 64
-static uint32_t tick_log_us[TICK_LOG_MAX];          /* clock of each tick since tick_log_n was reset */
-static int32_t tick_log_q[TICK_LOG_MAX][APP_JOINTS]; /* and the goals it sent */
-static int tick_log_n;
 static uint32_t last_tick_us;                        /* clock of the last tick */
+/* checked at every tick while set (no log: the suite must fit the MK20DX256's RAM): the goals of
+ * the tick at walk time k APP_TICK_US from check_t0 against the vector's tick k (then its last) */
+static const playback_vector_t *check_vec;
+static uint32_t check_t0;
+static uint16_t check_seen, check_bad;
+static int32_t check_want, check_got;                /* the first mismatch */
+static void check_tick(const int32_t q[APP_JOINTS])
+{
+    uint32_t dt = clock_us - check_t0;
+    if ((int32_t)dt < 0 || dt % APP_TICK_US != 0u) return;
+    uint32_t tick = dt / APP_TICK_US;
+    int32_t want[APP_JOINTS];
+    memcpy(want, check_vec->goal[tick < check_vec->ticks ? tick : check_vec->ticks - 1u], sizeof want);
+    app_clamp_joints(want);
+    for (uint8_t j = 0; j < APP_JOINTS; j++)
+        if (want[j] != q[j] && check_bad++ == 0) {
+            check_want = want[j];
+            check_got = q[j];
+        }
+    check_seen++;
+}
 static int fake_bus_tick(void *c, const int32_t q[APP_JOINTS], uint16_t mask, app_bus_report_t *rep)
 {
     (void)c;
     last_tick_us = clock_us;
-    if (tick_log_n < TICK_LOG_MAX) {
-        tick_log_us[tick_log_n] = clock_us;
-        memcpy(tick_log_q[tick_log_n], q, sizeof tick_log_q[0]);
-        tick_log_n++;
-    }
+    if (check_vec) check_tick(q);
     for (uint8_t j = 0; j < APP_JOINTS; j++)
         if (mask & (1u << j)) bus_goal[j] = q[j];
     bus_mask = mask;
@@ -289,7 +302,7 @@ void setUp(void)
     planner_stalled = 0;
     vec_q = 0;
     refs_of_step1_inst0 = 0;
-    tick_log_n = 0;
+    check_vec = 0;
     slice_cost_us = 0;
     slice_once_us = 0;
     plans_begun = 0;
@@ -686,23 +699,17 @@ static void test_playback_is_the_python_model(void)
         plan_until_ready();
         send_empty(HL_MSG_START);
         app_poll(&app);
-        uint32_t t0 = app.step_t0_us;
-        tick_log_n = 0;
-        run_us(t0 + (uint32_t)v->ticks * APP_TICK_US + 20000u - clock_us);
+        check_t0 = app.step_t0_us;
+        check_seen = check_bad = 0;
+        check_want = check_got = 0;
+        check_vec = v;
+        run_us(check_t0 + (uint32_t)v->ticks * APP_TICK_US + 20000u - clock_us);
+        check_vec = 0;
         TEST_ASSERT_EQUAL_UINT8(HL_STATE_IDLE, app.state);
         TEST_ASSERT_EQUAL_INT(-1, find_event(HL_EVENT_PLAN_LATE, 0));
-        uint16_t seen = 0;
-        for (int k = 0; k < tick_log_n; k++) {
-            uint32_t dt = tick_log_us[k] - t0;
-            if ((int32_t)dt < 0 || dt % APP_TICK_US != 0u) continue;
-            uint32_t tick = dt / APP_TICK_US;
-            int32_t want[APP_JOINTS];
-            memcpy(want, v->goal[tick < v->ticks ? tick : v->ticks - 1u], sizeof want);   /* then it stays */
-            app_clamp_joints(want);
-            for (uint8_t j = 0; j < APP_JOINTS; j++) TEST_ASSERT_EQUAL_INT32(want[j], tick_log_q[k][j]);
-            seen++;
-        }
-        TEST_ASSERT_EQUAL_UINT16(v->ticks + 3u, seen);   /* the walk's ticks, WALK_DONE's and two after */
+        TEST_ASSERT_EQUAL_INT32(check_want, check_got);   /* the first goal that differs, if any */
+        TEST_ASSERT_EQUAL_UINT16(0, check_bad);
+        TEST_ASSERT_EQUAL_UINT16(v->ticks + 3u, check_seen);   /* the walk's ticks, WALK_DONE's and two after */
     }
 }
 
