@@ -107,9 +107,9 @@ def played_figures(ref: gait.GaitRef, q, hip, tick_s: float = TICK_S, quantize: 
     servos' goals put it) or "planned" (default: at the planned hip). quantize: the goals rounded
     to the servo unit first. Defaults measured on the default walk (docs/optimizer.md "Played
     trajectory"): the second difference at 10 ms turns the 0.29 deg unit into ZMP noise (IK walk,
-    planned placement: 12.4 -> 15.2 mm mean; stance placement: 12.4 -> 102 mm) that the servos'
+    planned placement: 11.2 -> 14.4 mm mean; stance placement: 11.2 -> 102 mm) that the servos'
     own response filters, and stance placement of a pose whose soles miss their footprints (the
-    unoptimized reference, 23 mm) jumps at every support change (2,491 mm max), so the default is
+    unoptimized reference, 23 mm) jumps at every support change (2,395 mm max), so the default is
     the unquantized goals at the planned hip; both switches stay for the comparison."""
     tt = tick_trajectory(ref.params, q, hip, tick_s, quantize)
     if place == "stance":
