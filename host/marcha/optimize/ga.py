@@ -39,6 +39,7 @@ FLAG_NONUNIFORM = 0x04
 FLAG_FLAT_ANKLE = 0x08
 FLAG_IK = 0x10          # analytic-IK mode: only the hip genes are searched; legs by IK
 FLAG_PREDICT = 0x20     # warm genes extrapolated at constant velocity from the last two instants
+FLAG_COM = 0x40         # CoM-tracking fitness ([ga] fitness = 1): the CoM's distance to the instant's target
 
 
 # ---------------------------------------------------------------- unit conversions
@@ -88,7 +89,8 @@ def ga_params(**kw):
 def flags_of(ga) -> int:
     return ((FLAG_ELITISM if ga.elitism else 0) | (FLAG_WARM_START if ga.warm_start else 0)
             | (FLAG_NONUNIFORM if ga.nonuniform else 0) | (FLAG_FLAT_ANKLE if ga.flat_ankle else 0)
-            | (FLAG_IK if ga.ik else 0) | (FLAG_PREDICT if ga.predict else 0))
+            | (FLAG_IK if ga.ik else 0) | (FLAG_PREDICT if ga.predict else 0)
+            | (FLAG_COM if ga.fitness == 1 else 0))
 
 
 def ga_fixed(ga) -> "GaFixed":
@@ -107,7 +109,7 @@ def ga_fixed(ga) -> "GaFixed":
                    w_tilt_um=rnd(c["w_tilt_um_per_deg"] * 5729578, 100000),   # x 180/pi: per unit sine
                    gate_um=c["threshold_um"], band=(bj,) * JOINT_GENES + (bh, bh, bz),
                    w_smooth_q16=c["w_smooth_q16"], track_um=c["track_um"],
-                   max_step_bam=rnd(c["max_step_mdeg"] * (1 << 32), 360000))
+                   max_step_bam=rnd(c["max_step_mdeg"] * (1 << 32), 360000), w_acc_q16=c["w_acc_q16"])
 
 
 @dataclass(frozen=True)
@@ -128,15 +130,17 @@ class GaFixed:
     w_smooth_q16: int = 0
     track_um: int = 0
     max_step_bam: int = 0     # joint-rate limit per instant, bam32 (0: off)
+    w_acc_q16: int = 0        # CoM-tracking fitness: weight of the deviation's second difference, Q16
 
     def check(self) -> int:
         """0 when valid, else the 1-based index of the bad field (as ga_params_check)."""
         checks = [2 <= self.pop <= POP_MAX, 1 <= self.gens <= GEN_MAX, 0 <= self.pc_q16 <= Q16,
                   0 <= self.pm_q16 <= Q16, 0 <= self.lambda_q16 <= Q16, 0 <= self.conv_q16 <= Q16,
-                  0 <= self.nonuniform_b <= 16, self.flags & ~0x3F == 0,
+                  0 <= self.nonuniform_b <= 16, self.flags & ~0x7F == 0,
                   0 <= self.w_foot_q16 <= 64 << 16, 0 <= self.w_tilt_um <= 10_000_000,
                   self.gate_um >= -1, all(b >= 0 for b in self.band), 0 <= self.w_smooth_q16 <= 10 << 16,
-                  0 <= self.track_um <= 20000, 0 <= self.max_step_bam <= MAX_STEP_BAM_MAX]
+                  0 <= self.track_um <= 20000, 0 <= self.max_step_bam <= MAX_STEP_BAM_MAX,
+                  0 <= self.w_acc_q16 <= 1000 << 16]
         for i, ok in enumerate(checks):
             if not ok:
                 return i + 1
@@ -157,6 +161,9 @@ class InstantRef:
     poly: np.ndarray | None = None  # support polygon (m, 2) CCW, mm; None: from feet and contact
     prev_hip: np.ndarray | None = None  # previous instant's best hip (continuity term), mm
     prev_q_bam: np.ndarray | None = None  # (8,) previous instant's joint genes (rate limit), bam32
+    com_target: np.ndarray | None = None  # (3,) CoM-tracking fitness: the instant's target CoM, mm
+    prev_dev: np.ndarray | None = None    # (2, 2) CoM-tracking fitness: x, y CoM deviation from the
+    #                                       target of the previous two instants (i-1, i-2), mm
 
     def fixed(self) -> dict:
         return {"q_bam": bam_from_rad(self.q), "hip_um": um_from_mm(self.hip),
@@ -235,9 +242,11 @@ class Terms:
     foot_err: np.ndarray   # (P, 2) mm
     tilt_deg: np.ndarray   # (P, 2) deg
     soles: np.ndarray      # (P, 2, 3) mm
+    com: np.ndarray | None = None   # (P, 3) mm
 
     def row(self, i: int) -> "Terms":
-        return Terms(self.zmp[i], self.zmp_err[i], self.foot_err[i], self.tilt_deg[i], self.soles[i])
+        return Terms(self.zmp[i], self.zmp_err[i], self.foot_err[i], self.tilt_deg[i], self.soles[i],
+                     None if self.com is None else self.com[i])
 
 
 def fitness_batch(ref: InstantRef, fp: GaFixed, genes, form: str = "corrected"):
@@ -257,6 +266,17 @@ def fitness_batch(ref: InstantRef, fp: GaFixed, genes, form: str = "corrected"):
         zmp = np.stack([com[:, 0] + (com[:, 2] * ax - com[:, 0] * az) / gz,
                         com[:, 1] + (com[:, 2] * ay - com[:, 1] * az) / gz], 1)
     zerr = np.hypot(*(zmp - ref.zmp_ref).T)
+    if fp.flags & FLAG_COM:
+        # CoM tracking: the CoM's x, y distance to the instant's target, plus w_acc times the second
+        # difference of the deviation against the two instants already decided (the ZMP error a
+        # deviation makes is the deviation minus Zc/(g dt^2) times its second difference)
+        if ref.com_target is None:
+            raise ValueError("[ga] fitness = 1 needs each instant's com_target (marcha.optimize.consistent.gait_refs)")
+        dev = com[:, :2] - np.asarray(ref.com_target, dtype=float)[None, :2]
+        zerr = np.hypot(*dev.T)
+        if fp.w_acc_q16 and ref.prev_dev is not None:
+            pd = np.asarray(ref.prev_dev, dtype=float)
+            zerr = zerr + (fp.w_acc_q16 / Q16) * np.hypot(*(dev - 2.0 * pd[0] + pd[1]).T)
     d = np.linalg.norm(soles - ref.feet[None], axis=2)
     sin_tilt = np.clip(np.hypot(normals[..., 0], normals[..., 1]), 0.0, 1.0)
     f_mm = zerr + (fp.w_foot_q16 / Q16) * d.sum(1) / 2.0 + (fp.w_tilt_um / 1000.0) * sin_tilt.sum(1) / 2.0
@@ -264,7 +284,7 @@ def fitness_batch(ref: InstantRef, fp: GaFixed, genes, form: str = "corrected"):
         d2 = ((hip - ref.prev_hip) ** 2).sum(1)          # mm^2: quadratic, so small moves are cheap
         f_mm = f_mm + (fp.w_smooth_q16 / Q16) * d2
     f_um = np.floor(f_mm * 1000.0).astype(np.int64)
-    return f_um, Terms(zmp, zerr, d, np.degrees(np.arcsin(sin_tilt)), soles)
+    return f_um, Terms(zmp, zerr, d, np.degrees(np.arcsin(sin_tilt)), soles, com)
 
 
 # ---------------------------------------------------------------- analytic leg IK (flat sole)
@@ -569,6 +589,22 @@ def predicted_genes(done: list, flags: int):
     return done[-1].genes
 
 
+def previous_deviations(refs: list[InstantRef], out: list[GaResult]) -> np.ndarray:
+    """(2, 2) x, y CoM deviation from the target of instants i-1 and i-2 (the first instant of the
+    walk counts as at rest on its target: zeros before it), mm."""
+    dev = np.zeros((2, 2))
+    for k in (1, 2):
+        if len(out) >= k:
+            j = len(out) - k
+            com = out[j].terms.com if getattr(out[j].terms, "com", None) is not None else None
+            if com is None:
+                continue
+            dev[k - 1] = np.asarray(com)[:2] - np.asarray(refs[j].com_target)[:2]
+    if len(out) == 1:
+        dev[1] = dev[0]     # standing before the walk: the first pose held
+    return dev
+
+
 def replan(refs: list[InstantRef], fp: GaFixed, run_seed: int, progress=None) -> list[GaResult]:
     """Every instant in order, instant i warm-starting from i-1 when the flag is set (ga_replan)."""
     out: list[GaResult] = []
@@ -578,6 +614,8 @@ def replan(refs: list[InstantRef], fp: GaFixed, run_seed: int, progress=None) ->
             ref = replace(ref, prev_hip=warm[HIP_X:] / 1000.0)
         if out and fp.max_step_bam:
             ref = replace(ref, prev_q_bam=out[-1].genes[:JOINT_GENES].copy())
+        if fp.flags & FLAG_COM and ref.com_target is not None:
+            ref = replace(ref, prev_dev=previous_deviations(refs, out))
         out.append(run_instant(ref, fp, instant_seed(run_seed, i), warm))
         if progress is not None:
             progress(1)
@@ -759,8 +797,9 @@ def optimize_report(ps, progress=None) -> dict:
     """`marcha optimize`'s run and figures for a ParamSet: the gait reference, the GA run, its
     joints, the smoothed joints and hip, and the summaries before / after / smoothed."""
     from marcha.gait import reference as gait
-    g = gait.reference(ps.gait)
-    refs = refs_from_gait(g)
+    from marcha.optimize import consistent      # the played-consistent hip ([ga] correct, fitness)
+    g0 = gait.reference(ps.gait)
+    g, refs = consistent.gait_refs(ps, g0)
     ga = ps.ga
     run = optimize_gait(refs, ga, progress)
     qr, ql = run.joints_rad()
@@ -770,7 +809,7 @@ def optimize_report(ps, progress=None) -> dict:
     s_hip = smooth_joints(hip, ga.harmonics, 2 * ps.gait.samples_per_step)
     return {"params": ps, "gait": g, "refs": refs, "run": run, "qr": qr, "ql": ql, "hip": hip,
             "sqr": sq[:, :5], "sql": sq[:, 5:], "s_hip": s_hip,
-            "before": summary(refs, g.q_right, g.q_left, g.hip),
+            "before": summary(refs, g0.q_right, g0.q_left, g0.hip),
             "after": summary(refs, qr, ql, hip, evals),
             "skipped": sum(r.skipped for r in run.results),
             "smoothed": summary(refs, sq[:, :5], sq[:, 5:], s_hip)}
@@ -795,6 +834,7 @@ def load_gait_refs(params_file=None):
     A refused file raises marcha.gait.paramfile.ParamFileRejected."""
     from marcha.gait import paramfile
     from marcha.gait import reference as gait
+    from marcha.optimize import consistent
     ps = paramfile.load_param_file(params_file).params if params_file else params.default_params()
-    g = gait.reference(ps.gait)
-    return ps, g, refs_from_gait(g)
+    g, refs = consistent.gait_refs(ps, gait.reference(ps.gait))
+    return ps, g, refs

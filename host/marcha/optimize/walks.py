@@ -5,12 +5,13 @@ from __future__ import annotations
 import numpy as np
 
 from marcha.gait import reference as gait
+from marcha.optimize import consistent
 from marcha.optimize import ga as op
 
 SOURCES = ("optimized", "smoothed", "reference", "ik")
 SOURCES_HELP = ("optimized (the per-instant GA, what the firmware plays), smoothed (its harmonic fit, as "
                 "marcha optimize writes), reference (the unoptimized human joints at the reference hip), "
-                "ik (leg IK at the reference hip, no GA)")
+                "ik (leg IK at the reference hip, no GA; with [ga] correct, at the corrected hip)")
 
 
 def walk_joints(ps, source: str = "optimized", progress=None, rest: bool = True):
@@ -21,13 +22,11 @@ def walk_joints(ps, source: str = "optimized", progress=None, rest: bool = True)
     ref = gait.reference(ps.gait, rest=rest)
     if source == "reference":
         return ref, np.concatenate([ref.q_right, ref.q_left], 1), ref.hip.copy()
+    # the hip corrected [ga] correct times (marcha.optimize.consistent; 0: the reference's)
+    ref, refs = consistent.gait_refs(ps, ref)
     if source == "ik":
-        q = np.zeros((len(ref), 10))
-        for i in range(len(ref)):
-            qr, ql = op.ik_legs(ref.hip[i], ref.foot[i])
-            q[i] = np.concatenate([qr[0], ql[0]])
-        return ref, q, ref.hip.copy()
-    run = op.optimize_gait(op.refs_from_gait(ref), ps.ga, progress)
+        return ref, consistent.ik_walk(ref.hip, ref.foot), ref.hip.copy()
+    run = op.optimize_gait(refs, ps.ga, progress)
     qr, ql = run.joints_rad()
     q, hip = np.concatenate([qr, ql], 1), np.asarray(run.hip, dtype=float)
     if source == "smoothed":

@@ -65,6 +65,9 @@ typedef struct {
     uint16_t predict;  /* predict: 1: warm start and continuity anchor extrapolate the last two instants' best at constant velocity [0..1 switch, x1] */
     int32_t track_um;  /* track: tracking band: with a warm start, the hip genes also stay within +- track of the warm (predicted) hip (0: off) [0..20 mm, x1000] */
     int32_t max_step_mdeg;  /* max_step: joint-rate limit: no joint moves more than this between neighbouring instants (0: off) [0..45 deg, x1000] */
+    uint16_t fitness;  /* fitness: 0: ZMP of the candidate's CoM with the reference hip's planned acceleration (the source's); 1: CoM tracking, the CoM's distance to the IK pose's CoM at the (corrected) reference hip (docs/optimizer.md) [0..1 switch, x1] */
+    int32_t w_acc_q16;  /* w_acc: CoM-tracking fitness: mm of fitness per mm of the CoM deviation's second difference against the two previous instants [0..1000 1, x65536] */
+    uint16_t correct;  /* correct: multi-body corrections of the cart-table hip reference before the GA (0: none; docs/optimizer.md 'Played-consistent hip') [0..4 iterations, x1] */
 } gait_ga_params_t;
 
 /* field indices (the order of data/params.toml; GAIT_GA_P_* for the [ga] group) */
@@ -122,11 +125,14 @@ enum {
     GAIT_GA_P_PREDICT = 22,
     GAIT_GA_P_TRACK = 23,
     GAIT_GA_P_MAX_STEP = 24,
-    GAIT_GA_P_COUNT = 25
+    GAIT_GA_P_FITNESS = 25,
+    GAIT_GA_P_W_ACC = 26,
+    GAIT_GA_P_CORRECT = 27,
+    GAIT_GA_P_COUNT = 28
 };
 
 #define GAIT_PARAMS_DEFAULT_INIT { 60000, 10000, 6u, 1000000, 700000, 300000, 212000, 0, 30000, 35360, 40000, -8000, 80u, 50000, 45416, -19, 13894, 34366, 13500, 72549, -2949, 38993, 1u, 166000 }
-#define GAIT_GA_PARAMS_DEFAULT_INIT { 12u, 12u, 262144, 393216, 1000, 8000, 52429, 6554, 26214, 1000, 20261213u, 10u, 3277, 0u, 2u, 1u, 1u, 0u, 10000, 1u, 0, 0, 1u, 1000, 1000 }
+#define GAIT_GA_PARAMS_DEFAULT_INIT { 12u, 12u, 262144, 393216, 1000, 8000, 52429, 6554, 26214, 1000, 20261213u, 10u, 3277, 0u, 2u, 1u, 1u, 0u, 10000, 1u, 0, 0, 1u, 1000, 1000, 0u, 0, 0u }
 /* the firmware's own limits (firmware_max of data/params.toml; below max: the host's offline
  * commands may go further, `marcha upload` may not) */
 #define GAIT_P_SAMPLES_PER_STEP_FIRMWARE_MAX 80u  /* samples_per_step, samples */

@@ -56,4 +56,7 @@ const param_desc_t GAIT_GA_PARAM_DESC[GAIT_GA_P_COUNT] = {
     { "predict", "predict", (uint16_t)offsetof(gait_ga_params_t, predict), PARAM_U16, 0, 1 },
     { "track", "track_um", (uint16_t)offsetof(gait_ga_params_t, track_um), PARAM_I32, 0, 20000 },
     { "max_step", "max_step_mdeg", (uint16_t)offsetof(gait_ga_params_t, max_step_mdeg), PARAM_I32, 0, 45000 },
+    { "fitness", "fitness", (uint16_t)offsetof(gait_ga_params_t, fitness), PARAM_U16, 0, 1 },
+    { "w_acc", "w_acc_q16", (uint16_t)offsetof(gait_ga_params_t, w_acc_q16), PARAM_I32, 0, 65536000 },
+    { "correct", "correct", (uint16_t)offsetof(gait_ga_params_t, correct), PARAM_U16, 0, 4 },
 };

@@ -1,0 +1,125 @@
+"""The played-consistent hip (marcha.optimize.consistent) and the CoM-tracking fitness ([ga] fitness = 1)."""
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from marcha.gait import params
+from marcha.gait import reference as gait
+from marcha.model import kinematics as kin
+from marcha.optimize import consistent
+from marcha.optimize import ga as op
+from marcha.optimize.played import played_figures
+from marcha.optimize.walks import walk_joints
+
+
+@pytest.fixture(scope="module")
+def ref():
+    return gait.reference(params.GaitParams())
+
+
+def instant_error(r: gait.GaitRef) -> np.ndarray:
+    q = consistent.ik_walk(r.hip, r.foot)
+    return np.linalg.norm(consistent.instant_zmp(r, q, r.hip) - r.zmp, axis=1)
+
+
+def test_ik_walk_equals_ik_legs(ref):
+    q = consistent.ik_walk(ref.hip[::97], ref.foot[::97])
+    for k, i in enumerate(range(0, len(ref), 97)):
+        qr, ql = op.ik_legs(ref.hip[i], ref.foot[i])
+        assert np.allclose(q[k], np.concatenate([qr[0], ql[0]]), atol=1e-12)
+
+
+def test_instant_zmp_of_a_still_pose_is_its_com(ref):
+    """No motion: the multi-body ZMP is the CoM's floor projection at every instant."""
+    n = 5
+    hip, feet = np.repeat(ref.hip[:1], n, 0), np.repeat(ref.foot[:1], n, 0)
+    q = consistent.ik_walk(hip, feet)
+    r = replace(ref, hip=hip, foot=feet, t=ref.t[:n], zmp=ref.zmp[:n])
+    z = consistent.instant_zmp(r, q, hip)
+    c = kin.com(q[0, :5], q[0, 5:], hip[0])
+    assert np.allclose(z, c[None, :2], atol=1e-9)
+
+
+def test_correction_drives_the_multibody_zmp_to_the_reference(ref):
+    """Default walk: plain IK at the cart-table hip misses the ZMP reference by 11.8 mm mean at
+    instant resolution; one correction 3.9 mm, two 1.4 mm (docs/optimizer.md)."""
+    e = [instant_error(consistent.corrected_reference(ref, k)) for k in (0, 1, 2)]
+    means = [float(x.mean()) for x in e]
+    assert means[0] > 10.0
+    assert means[1] < 0.4 * means[0] and means[1] < 4.5
+    assert means[2] < 0.45 * means[1] and means[2] < 1.6
+    assert float(e[2].max()) < 4.0
+
+
+def test_correction_changes_only_the_hip_xy_and_starts_and_ends_at_rest(ref):
+    rc = consistent.corrected_reference(ref, 2)
+    assert consistent.corrected_reference(ref, 0) is ref
+    assert np.array_equal(rc.hip[:, 2], ref.hip[:, 2]) and np.array_equal(rc.foot, ref.foot)
+    assert np.array_equal(rc.zmp, ref.zmp) and np.array_equal(rc.q_right, ref.q_right)
+    d = np.abs(rc.hip[:, :2] - ref.hip[:, :2])
+    assert d.max() > 5.0                            # it does move the hip (the CoM-hip offset, ~9 mm in x)
+    assert np.abs(rc.hip_vel[[0, -1], :2]).max() < 0.05     # mm/s: the correction has the rest shifts too
+    dt = gait.sample_period(ref.params)
+    x = np.concatenate([rc.hip[:1], rc.hip, rc.hip[-1:]])[:, :2]
+    assert np.allclose(rc.hip_acc[:, :2], (x[2:] - 2 * x[1:-1] + x[:-2]) / dt ** 2)
+
+
+def test_corrected_ik_walk_plays_closer_to_the_reference():
+    """The played trajectory (marcha.optimize.played, the firmware's timing) of the IK walk at the hip
+    corrected twice has a third of the plain IK's mean ZMP error (12.4 -> 3.5 mm); its maximum is
+    the window hold's spike at the window boundaries (docs/optimizer.md)."""
+    base = params.default_params()
+    plain = played_figures(*walk_joints(base, "ik")).summary()
+    ps = params.ParamSet(base.gait, base.ga.replace(correct=2))
+    corr = played_figures(*walk_joints(ps, "ik")).summary()
+    assert plain["zmp_mean_mm"] > 11.0
+    assert corr["zmp_mean_mm"] < 0.35 * plain["zmp_mean_mm"]
+
+
+def test_com_fitness_is_the_com_distance_plus_its_second_difference():
+    refs = op.sway_refs(n=3)
+    fp = op.ga_fixed(op.ga_params(fitness=1, w_acc=2.0, W=4.0, w_tilt=10.0, max_step=0.0))
+    assert fp.flags & op.FLAG_COM and fp.w_acc_q16 == 2 * 65536
+    r = refs[1]
+    g0 = np.concatenate([np.zeros(8, dtype=np.int64), op.um_from_mm(r.hip)])
+    with pytest.raises(ValueError, match="com_target"):
+        op.fitness_batch(r, fp, g0)
+    _, t0 = op.fitness_batch(r, replace(fp, flags=fp.flags & ~op.FLAG_COM), g0)
+    target = t0.com[0] + np.array([3.0, -4.0, 0.0])
+    prev = np.array([[1.0, 0.5], [0.2, 0.0]])
+    r = replace(r, com_target=target, prev_dev=prev)
+    f, t = op.fitness_batch(r, fp, g0)
+    dev = t.com[0, :2] - target[:2]
+    expect = np.hypot(*dev) + 2.0 * np.hypot(*(dev - 2 * prev[0] + prev[1]))
+    assert t.zmp_err[0] == pytest.approx(expect, abs=1e-9)
+    assert np.hypot(*dev) == pytest.approx(5.0, abs=1e-9)
+    foot = 4.0 * t.foot_err[0].sum() / 2 + 10.0 * np.sin(np.radians(t.tilt_deg[0])).sum() / 2
+    assert f[0] == int(np.floor((expect + foot) * 1000.0))
+
+
+def test_com_fitness_gate_keeps_the_pose_on_its_target():
+    """With the targets the IK poses' own CoM, every instant's reference pose is on target: the gate
+    keeps it (1 evaluation) and the GA returns the IK walk at the reference hip."""
+    base = params.default_params()
+    p = base.gait.replace(k=2)
+    ps = params.ParamSet(p, base.ga.replace(fitness=1, warm_start=0, max_step=0.0))
+    ref, refs = consistent.gait_refs(ps)
+    run = op.optimize_gait(refs, ps.ga)
+    assert all(r.skipped and r.evals == 1 for r in run.results)
+    assert np.allclose(run.hip, ref.hip, atol=1e-3)
+
+
+def test_com_fitness_gait_refs_and_bad_values():
+    base = params.default_params()
+    ps = params.ParamSet(base.gait.replace(k=2), base.ga.replace(fitness=1, correct=1))
+    ref, refs = consistent.gait_refs(ps)
+    com = consistent.com_targets(ref)
+    assert np.array_equal(refs[7].com_target, com[7]) and refs[7].prev_dev is None
+    assert np.allclose(refs[7].hip, ref.hip[7])
+    with pytest.raises(params.ParamError, match="fitness"):
+        params.make("ga", {"fitness": 2})
+    with pytest.raises(params.ParamError, match="correct"):
+        params.make("ga", {"correct": 5})
