@@ -61,6 +61,9 @@ void bench_plan_slice(uint32_t idx);    /* counted: one planner slice */
 void bench_servo_setup(uint32_t idx);   /* not counted: map, goals = default gait references at idx */
 void bench_servo_tick(uint32_t idx);    /* counted: encode the goals prepared by bench_servo_setup */
 
+/* bench_correct.c: one multi-body hip correction (ga_hip_correction) of the default gait on 2 steps */
+void bench_hip_correction(uint32_t idx);
+
 /* bench_gait.c: accuracy over the default gait, bench_accuracy's layout, sample n */
 uint32_t bench_gait_count(void);
 void bench_gait_accuracy(uint32_t n);

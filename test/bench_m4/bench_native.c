@@ -88,6 +88,8 @@ int main(void)
     dump("replan_step", 0u);
     bench_fourier(0u);
     dump("fourier", 0u);
+    bench_hip_correction(0u);
+    dump("hip_correction", 0u);
     bench_servo_setup(0u);
     bench_servo_tick(0u);
     dump("servo_tick", 0u);

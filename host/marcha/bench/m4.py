@@ -930,6 +930,7 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
                        ("bench_replan_step", "replan one step (50 instants, all unstable)"),
                        ("bench_replan_step_ik", "replan one step, IK mode"),
                        ("bench_fourier", "Fourier smoothing (8 joints x 100 samples, 10 harm.)"),
+                       ("bench_hip_correction", "hip correction, 1 iteration (185 samples, 2 steps)"),
                        ("bench_servo_tick", "servo tick encoding (SYNC_WRITE of 10 goals)")):
         if not tgt.has(sym):
             p(f"  {label:<52} {'not measured: its library is not in lib/ yet':>40}")
@@ -990,6 +991,7 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
                     "ga_fitness_ik": "bench_ga_fitness_ik", "ga_instant": "bench_ga_instant",
                     "ga_instant_ik": "bench_ga_instant_ik", "replan_step": "bench_replan_step",
                     "replan_step_ik": "bench_replan_step_ik", "fourier": "bench_fourier",
+                    "hip_correction": "bench_hip_correction",
                     "servo_tick": "bench_servo_tick"}
         entries = [entry_of[k] for k in figures["stack"] if k in entry_of]
         fw_entries = ["fw_poll", "fw_init"] if tgt.has("fw_poll") else []
@@ -1055,7 +1057,8 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
     p("")
     if nat:
         n_checked = 3 * n_pose + (n_fit if ga else 0) + figures.get("n_checked_extra", 0) + sum(
-            1 for k in ("ga_instant", "ga_instant_ik", "replan_step", "replan_step_ik", "fourier", "servo_tick")
+            1 for k in ("ga_instant", "ga_instant_ik", "replan_step", "replan_step_ik", "fourier", "servo_tick",
+                      "hip_correction")
             if k in figures)
         figures["n_checked"] = n_checked
         if figures["mismatches"]:

@@ -23,10 +23,10 @@ REPO = Path(__file__).resolve().parents[3]
 
 def generated() -> dict[str, Callable[[], str]]:
     """path (relative to the repository) -> generator, over every generator module."""
-    from marcha.codegen import docs, fixmath, ga_vectors, gait, params, protocol, robot
+    from marcha.codegen import correct_vectors, docs, fixmath, ga_vectors, gait, params, protocol, robot
     from marcha.gait import paramfile
     out: dict[str, Callable[[], str]] = {}
-    for mod in (robot, params, gait, protocol, ga_vectors, fixmath):
+    for mod in (robot, params, gait, protocol, ga_vectors, fixmath, correct_vectors):
         out.update(mod.GENERATED)
     # the example default parameter file is `marcha params --defaults`
     out["host/examples/default.toml"] = paramfile.defaults_toml

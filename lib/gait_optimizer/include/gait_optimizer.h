@@ -262,6 +262,20 @@ uint32_t ga_atan2_bam(int64_t y, int64_t x);
  * (0..GA_SMOOTH_MAX_H, 2h < n) is out of range. */
 int ga_smooth_fourier(const int32_t *x, uint16_t n, uint16_t h, int32_t *y);
 
+/* ------------------------------------------------------------------ played-consistent hip */
+/* Multi-body corrections of the cart-table hip reference (docs/optimizer.md "Played-consistent
+ * hip"; marcha.optimize.consistent.corrected_reference): per iteration, the IK poses (ga_leg_ik) at
+ * the gait hip + dc of every sample, their multi-body ZMP (link centres of model_pose, central second
+ * differences over the sample period, the first and last pose held), e = ZMP_mb - ZMP_ref, and dc +=
+ * the cart-table solution of -e with the rest shifts (the r^|k| kernel of gait_ct_kernel, the end
+ * terms of the hip reference). Whole walk: n = gait_sample_count(p) samples; dc_um[n][2] (hip x, y
+ * correction, um) is added to (start from zeros), work_um[n][2] is scratch; both caller-owned.
+ * Returns 0, or -1 when n or iterations (0..GA_CORRECT_ITER_MAX) do not fit. p must have passed
+ * gait_params_check. */
+#define GA_CORRECT_ITER_MAX 4
+int ga_hip_correction(const gait_params_t *p, uint8_t iterations, uint16_t n, int32_t dc_um[][2],
+                      int32_t work_um[][2]);
+
 #ifdef __cplusplus
 }
 #endif

@@ -1,0 +1,169 @@
+/* The played-consistent hip (docs/optimizer.md "Played-consistent hip"): multi-body corrections of
+ * the cart-table hip reference, the fixed-point twin of marcha.optimize.consistent.corrected_reference.
+ * Whole walk, caller-owned buffers, no heap, no float. */
+#include <stdint.h>
+
+#include "gait.h"
+#include "gait_optimizer.h"
+
+static int64_t div_round(int64_t a, int64_t b)   /* b > 0 */
+{
+    return a >= 0 ? (a + b / 2) / b : -((-a + b / 2) / b);
+}
+
+/* g dt^2 in um, Q8 (the second differences below are accelerations times dt^2) */
+static int64_t g_dt2_q8(int32_t dt_us)
+{
+    const int64_t a = (int64_t)MODEL_G_UM_S2 * dt_us / 1000;      /* <= 1.3e10 at dt 1.25 s */
+    return div_round(a * dt_us * 256, 1000000000);                 /* a * dt * 256 <= 4e18 */
+}
+
+/* IK pose (link centres) of sample n at the gait hip + dc */
+static void pose_at(const gait_params_t *p, uint32_t n, const int32_t dc_um[][2], gait_sample_t *s,
+                    vec3_um_t centre[MODEL_CENTRES])
+{
+    uint32_t qr[MODEL_JOINTS], ql[MODEL_JOINTS];
+    model_pose_t pose;
+    (void)gait_sample_at(p, n, s);
+    const vec3_um_t hip = { s->hip.x + dc_um[n][0], s->hip.y + dc_um[n][1], s->hip.z };
+    ga_leg_ik(MODEL_RIGHT, &hip, &s->foot[MODEL_RIGHT], qr);
+    ga_leg_ik(MODEL_LEFT, &hip, &s->foot[MODEL_LEFT], ql);
+    model_pose(qr, ql, &hip, &pose);
+    for (uint32_t i = 0; i < MODEL_CENTRES; ++i) centre[i] = pose.centre[i];
+}
+
+/* multi-body ZMP (um) of the middle of three consecutive poses (played.multibody_zmp) */
+static void mb_zmp(const vec3_um_t a[MODEL_CENTRES], const vec3_um_t b[MODEL_CENTRES],
+                   const vec3_um_t c[MODEL_CENTRES], int64_t gq8, int32_t out_um[2])
+{
+    int64_t nx = 0, ny = 0, den = 0;
+    for (uint32_t i = 0; i < MODEL_CENTRES; ++i) {
+        const int64_t m = MODEL_MASS_DG[i];
+        const int64_t az = ((int64_t)a[i].z - 2 * (int64_t)b[i].z + c[i].z) * 256 + gq8;   /* (z'' + g) dt^2, Q8 */
+        const int64_t ax = ((int64_t)a[i].x - 2 * (int64_t)b[i].x + c[i].x) * 256;
+        const int64_t ay = ((int64_t)a[i].y - 2 * (int64_t)b[i].y + c[i].y) * 256;
+        nx += m * (b[i].x * az - (int64_t)b[i].z * ax);
+        ny += m * (b[i].y * az - (int64_t)b[i].z * ay);
+        den += m * az;
+    }
+    if (den <= 0) den = 1;   /* free fall: no ZMP (not reached by a walk the parameters allow) */
+    out_um[0] = (int32_t)div_round(nx, den);
+    out_um[1] = (int32_t)div_round(ny, den);
+}
+
+/* e = ZMP_mb - ZMP_ref of every sample (the first and last pose held before and after the walk) */
+static void zmp_errors(const gait_params_t *p, uint16_t n, const int32_t dc_um[][2], int32_t e_um[][2])
+{
+    gait_sample_t s;
+    vec3_um_t ring[3][MODEL_CENTRES];
+    int32_t zref[2][2];               /* ZMP reference of the previous two samples */
+    const int64_t gq8 = g_dt2_q8(gait_sample_period_us(p));
+    int32_t z[2];
+    pose_at(p, 0, dc_um, &s, ring[0]);
+    zref[0][0] = s.zmp_um[0];
+    zref[0][1] = s.zmp_um[1];
+    for (uint32_t m = 0; m < n; ++m) {
+        /* ring[m % 3] holds pose m; pose m + 1 (or m held at the end) goes into ring[(m + 1) % 3] */
+        const uint32_t cur = m % 3u, nxt = (m + 1u) % 3u, prv = (m + 2u) % 3u;
+        if (m + 1u < n) {
+            pose_at(p, m + 1u, dc_um, &s, ring[nxt]);
+            zref[(m + 1u) & 1u][0] = s.zmp_um[0];
+            zref[(m + 1u) & 1u][1] = s.zmp_um[1];
+        } else {
+            for (uint32_t i = 0; i < MODEL_CENTRES; ++i) ring[nxt][i] = ring[cur][i];
+        }
+        mb_zmp(m == 0u ? ring[cur] : ring[prv], ring[cur], ring[nxt], gq8, z);
+        e_um[m][0] = z[0] - zref[m & 1u][0];
+        e_um[m][1] = z[1] - zref[m & 1u][1];
+    }
+}
+
+/* the rest shifts of marcha.gait.reference.rest_plan on x (um, in place), both ends */
+static void rest_shifts(const gait_params_t *p, uint16_t n, int32_t r_q30, uint16_t k, int32_t x[][2])
+{
+    const int64_t s0 = (int64_t)gait_start_samples(p);
+    if (s0 < 2) return;
+    int64_t phi = 0, w = (int64_t)1 << 30;   /* phi = sum_{d=1..S0} r^d bump(d), bump Q30 (4 d (S0 - d) / S0^2) */
+    for (int64_t d = 1; d <= s0; ++d) {
+        w = (w * r_q30 + (1 << 29)) >> 30;
+        phi += div_round(w * 4 * d * (s0 - d), s0 * s0);
+    }
+    for (uint32_t end = 0; end < 2u; ++end) {
+        const int32_t *x0 = end ? x[n - 1u] : x[0];
+        int64_t sum[2] = { 0, 0 };            /* sum_{d=1..K} r^d (x[d] - x[0]), Q30 um */
+        w = (int64_t)1 << 30;
+        for (uint32_t d = 1; d <= k; ++d) {
+            w = (w * r_q30 + (1 << 29)) >> 30;
+            const uint32_t i = end ? (d < n ? n - 1u - d : 0u) : (d < n ? d : n - 1u);
+            sum[0] += w * (x[i][0] - x0[0]);
+            sum[1] += w * (x[i][1] - x0[1]);
+        }
+        const int64_t a[2] = { -div_round(sum[0], phi >> 16), -div_round(sum[1], phi >> 16) };   /* Q16 um */
+        for (int64_t i = 0; i <= s0 && i < n; ++i) {
+            const uint32_t j = end ? (uint32_t)(n - 1u - (uint32_t)i) : (uint32_t)i;
+            for (uint32_t c = 0; c < 2u; ++c)
+                x[j][c] += (int32_t)div_round(a[c] * 4 * i * (s0 - i), s0 * s0 << 16);
+        }
+    }
+}
+
+/* kernel-weighted mean of x around sample m (the ends held), Q30-normalized weights */
+static void conv_at(const int32_t x[][2], uint16_t n, int32_t r_q30, uint16_t k, int64_t w_q14,
+                    uint32_t m, int64_t out_q16[2])
+{
+    int64_t acc[2] = { (int64_t)x[m][0] << 30, (int64_t)x[m][1] << 30 };
+    int64_t w = (int64_t)1 << 30;
+    for (uint32_t d = 1; d <= k; ++d) {
+        w = (w * r_q30 + (1 << 29)) >> 30;
+        const uint32_t a = m + d < n ? m + d : n - 1u, b = m >= d ? m - d : 0u;
+        acc[0] += w * ((int64_t)x[a][0] + x[b][0]);
+        acc[1] += w * ((int64_t)x[a][1] + x[b][1]);
+    }
+    /* acc / W in Q16 um: acc (Q30 um) / (W >> 16) */
+    for (uint32_t c = 0; c < 2u; ++c) out_q16[c] = div_round(acc[c], w_q14);
+}
+
+int ga_hip_correction(const gait_params_t *p, uint8_t iterations, uint16_t n, int32_t dc_um[][2],
+                      int32_t work_um[][2])
+{
+    if (n < 2u || n != gait_sample_count(p) || iterations > GA_CORRECT_ITER_MAX) return -1;
+    uint16_t k = 0;
+    const int32_t r = gait_ct_kernel(p, &k);
+    int64_t wsum = (int64_t)1 << 30, w = (int64_t)1 << 30;   /* W = sum_{-K..K} r^|d|, Q30 */
+    for (uint32_t d = 1; d <= k; ++d) {
+        w = (w * r + (1 << 29)) >> 30;
+        wsum += 2 * w;
+    }
+    const int64_t w_q14 = wsum >> 16;
+    for (uint8_t it = 0; it < iterations; ++it) {
+        zmp_errors(p, n, (const int32_t(*)[2])dc_um, work_um);
+        for (uint32_t m = 0; m < n; ++m) {
+            work_um[m][0] = -work_um[m][0];
+            work_um[m][1] = -work_um[m][1];
+        }
+        rest_shifts(p, n, r, k, work_um);
+        int64_t c0[2], cl[2];
+        conv_at((const int32_t(*)[2])work_um, n, r, k, w_q14, 0, c0);
+        conv_at((const int32_t(*)[2])work_um, n, r, k, w_q14, n - 1u, cl);
+        const int64_t b0[2] = { ((int64_t)work_um[0][0] << 16) - c0[0], ((int64_t)work_um[0][1] << 16) - c0[1] };
+        const int64_t bl[2] = { ((int64_t)work_um[n - 1u][0] << 16) - cl[0],
+                                ((int64_t)work_um[n - 1u][1] << 16) - cl[1] };
+        /* c[m] = conv[m] + b0 r^m + bl r^(L - m): r^m iterated up, r^(L - m) by square and multiply */
+        int64_t pw = (int64_t)1 << 30;
+        for (uint32_t m = 0; m < n; ++m) {
+            int64_t cv[2];
+            conv_at((const int32_t(*)[2])work_um, n, r, k, w_q14, m, cv);
+            int64_t pl = (int64_t)1 << 30, base = r;
+            for (uint32_t e = n - 1u - m; e; e >>= 1) {
+                if (e & 1u) pl = (pl * base + (1 << 29)) >> 30;
+                base = (base * base + (1 << 29)) >> 30;
+            }
+            for (uint32_t c = 0; c < 2u; ++c) {
+                const int64_t v = cv[c] + ((b0[c] * pw) >> 30) + ((bl[c] * pl) >> 30);   /* Q16 um */
+                dc_um[m][c] += (int32_t)((v + 32768) >> 16);
+            }
+            pw = (pw * r + (1 << 29)) >> 30;
+        }
+    }
+    return 0;
+}
