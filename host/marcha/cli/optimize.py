@@ -104,7 +104,8 @@ def optimize(params_file, out_dir, no_plots) -> None:
     rep = run_with_progress(ps)
     g, refs, run, qr, ql, hip = (rep[k] for k in ("gait", "refs", "run", "qr", "ql", "hip"))
     sqr, sql, s_hip = rep["sqr"], rep["sql"], rep["s_hip"]
-    before = op.pose_terms(refs, g.q_right, g.q_left, g.hip)
+    g0 = rep["gait0"]     # the reference before any [ga] correct: the unoptimized pose stands there
+    before = op.pose_terms(refs, g0.q_right, g0.q_left, g0.hip)
     after = op.pose_terms(refs, qr, ql, hip)
     t = np.array([r.t for r in refs])
     write_csv(out / "optimized.csv", t, hip, qr, ql)
@@ -115,14 +116,16 @@ def optimize(params_file, out_dir, no_plots) -> None:
     mode = ", ".join(n for n, f in (("elitism", ga.elitism), ("warm start", ga.warm_start), ("IK", ga.ik),
                                    ("flat ankle", ga.flat_ankle), ("non-uniform", ga.nonuniform), ("predict", ga.predict),
                                    (f"track {ga.track} mm", ga.track), (f"w_tilt {ga.w_tilt}", ga.w_tilt),
-                                   (f"w_smooth {ga.w_smooth}", ga.w_smooth)) if f) or "faithful"
+                                   (f"w_smooth {ga.w_smooth}", ga.w_smooth), (f"max_step {ga.max_step} deg", ga.max_step),
+                                   (f"hip corrected {ga.correct}x", ga.correct),
+                                   (f"CoM-tracking fitness (w_acc {ga.w_acc})", ga.fitness == 1)) if f) or "faithful"
     click.echo(f"GA: pop {ga.pop}, g_max {ga.gens}, W {ga.W}, depth {ga.depth}, Pc {ga.Pc}, Pm {ga.Pm}, "
                f"lambda {ga.lam}, threshold {ga.threshold} mm, seed {ga.seed}; {mode}")
     click.echo(f"gait: {len(refs)} instants, {ps.gait.k} steps, {ps.gait.samples_per_step} samples per step")
     from marcha.optimize import played
     click.echo("played trajectory (the servo goals at the 10 ms tick as lib/app plays them, the body at the "
                "planned hip; multi-body ZMP by finite differences of the link centres):")
-    for label, a, b, h in (("before (reference pose)", g.q_right, g.q_left, g.hip), ("after, before smoothing", qr, ql, hip),
+    for label, a, b, h in (("before (reference pose)", g0.q_right, g0.q_left, g0.hip), ("after, before smoothing", qr, ql, hip),
                            (f"smoothed ({ga.harmonics} harmonics)", sqr, sql, s_hip)):
         fig = played.played_figures(g, np.concatenate([a, b], 1), h)
         click.echo(f" {label}:")

@@ -807,7 +807,7 @@ def optimize_report(ps, progress=None) -> dict:
     evals = [r.evals for r in run.results]
     sq = smooth_joints(np.concatenate([qr, ql], 1), ga.harmonics, 2 * ps.gait.samples_per_step)
     s_hip = smooth_joints(hip, ga.harmonics, 2 * ps.gait.samples_per_step)
-    return {"params": ps, "gait": g, "refs": refs, "run": run, "qr": qr, "ql": ql, "hip": hip,
+    return {"params": ps, "gait": g, "gait0": g0, "refs": refs, "run": run, "qr": qr, "ql": ql, "hip": hip,
             "sqr": sq[:, :5], "sql": sq[:, 5:], "s_hip": s_hip,
             "before": summary(refs, g0.q_right, g0.q_left, g0.hip),
             "after": summary(refs, qr, ql, hip, evals),
