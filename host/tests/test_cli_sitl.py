@@ -89,7 +89,7 @@ def test_upload_reads_back_verified_and_persists_across_a_restart(binary, tmp_pa
     with Sitl(binary=binary, eeprom=ee, speed=SPEED) as s:
         r = run("upload", p, "--port", s.path, "--persist")
         assert r.exit_code == 0, r.output
-        for g, n in (("gait", len(P.SPECS["gait"])), ("ga", len(P.SPECS["ga"])), ("app", 3)):
+        for g, n in (("gait", len(P.SPECS["gait"])), ("ga", len(P.SPECS["ga"])), ("app", len(paramfile.app_param_specs()))):
             assert f"[{g}] {n} values uploaded and verified" in r.output
         assert "stored in the parameter store (EEPROM): it survives a restart" in r.output
     with Sitl(binary=binary, eeprom=ee, speed=SPEED) as s:                 # power cycle

@@ -192,6 +192,11 @@ static int b_tick(void *c, const int32_t q[APP_JOINTS], uint16_t mask, app_bus_r
 }
 static int b_torque(void *c, uint8_t on) { (void)c; return dxl_port.torque(dxl_port.ctx, on); }
 static void b_servos(void *c, hl_servos_t *out) { (void)c; dxl_port.servos(dxl_port.ctx, out); }
+static int b_compliance(void *c, uint8_t margin, uint8_t slope, uint16_t punch)
+{
+    (void)c;
+    return dxl_port.compliance(dxl_port.ctx, margin, slope, punch);
+}
 
 static void check_servo_goals(void)
 {
@@ -304,6 +309,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     io.bus.tick = b_tick;
     io.bus.torque = b_torque;
     io.bus.servos = b_servos;
+    io.bus.compliance = b_compliance;
     io.storage.size = sizeof eeprom;
     io.storage.read = ee_read;
     io.storage.write = ee_write;

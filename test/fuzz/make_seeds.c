@@ -102,7 +102,7 @@ static int app_seeds(void)
 {
     int err = 0;
     const int32_t gait[4] = { 2, 4, 10000, 200000 }, gait_bad[4] = { 9, 4, 10000, 0 };
-    const int32_t app_ok[3] = { 200, 300, 1 }, app_bad[3] = { 5, 300, 1 };
+    const int32_t app_ok[HL_APP_PARAM_COUNT] = { 200, 300, 1, 1, 32, 32 }, app_bad[HL_APP_PARAM_COUNT] = { 5, 300, 1, 1, 32, 32 };
     buf_t s;
     /* a whole walk: connect, torque, parameters, plan, wait, start, walk, stop, estop, clear */
     memset(&s, 0, sizeof s);
@@ -110,7 +110,7 @@ static int app_seeds(void)
     hello(&s, HL_PROTOCOL_VERSION);
     torque(&s, 1);
     set_params(&s, HL_GROUP_GAIT, 4, gait);
-    set_params(&s, HL_GROUP_APP, 3, app_ok);
+    set_params(&s, HL_GROUP_APP, HL_APP_PARAM_COUNT, app_ok);
     bare(&s, HL_MSG_PLAN);
     statuses(&s, 20);
     bare(&s, HL_MSG_START);
@@ -129,7 +129,7 @@ static int app_seeds(void)
     seq = 0;
     hello(&s, HL_PROTOCOL_VERSION);
     torque(&s, 1);
-    set_params(&s, HL_GROUP_APP, 3, app_ok);
+    set_params(&s, HL_GROUP_APP, HL_APP_PARAM_COUNT, app_ok);
     bare(&s, HL_MSG_PLAN);
     statuses(&s, 20);
     bare(&s, HL_MSG_START);
@@ -141,7 +141,7 @@ static int app_seeds(void)
     torque(&s, 1);
     hello(&s, HL_PROTOCOL_VERSION);
     set_params(&s, HL_GROUP_GAIT, 4, gait_bad);
-    set_params(&s, HL_GROUP_APP, 3, app_bad);
+    set_params(&s, HL_GROUP_APP, HL_APP_PARAM_COUNT, app_bad);
     set_params(&s, HL_GROUP_GA, 0, gait);
     bare(&s, HL_MSG_START);
     torque(&s, 1);

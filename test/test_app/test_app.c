@@ -75,6 +75,19 @@ static int fake_bus_tick(void *c, const int32_t q[APP_JOINTS], uint16_t mask, ap
     return 0;
 }
 static int fake_torque(void *c, uint8_t on) { (void)c; bus_torque = on; return 0; }
+static int n_compliance, torque_at_compliance;
+static uint8_t comp_margin, comp_slope;
+static uint16_t comp_punch;
+static int fake_compliance(void *c, uint8_t margin, uint8_t slope, uint16_t punch)
+{
+    (void)c;
+    n_compliance++;
+    torque_at_compliance = bus_torque;
+    comp_margin = margin;
+    comp_slope = slope;
+    comp_punch = punch;
+    return 0;
+}
 
 static uint8_t eeprom[512];
 static int ee_read(void *c, uint16_t a, uint8_t *b, uint16_t n) { (void)c; memcpy(b, eeprom + a, n); return 0; }
@@ -162,7 +175,7 @@ static app_t app;
 static const app_ports_t ports = {
     { 0, fake_now, 0, 0, 0 },
     { 0, fake_read, fake_space, fake_write },
-    { 0, fake_bus_tick, fake_torque, 0 },
+    { 0, fake_bus_tick, fake_torque, 0, 0 },
     { 0, sizeof eeprom, ee_read, ee_write },
     { 0, fp_validate, fp_count, fp_defaults, fp_configure, fp_steps, fp_instants, fp_instant_us, fp_begin, fp_slice,
       fp_reference, fp_stand },
@@ -261,6 +274,8 @@ void setUp(void)
     bus_mask = 0xFFFFu;
     for (uint8_t j = 0; j < APP_JOINTS; j++) bus_goal[j] = INT32_MIN;
     bus_torque = -1;
+    n_compliance = 0;
+    torque_at_compliance = -1;
     fault_id_next = 0;
     planner_stalled = 0;
     slice_cost_us = 0;
@@ -429,7 +444,8 @@ static void test_rejected_parameter_set_changes_nothing(void)
     m.set_params.group = HL_GROUP_APP;   /* app group: wrong count */
     m.set_params.count = 2;
     host_send(HL_MSG_SET_PARAMS, &m);
-    m.set_params.count = 3;              /* link timeout 5 ms: below 20 */
+    m.set_params.count = HL_APP_PARAM_COUNT;   /* link timeout 5 ms: below 20 */
+    for (uint8_t i = 0; i < HL_APP_PARAM_COUNT; i++) m.set_params.values[i] = hl_app_param_default[i];
     m.set_params.values[0] = 5;
     m.set_params.values[1] = 500;
     m.set_params.values[2] = 1;
@@ -1267,12 +1283,12 @@ static void test_staged_parameter_set_is_applied_whole_or_not_at_all(void)
     hello();
     ps_record_t p0 = app.params;
     const int32_t gait[4] = { 5, 10, 30000, 20000 }, ga[1] = { 99 };
-    const int32_t app_bad[3] = { 5, 500, 1 };   /* link timeout 5 ms: neither 0 (off) nor 20..60000 */
-    const int32_t app_ok[3] = { 0, 300, 2 };
+    const int32_t app_bad[6] = { 5, 500, 1, 1, 32, 32 };   /* link timeout 5 ms: neither 0 (off) nor 20..60000 */
+    const int32_t app_ok[6] = { 0, 300, 2, 1, 32, 32 };
     stage(HL_GROUP_GAIT, gait, 4);
     stage(HL_GROUP_GA, ga, 1);
     TEST_ASSERT_EQUAL_MEMORY(&p0, &app.params, sizeof p0);   /* staged, nothing applied */
-    stage(HL_GROUP_APP, app_bad, 3);
+    stage(HL_GROUP_APP, app_bad, 6);
     const hl_nack_t *n = &last_of(HL_MSG_NACK)->nack;
     TEST_ASSERT_EQUAL_UINT8(HL_NACK_PARAM, n->reason);
     TEST_ASSERT_EQUAL_UINT8(HL_MSG_STAGE_PARAMS, n->ref_type);
@@ -1292,7 +1308,7 @@ static void test_staged_parameter_set_is_applied_whole_or_not_at_all(void)
     TEST_ASSERT_EQUAL_MEMORY(&p0, &app.params, sizeof p0);
     stage(HL_GROUP_GAIT, gait, 4);
     stage(HL_GROUP_GA, ga, 1);
-    stage(HL_GROUP_APP, app_ok, 3);
+    stage(HL_GROUP_APP, app_ok, 6);
     int acks = count_type(HL_MSG_ACK, 0);
     commit();
     TEST_ASSERT_EQUAL_INT(acks + 1, count_type(HL_MSG_ACK, 0));
@@ -1307,20 +1323,122 @@ static void test_staged_parameter_set_is_applied_whole_or_not_at_all(void)
 static void test_app_group_rules_are_the_generated_ones(void)
 {
     hl_field_error_t e;
-    const int32_t ok_off[3] = { 0, 20, 1 }, ok_min[3] = { 20, 5000, 100 }, low[3] = { 19, 500, 1 },
-                  ramp[3] = { 1000, 19, 1 }, every[3] = { 1000, 500, 101 };
-    TEST_ASSERT_EQUAL_INT(0, app_validate_app_group(ok_off, 3, &e));
-    TEST_ASSERT_EQUAL_INT(0, app_validate_app_group(ok_min, 3, &e));
-    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(low, 3, &e));
+    /* link_timeout_ms, stop_ramp_ms, log_every, servo_margin, servo_slope, servo_punch */
+    const int32_t ok_off[6] = { 0, 20, 1, 0, 2, 0 }, ok_min[6] = { 20, 5000, 100, 254, 128, 1023 },
+                  low[6] = { 19, 500, 1, 1, 32, 32 }, ramp[6] = { 1000, 19, 1, 1, 32, 32 },
+                  every[6] = { 1000, 500, 101, 1, 32, 32 }, margin[6] = { 1000, 500, 1, 255, 32, 32 },
+                  slope[6] = { 1000, 500, 1, 1, 33, 32 }, punch[6] = { 1000, 500, 1, 1, 32, 1024 };
+    TEST_ASSERT_EQUAL_INT(0, app_validate_app_group(ok_off, 6, &e));
+    TEST_ASSERT_EQUAL_INT(0, app_validate_app_group(ok_min, 6, &e));
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(low, 6, &e));
     TEST_ASSERT_EQUAL_UINT8(0, e.field);
-    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(ramp, 3, &e));
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(ramp, 6, &e));
     TEST_ASSERT_EQUAL_UINT8(1, e.field);
     TEST_ASSERT_EQUAL_INT32(20, e.min);
-    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(every, 3, &e));
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(every, 6, &e));
     TEST_ASSERT_EQUAL_UINT8(2, e.field);
     TEST_ASSERT_EQUAL_INT32(100, e.max);
-    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(ok_off, 2, &e));
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(margin, 6, &e));
+    TEST_ASSERT_EQUAL_UINT8(HL_APP_SERVO_MARGIN, e.field);
+    TEST_ASSERT_EQUAL_INT32(254, e.max);
+    /* the slope: one of the e-manual's 7 steps 2..128, not any value between */
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(slope, 6, &e));
+    TEST_ASSERT_EQUAL_UINT8(HL_APP_SERVO_SLOPE, e.field);
+    TEST_ASSERT_EQUAL_INT32(33, e.value);
+    TEST_ASSERT_EQUAL_INT32(2, e.min);
+    TEST_ASSERT_EQUAL_INT32(128, e.max);
+    for (int32_t v = 0; v <= 255; v++) {
+        int32_t x[6] = { 1000, 500, 1, 1, v, 32 };
+        int step = v == 2 || v == 4 || v == 8 || v == 16 || v == 32 || v == 64 || v == 128;
+        TEST_ASSERT_EQUAL_INT(!step, app_validate_app_group(x, 6, &e));
+    }
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(punch, 6, &e));
+    TEST_ASSERT_EQUAL_UINT8(HL_APP_SERVO_PUNCH, e.field);
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(ok_off, 5, &e));
     TEST_ASSERT_EQUAL_UINT8(255, e.field);
+}
+
+/* ------------------------------------------------------------------ compliance at torque-on */
+static void set_app_group(const int32_t *v)
+{
+    hl_msg_t m;
+    m.set_params.group = HL_GROUP_APP;
+    m.set_params.count = HL_APP_PARAM_COUNT;
+    for (uint8_t i = 0; i < HL_APP_PARAM_COUNT; i++) m.set_params.values[i] = v[i];
+    host_send(HL_MSG_SET_PARAMS, &m);
+    app_poll(&app);
+    TEST_ASSERT_EQUAL_UINT8(HL_MSG_ACK, got[n_got - 1].type);
+}
+
+static void test_torque_on_writes_the_compliance_of_the_app_group_first(void)
+{
+    /* the recording bus: TORQUE on calls compliance() with the app group's values, then torque(1) */
+    app_ports_t p = ports;
+    p.bus.compliance = fake_compliance;
+    app_init(&app, &p);
+    hello();
+    torque_on();
+    TEST_ASSERT_EQUAL_INT(1, n_compliance);
+    TEST_ASSERT_EQUAL_UINT8(1, comp_margin);      /* the defaults: the AX-18A's factory values */
+    TEST_ASSERT_EQUAL_UINT8(32, comp_slope);
+    TEST_ASSERT_EQUAL_UINT16(32, comp_punch);
+    TEST_ASSERT_EQUAL_INT(0, torque_at_compliance);   /* still off when the registers were written */
+    TEST_ASSERT_EQUAL_INT(1, bus_torque);
+    hl_msg_t m;
+    m.torque.on = 0;
+    host_send(HL_MSG_TORQUE, &m);
+    app_poll(&app);
+    TEST_ASSERT_EQUAL_INT(1, n_compliance);       /* torque off writes no compliance */
+    int32_t v[HL_APP_PARAM_COUNT];
+    for (uint8_t i = 0; i < HL_APP_PARAM_COUNT; i++) v[i] = app.params.values[HL_GROUP_APP][i];
+    v[HL_APP_SERVO_MARGIN] = 3;
+    v[HL_APP_SERVO_SLOPE] = 64;
+    v[HL_APP_SERVO_PUNCH] = 100;
+    set_app_group(v);
+    torque_on();
+    TEST_ASSERT_EQUAL_INT(2, n_compliance);
+    TEST_ASSERT_EQUAL_UINT8(3, comp_margin);
+    TEST_ASSERT_EQUAL_UINT8(64, comp_slope);
+    TEST_ASSERT_EQUAL_UINT16(100, comp_punch);
+    TEST_ASSERT_EQUAL_INT(0, torque_at_compliance);
+}
+
+static void init_real(void);
+static void run_sim_us(uint32_t dt);
+
+static void test_real_bus_torque_on_sets_every_servos_compliance_registers(void)
+{
+    init_real();
+    hello();
+    int32_t v[HL_APP_PARAM_COUNT];
+    for (uint8_t i = 0; i < HL_APP_PARAM_COUNT; i++) v[i] = app.params.values[HL_GROUP_APP][i];
+    /* factory values first: change them on the simulated servos to see the write */
+    for (uint8_t j = 0; j < DXL_JOINTS; j++) {
+        uint8_t id = dxl.map.joint[j].id;
+        TEST_ASSERT_EQUAL_INT32(32, dxl_sim_get(&sim, id, DXL_AX_CW_SLOPE));
+        TEST_ASSERT_EQUAL_INT32(0, dxl_sim_get(&sim, id, DXL_AX_TORQUE_ENABLE));
+    }
+    v[HL_APP_SERVO_MARGIN] = 2;
+    v[HL_APP_SERVO_SLOPE] = 128;
+    v[HL_APP_SERVO_PUNCH] = 300;
+    set_app_group(v);
+    torque_on();
+    run_sim_us(2u * APP_TICK_US);
+    for (uint8_t j = 0; j < DXL_JOINTS; j++) {
+        uint8_t id = dxl.map.joint[j].id;
+        TEST_ASSERT_EQUAL_INT32(2, dxl_sim_get(&sim, id, DXL_AX_CW_MARGIN));
+        TEST_ASSERT_EQUAL_INT32(2, dxl_sim_get(&sim, id, DXL_AX_CCW_MARGIN));
+        TEST_ASSERT_EQUAL_INT32(128, dxl_sim_get(&sim, id, DXL_AX_CW_SLOPE));
+        TEST_ASSERT_EQUAL_INT32(128, dxl_sim_get(&sim, id, DXL_AX_CCW_SLOPE));
+        TEST_ASSERT_EQUAL_INT32(300, dxl_sim_get(&sim, id, DXL_AX_PUNCH));
+        TEST_ASSERT_EQUAL_INT32(1, dxl_sim_get(&sim, id, DXL_AX_TORQUE_ENABLE));
+        /* what the plant of the SITL gets: the same registers */
+        dxl_sim_command_t c;
+        TEST_ASSERT_EQUAL_INT(0, dxl_sim_command(&sim, id, &c));
+        TEST_ASSERT_EQUAL_UINT8(128, c.ccw_slope);
+        TEST_ASSERT_EQUAL_UINT16(300, c.punch);
+    }
+    TEST_ASSERT_EQUAL_UINT16(0, status().rx_errors);
 }
 
 /* ------------------------------------------------------------------ hardware e-stop input */
@@ -1440,6 +1558,8 @@ int main(void)
     RUN_TEST(test_replies_to_garbage_carry_no_garbage_sequence_number);
     RUN_TEST(test_staged_parameter_set_is_applied_whole_or_not_at_all);
     RUN_TEST(test_app_group_rules_are_the_generated_ones);
+    RUN_TEST(test_torque_on_writes_the_compliance_of_the_app_group_first);
+    RUN_TEST(test_real_bus_torque_on_sets_every_servos_compliance_registers);
     RUN_TEST(test_estop_input_is_debounced_latches_and_only_clear_leaves);
     RUN_TEST(test_firmware_accepts_exactly_the_sets_the_host_accepts);
     return UNITY_END();

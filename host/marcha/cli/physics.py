@@ -36,6 +36,22 @@ def _trajectory(source_path: str, params_file: str | None, source: str):
         raise CliError(str(e)) from None
 
 
+def _param_file(source_path: str, params_file: str | None):
+    """The parameter file of a play: the PARAMS.toml itself, a CSV's --params, or the defaults."""
+    from marcha.gait.paramfile import ParamFileRejected, defaults_param_file, load_param_file
+    path = params_file if Path(source_path).suffix.lower() == ".csv" else source_path
+    try:
+        return load_param_file(path) if path else defaults_param_file()
+    except ParamFileRejected as e:
+        raise CliError(str(e)) from None
+
+
+def compliance_of(pf) -> tuple[int, int, int]:
+    """The servos' compliance registers (margin, slope, punch) the firmware writes at torque-on from a
+    parameter file's [app] group (servo_margin, servo_slope, servo_punch)."""
+    return pf.app["servo_margin"], pf.app["servo_slope"], pf.app["servo_punch"]
+
+
 def _from_params(ps, source: str, label: str):
     from tqdm import tqdm
     from marcha.gait.reference import sample_times
@@ -80,8 +96,10 @@ def play_cmd(source_path, params_file, source, case_name, out_dir, gif, fps, plo
     """Play a trajectory CSV (`marcha plan` / `marcha optimize`) or a parameter file in physics and
     report the walking figures."""
     from marcha.physics import walk
+    from dataclasses import replace
     traj = _trajectory(source_path, params_file, source)
-    variant = _case(case_name)
+    # the servos' compliance of the parameter file, as the firmware writes it at torque-on
+    variant = replace(_case(case_name), compliance=compliance_of(_param_file(source_path, params_file)))
     pb = walk.play(traj, variant, frames_every_s=1.0 / fps if gif else None, stop_on_fall=False)
     m = walk.metrics(pb)
     from marcha.optimize.played import format_played, played_figures
@@ -90,7 +108,10 @@ def play_cmd(source_path, params_file, source, case_name, out_dir, gif, fps, plo
     out = Path(out_dir)
     try:
         out.mkdir(parents=True, exist_ok=True)
-        lines = walk.format_metrics(m) + ["played trajectory (the goals at the tick as lib/app plays them, multi-body "
+        mg, sl, pu = variant.compliance
+        m["servo_compliance"] = {"margin": mg, "slope": sl, "punch": pu}
+        lines = walk.format_metrics(m) + [f"servos: compliance margin {mg}, slope {sl}, punch {pu} (the parameter "
+                                          "file's [app] servo_margin/slope/punch)", "played trajectory (the goals at the tick as lib/app plays them, multi-body "
                                           "ZMP of the link centres; no physics):", *format_played(pf).splitlines()]
         (out / "metrics.txt").write_text("\n".join(lines) + "\n", encoding="utf-8")
         (out / "metrics.json").write_text(json.dumps(m, indent=1) + "\n", encoding="utf-8")
@@ -117,8 +138,10 @@ def robustness_cmd(params_file, source, out_dir, jobs) -> None:
     """The robustness set on a parameter file: nominal, slope 64, friction 0.5 / 1.0, links +-10 %,
     torso +10 %, 10 ms latency, all combined; one table, one row a case."""
     from marcha.physics import robustness, walk
+    from dataclasses import replace
     traj = _trajectory(params_file, None, source)
-    rows = robustness.run_cases(traj, jobs=jobs)
+    comp = compliance_of(_param_file(params_file, None))
+    rows = robustness.run_cases(traj, cases=[replace(v, compliance=comp) for v in robustness.CASES], jobs=jobs)
     table = walk.markdown_table(rows)
     out = Path(out_dir)
     try:

@@ -44,7 +44,7 @@ def gen_c_header(proto: Protocol | None = None) -> str:
     L.append("extern const int32_t hl_app_param_default[HL_APP_PARAM_COUNT];")
     L.append("extern const int32_t hl_app_param_min[HL_APP_PARAM_COUNT];")
     L.append("extern const int32_t hl_app_param_max[HL_APP_PARAM_COUNT];")
-    L.append("/* the app group's rules (protocol.toml [[app_param]]: min..max, or the one `off` value): 0 ok, else")
+    L.append("/* the app group's rules (protocol.toml [[app_param]]: min..max, the one `off` value, or one of `values`): 0 ok, else")
     L.append(" * HL_NACK_PARAM with *err naming the field (255 = wrong count), its value and min..max */")
     L.append("uint8_t hl_app_params_check(const int32_t *values, uint8_t count, hl_field_error_t *err);")
     L.append("")
@@ -120,6 +120,10 @@ def gen_c_source(proto: Protocol | None = None) -> str:
           "    if (count != HL_APP_PARAM_COUNT) return HL_NACK_PARAM;"]
     for i, a in enumerate(p.app_params):
         ok = f"(values[{i}] >= {a['min']} && values[{i}] <= {a['max']})"
+        if "values" in a:
+            if any(not a["min"] <= v <= a["max"] for v in a["values"]):
+                raise ValueError(f"protocol.toml: app_param {a['name']}: values must lie within min..max")
+            ok = " || ".join(f"values[{i}] == {v}" for v in a["values"])
         if "off" in a:
             ok = f"values[{i}] == {a['off']} || {ok}"
         L += [f"    /* {a['name']}: {app_param_range(a)} */", f"    if (!({ok})) {{",

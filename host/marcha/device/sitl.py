@@ -222,7 +222,10 @@ def walk(speed: float = 20.0, eeprom: Path | None = None, echo=print) -> dict:
         echo(f"SITL on {s.path}: protocol {hello['protocol_version']}, {hello['tick_hz']} Hz tick, "
              f"parameter store: {PROTOCOL.store_status_name(hello['store_status'])}")
         gait = c.get_params(0)
-        c.set_params(2, [0, 500, 1])          # no link supervision: this helper polls slowly
+        app = list(c.get_params(2))
+        app[0] = 0                            # link_timeout_ms 0: no link supervision (this helper polls slowly)
+        app[1] = 500                          # stop_ramp_ms
+        c.set_params(2, app)
         c.command("TORQUE", on=1)
         c.command("PLAN")
         c.wait_for(lambda st: st["state"] == st_["READY"], timeout=30)

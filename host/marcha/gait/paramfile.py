@@ -60,12 +60,16 @@ def app_param_specs() -> list[dict]:
 
 def app_param_ok(a: dict, v: int) -> bool:
     """The firmware's rule for one app parameter (hl_app_params_check is generated from the same
-    protocol.toml entry): min..max, or exactly its `off` value."""
+    protocol.toml entry): min..max, or exactly its `off` value; with `values`, one of them."""
+    if "values" in a:
+        return v in a["values"]
     return a["min"] <= v <= a["max"] or ("off" in a and v == a["off"])
 
 
 def app_param_range(a: dict) -> str:
-    """min..max, or `off (off) or min..max` (as docs/protocol.md says it)."""
+    """min..max, `off (off) or min..max`, or `one of v1, v2, ...` (as docs/protocol.md says it)."""
+    if "values" in a:
+        return "one of " + ", ".join(str(v) for v in a["values"])
     rng = f"{a['min']}..{a['max']}"
     return f"{a['off']} (off) or {rng}" if "off" in a else rng
 
@@ -87,8 +91,9 @@ def check_app_table(values: dict[str, Any]) -> dict[str, int]:
             raise ParamError("app", name, v, a["min"], a["max"], unit, "must be a whole number", "TYPE")
         if not app_param_ok(a, v):
             raise ParamError("app", name, v, a["min"], a["max"], unit,
-                             f"value outside its range; allowed: {app_param_range(a)}" if "off" in a
-                             else "value outside its range")
+                             f"not one of the allowed values: {', '.join(str(x) for x in a['values'])}"
+                             if "values" in a else f"value outside its range; allowed: {app_param_range(a)}"
+                             if "off" in a else "value outside its range")
         out[name] = int(v)
     return out
 

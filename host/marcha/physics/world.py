@@ -18,7 +18,7 @@ import numpy as np
 from marcha.model import kinematics as kin
 from marcha.model.robot import ROBOT, Robot
 from marcha.physics import model as pmodel
-from marcha.physics.servo import CENTRE, UNITS_PER_DEG, ServoBank, load_servo_params
+from marcha.physics.servo import CENTRE, REGISTER_RANGE, UNITS_PER_DEG, ServoBank, load_servo_params
 
 N_JOINTS = 10
 SOLE_GEOMS = ("r_sole", "l_sole")
@@ -33,6 +33,10 @@ class Variant:
     link_mass_scale: float = 1.0       # every leg link's mass (and inertia) x scale
     torso_mass_scale: float = 1.0      # the torso's mass (and inertia) x scale
     latency_s: float = 0.0             # goal writes take effect this much later
+    # every servo's compliance registers (margin, slope, punch; CW = CCW) at the start, as the firmware
+    # writes them at torque-on from the parameter file's [app] servo_margin/slope/punch (None: the
+    # servo's factory values of robot.toml [servo_model.factory])
+    compliance: tuple[int, int, int] | None = None
 
     def check(self) -> "Variant":
         for f, lo, hi in (("slope_factor", 0.05, 20.0), ("link_mass_scale", 0.1, 10.0),
@@ -42,6 +46,14 @@ class Variant:
                 raise ValueError(f"variant {self.name}: {f} = {v} outside {lo}..{hi}")
         if self.friction is not None and not 0.0 < self.friction <= 5.0:
             raise ValueError(f"variant {self.name}: friction = {self.friction} outside (0, 5]")
+        if self.compliance is not None:
+            if len(self.compliance) != 3:
+                raise ValueError(f"variant {self.name}: compliance = {self.compliance!r}: (margin, slope, punch)")
+            for f, v, reg in zip(("margin", "slope", "punch"), self.compliance,
+                                 ("cw_compliance_margin", "cw_compliance_slope", "punch")):
+                lo, hi = REGISTER_RANGE[reg]
+                if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
+                    raise ValueError(f"variant {self.name}: compliance {f} = {v!r} outside {lo}..{hi}")
         return self
 
 
@@ -82,6 +94,8 @@ class World:
         self.dir = np.array(r.right_dir + r.left_dir, dtype=float)
         self.zero_rad = np.radians(np.array(r.right_zero_offset_deg + r.left_zero_offset_deg, dtype=float))
         self.servos = ServoBank(self.servo_params, N_JOINTS, v.slope_factor)
+        if v.compliance is not None:
+            self.set_compliance(*v.compliance)
         self._identity_map = bool((self.dir == 1.0).all() and (self.zero_rad == 0.0).all())
         lo = np.concatenate([pmodel.joint_limits_rad(s, self.robot)[0] for s in kin.SIDES]) - np.radians(10.0)
         hi = np.concatenate([pmodel.joint_limits_rad(s, self.robot)[1] for s in kin.SIDES]) + np.radians(10.0)
@@ -146,6 +160,14 @@ class World:
     def set_register(self, j: int, name: str, value: int) -> None:
         """An AX RAM register of joint j's servo, in control-table units (servo.REGISTERS)."""
         self.servos.set_register(self._check_j(j), name, int(value))
+
+    def set_compliance(self, margin: int, slope: int, punch: int) -> None:
+        """Every servo's compliance registers, as the firmware's torque-on writes them: margin to 26/27,
+        slope to 28/29, punch to 48 (AX control-table units)."""
+        for j in range(N_JOINTS):
+            for name, value in (("cw_compliance_margin", margin), ("ccw_compliance_margin", margin),
+                                ("cw_compliance_slope", slope), ("ccw_compliance_slope", slope), ("punch", punch)):
+                self.servos.set_register(j, name, int(value))
 
     def servo_angles(self) -> np.ndarray:
         """Each servo's own output angle (rad): dir * q + zero offset."""

@@ -56,6 +56,9 @@ typedef struct {
     /* optional (may be NULL): the servo status table from the tick's status reads, entry j = joint j
      * (what GET_SERVOS answers); NULL: IDs only, no reading (result 1 = no reply) */
     void (*servos)(void *ctx, hl_servos_t *out);
+    /* optional (may be NULL): every servo's compliance, AX control-table units: margin (registers
+     * 26/27, CW = CCW), slope (28/29) and punch (48); TORQUE on calls it before torque(1); 0 ok */
+    int (*compliance)(void *ctx, uint8_t margin, uint8_t slope, uint16_t punch);
 } app_bus_port_t;
 
 /* digital inputs */

@@ -41,6 +41,22 @@ static int b_torque(void *ctx, uint8_t on)
     return dxl_sync_write(&b->bus, DXL_AX_TORQUE_ENABLE, 1, ids, data, DXL_JOINTS) == DXL_OK ? 0 : -1;
 }
 
+static int b_compliance(void *ctx, uint8_t margin, uint8_t slope, uint16_t punch)
+{
+    app_bus_dxl_t *b = (app_bus_dxl_t *)ctx;
+    uint8_t ids[DXL_JOINTS], cm[4u * DXL_JOINTS], pu[2u * DXL_JOINTS];
+    for (uint8_t j = 0; j < DXL_JOINTS; j++) {
+        ids[j] = b->map.joint[j].id;
+        /* registers 26..29: CW margin, CCW margin, CW slope, CCW slope */
+        cm[4u * j] = cm[4u * j + 1u] = margin;
+        cm[4u * j + 2u] = cm[4u * j + 3u] = slope;
+        pu[2u * j] = (uint8_t)(punch & 0xFFu);
+        pu[2u * j + 1u] = (uint8_t)(punch >> 8);
+    }
+    if (dxl_sync_write(&b->bus, DXL_AX_CW_MARGIN, 4, ids, cm, DXL_JOINTS) != DXL_OK) return -1;
+    return dxl_sync_write(&b->bus, DXL_AX_PUNCH, 2, ids, pu, DXL_JOINTS) == DXL_OK ? 0 : -1;
+}
+
 static void b_servos(void *ctx, hl_servos_t *out)
 {
     const app_bus_dxl_t *b = (const app_bus_dxl_t *)ctx;
@@ -72,4 +88,5 @@ void app_bus_dxl_init(app_bus_dxl_t *b, const dxl_port_t *port, app_bus_port_t *
     out->tick = b_tick;
     out->torque = b_torque;
     out->servos = b_servos;
+    out->compliance = b_compliance;
 }

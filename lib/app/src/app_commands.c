@@ -208,6 +208,11 @@ static void cmd_torque(app_t *a, const hl_frame_t *f)
         app_send_nack_value(a, f->type, f->seq, HL_NACK_STATE, a->state);
         return;
     }
+    if (a->msg.torque.on && a->io.bus.compliance) {
+        /* the compliance of the app group first: the servos hold with it from the first goal */
+        a->io.bus.compliance(a->io.bus.ctx, (uint8_t)app_param(a, HL_APP_SERVO_MARGIN),
+                             (uint8_t)app_param(a, HL_APP_SERVO_SLOPE), (uint16_t)app_param(a, HL_APP_SERVO_PUNCH));
+    }
     a->io.bus.torque(a->io.bus.ctx, a->msg.torque.on);
     a->torque = a->msg.torque.on;
     a->write_mask = a->torque ? APP_ALL_JOINTS : 0u;   /* torque off: no goal is written (it would turn it on) */

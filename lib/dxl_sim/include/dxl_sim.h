@@ -20,7 +20,8 @@
  * range/instruction/checksum errors, torque enable, torque limit, REG_WRITE/ACTION, RESET,
  * SYNC_WRITE, EEPROM writes stalling the servo for DXL_SIM_EEPROM_STALL_US, voltage and
  * temperature limits, alarm shutdown (Torque Limit set to 0 on an error enabled in Shutdown).
- * Not modelled: compliance, punch, load physics (load is 0 unless overloaded), wheel mode,
+ * Not modelled by the kinematic motion: compliance and punch (held in the control table and handed
+ * to a plant by dxl_sim_command), load physics (load is 0 unless overloaded), wheel mode,
  * bus collisions (two answers are queued one after the other).
  *
  * Plant mode (dxl_sim_set_plant): the servos' motion comes from an external plant instead of the

@@ -3,9 +3,9 @@
 
 #include <stddef.h>
 
-const int32_t hl_app_param_default[HL_APP_PARAM_COUNT] = { 1000, 500, 1 };
-const int32_t hl_app_param_min[HL_APP_PARAM_COUNT] = { 20, 20, 1 };
-const int32_t hl_app_param_max[HL_APP_PARAM_COUNT] = { 60000, 5000, 100 };
+const int32_t hl_app_param_default[HL_APP_PARAM_COUNT] = { 1000, 500, 1, 1, 32, 32 };
+const int32_t hl_app_param_min[HL_APP_PARAM_COUNT] = { 20, 20, 1, 0, 2, 0 };
+const int32_t hl_app_param_max[HL_APP_PARAM_COUNT] = { 60000, 5000, 100, 254, 128, 1023 };
 const char *const hl_servo_error_bit_names[HL_SERVO_ERROR_BITS] = { "voltage", "angle limit", "overheating", "range", "checksum", "overload", "instruction", "reserved" };
 const char *const hl_servo_result_names[HL_SERVO_RESULTS] = { "ok", "no reply", "truncated reply", "reply checksum", "wrong ID", "reply length", "transmit timeout", "bad argument", "read-only register", "value out of range", "EEPROM write through dxl_write", "reset not confirmed", "servo overload (alarm)", "servo overheating (alarm)", "servo instruction error", "servo checksum error", "servo range error", "servo angle limit error", "servo input voltage error" };
 
@@ -67,6 +67,30 @@ uint8_t hl_app_params_check(const int32_t *values, uint8_t count, hl_field_error
         err->value = values[2];
         err->min = 1;
         err->max = 100;
+        return HL_NACK_PARAM;
+    }
+    /* servo_margin: 0..254 */
+    if (!((values[3] >= 0 && values[3] <= 254))) {
+        err->field = 3u;
+        err->value = values[3];
+        err->min = 0;
+        err->max = 254;
+        return HL_NACK_PARAM;
+    }
+    /* servo_slope: one of 2, 4, 8, 16, 32, 64, 128 */
+    if (!(values[4] == 2 || values[4] == 4 || values[4] == 8 || values[4] == 16 || values[4] == 32 || values[4] == 64 || values[4] == 128)) {
+        err->field = 4u;
+        err->value = values[4];
+        err->min = 2;
+        err->max = 128;
+        return HL_NACK_PARAM;
+    }
+    /* servo_punch: 0..1023 */
+    if (!((values[5] >= 0 && values[5] <= 1023))) {
+        err->field = 5u;
+        err->value = values[5];
+        err->min = 0;
+        err->max = 1023;
         return HL_NACK_PARAM;
     }
     err->value = err->min = err->max = 0;
