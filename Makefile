@@ -316,6 +316,7 @@ gen: setup
 	$(PY) -m marcha.codegen
 	$(PY) -m marcha.codegen.physics_doc
 	$(PY) -m marcha.codegen.optimizer_doc
+	$(PY) -m marcha.codegen.sag_doc
 
 # the docs' measured figures (make bench-m4, make firmware-m4, SITL walk, demo, bench-dxl): rewrite
 # them from the current output; `make test` checks them (host/tests/test_doc_figures.py)

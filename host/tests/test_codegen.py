@@ -51,7 +51,8 @@ from marcha.model.robot import robot_toml_text  # noqa: E402  (after the tests f
 ROBOT_TEXT = robot_toml_text()
 
 
-@pytest.mark.parametrize("module", ["marcha.codegen.physics_doc", "marcha.codegen.optimizer_doc"])
+@pytest.mark.parametrize("module", ["marcha.codegen.physics_doc", "marcha.codegen.optimizer_doc",
+                                    "marcha.codegen.sag_doc"])
 def test_slow_generated_doc_tables_are_current(module):
     """docs/physics.md's robustness tables and docs/optimizer.md's played-trajectory table are written by
     `make gen` from physics walks and optimizer runs (too slow for stale_files): their --check fails on drift."""

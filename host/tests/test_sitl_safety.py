@@ -33,7 +33,7 @@ def walking(s, k=20, link_timeout_ms=1000):
     gait = c.get_params(GAIT)
     gait[K_INDEX] = k
     c.set_params(GAIT, gait)
-    c.set_params(APP, [link_timeout_ms, 300, 1, 1, 32, 32])   # + servo margin, slope, punch
+    c.set_params(APP, [link_timeout_ms, 300, 1, 1, 32, 32, 0])   # + servo margin, slope, punch, sag_ff
     c.command("TORQUE", on=1)
     c.command("PLAN")
     c.wait_for(lambda st: st["state"] == S["READY"], timeout=30, poll=0.02)
@@ -171,7 +171,7 @@ def test_upload_is_checked_with_the_firmwares_rules_and_applied_whole(sitl, tmp_
     c.request("STAGE_PARAMS", group=GAIT, count=len(g), values=g)
     c.request("STAGE_PARAMS", group=GA, count=len(c.get_params(GA)), values=c.get_params(GA))
     with pytest.raises(Nack) as e:
-        c.request("STAGE_PARAMS", group=APP, count=6, values=[5, 300, 1, 1, 32, 32])
+        c.request("STAGE_PARAMS", group=APP, count=7, values=[5, 300, 1, 1, 32, 32, 0])
     assert (e.value.reason, e.value.fields["field"], e.value.fields["min"]) == (N["PARAM"], 0, 20)
     with pytest.raises(Nack):
         c.request("COMMIT_PARAMS")

@@ -61,6 +61,10 @@ void bench_plan_slice(uint32_t idx);    /* counted: one planner slice */
 void bench_servo_setup(uint32_t idx);   /* not counted: map, goals = default gait references at idx */
 void bench_servo_tick(uint32_t idx);    /* counted: encode the goals prepared by bench_servo_setup */
 
+/* bench_app.c: one sag feed-forward slice of the planner (APP_MARCHA_SAG_BATCH instants) */
+void bench_sag_setup(uint32_t idx);   /* not counted: a default window, sag_ff 100, slices pending from idx */
+void bench_sag_slice(uint32_t idx);   /* counted: one sag slice */
+
 /* bench_gait.c: accuracy over the default gait, bench_accuracy's layout, sample n */
 uint32_t bench_gait_count(void);
 void bench_gait_accuracy(uint32_t n);

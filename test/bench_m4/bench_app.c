@@ -101,3 +101,47 @@ void bench_plan_slice(uint32_t idx)
     bench_out[bench_out_n++] = in->zmp_after_um[1];
     bench_out[bench_out_n++] = (int32_t)in->fitness;
 }
+
+/* The sag feed-forward (lib/sag_ff through the planner port, the planner above reused: the bench
+ * image has no room for a second one): one sag slice, APP_MARCHA_SAG_BATCH instants of a default-gait
+ * window (a pose, both legs' frames, the torques and the compliance law's inverse each), as lib/app
+ * runs it between servo ticks with [app] sag_ff 100. */
+/* not counted: the planner with the default parameters and sag_ff 100, window 1 filled with its
+ * reference poses, its GA and smoothing done, its sag slices pending from instant idx */
+void bench_sag_setup(uint32_t idx)
+{
+    app_marcha_planner_init(&bapl, &bport);
+    ps_record_t rec;
+    bport.defaults(bport.ctx, HL_GROUP_GAIT, rec.values[HL_GROUP_GAIT]);
+    bport.defaults(bport.ctx, HL_GROUP_GA, rec.values[HL_GROUP_GA]);
+    for (uint8_t i = 0; i < HL_APP_PARAM_COUNT; i++) rec.values[HL_GROUP_APP][i] = hl_app_param_default[i];
+    rec.values[HL_GROUP_APP][HL_APP_SAG_FF] = 100;
+    if (bport.configure(bport.ctx, &rec) != 0) bapl.n = 0;
+    bport.begin(bport.ctx, 1u);
+    for (uint16_t i = 0; i < bapl.n; i++) {
+        gait_sample_t s;
+        gait_sample_at(&bapl.gait, (uint32_t)bapl.n + i, &s);
+        bport.reference(bport.ctx, 1u, i, &bwin[i]);
+        bapl.hip[i] = s.hip;
+        bapl.support[i] = s.support;
+    }
+    bapl.done = bapl.n;
+    bapl.sag_pending = 1;
+    bapl.sag_done = (uint16_t)(idx < bapl.n ? idx : 0u);
+    bapl.sag_smoothed = 0;
+}
+
+/* counted: one sag slice; out: instants complete, n, the offsets' sum over the batch's joint 2 (knee)
+ * of the right leg (signed bam32), instants compensated */
+void bench_sag_slice(uint32_t idx)
+{
+    (void)idx;
+    int32_t before = bwin[bapl.sag_done].q_bam[2];
+    uint16_t first = bapl.sag_done;
+    int done = bport.slice(bport.ctx, bwin);
+    bench_out_n = 0u;
+    bench_out[bench_out_n++] = done;
+    bench_out[bench_out_n++] = bapl.n;
+    bench_out[bench_out_n++] = bwin[first].q_bam[2] - before;
+    bench_out[bench_out_n++] = bapl.sag_done;
+}

@@ -91,6 +91,9 @@ int main(void)
     bench_servo_setup(0u);
     bench_servo_tick(0u);
     dump("servo_tick", 0u);
+    bench_sag_setup(0u);
+    bench_sag_slice(0u);
+    dump("sag_slice", 0u);
     for (uint32_t n = 0; n < bench_gait_count(); ++n) {
         bench_gait_accuracy(n);
         dump("gait_accuracy", n);

@@ -999,12 +999,20 @@ static void set_harmonics(uint16_t h)
 /* plan window 0 and play until window 1 is planned too; copies both windows' joints */
 static int32_t win_q[2][APP_MAX_INSTANTS][APP_JOINTS];
 static uint8_t win_flags[2][APP_MAX_INSTANTS];
+static int32_t sag_gain_next;   /* the app group's sag_ff for plan_two_windows */
+static void set_app_group(const int32_t *v);
 static void plan_two_windows(uint16_t h)
 {
     init_real();
     hello();
     torque_on();
     set_harmonics(h);
+    if (sag_gain_next) {
+        int32_t v[HL_APP_PARAM_COUNT];
+        for (uint8_t i = 0; i < HL_APP_PARAM_COUNT; i++) v[i] = app.params.values[HL_GROUP_APP][i];
+        v[HL_APP_SAG_FF] = sag_gain_next;
+        set_app_group(v);
+    }
     send_empty(HL_MSG_PLAN);
     for (int i = 0; i < 500 && app.state != HL_STATE_READY; i++) run_sim_us(APP_TICK_US);
     TEST_ASSERT_EQUAL_UINT8(HL_STATE_READY, app.state);
@@ -1021,6 +1029,61 @@ static void plan_two_windows(uint16_t h)
     }
     TEST_ASSERT_EQUAL_UINT16(0, app.plans_late);
     TEST_ASSERT_LESS_OR_EQUAL_UINT32(APP_SLICE_GUARD_US, app.tick_late_max_us);
+}
+
+static uint32_t fnv_step(uint32_t h, int32_t v)
+{
+    for (uint8_t k = 0; k < 4u; k++) h = (h ^ (((uint32_t)v >> (8u * k)) & 0xFFu)) * 16777619u;
+    return h;
+}
+
+static void test_real_planner_adds_the_sag_feed_forward_to_every_goal(void)
+{
+    /* on the target the test's RAM has no room for a copy of the windows: the plain run leaves
+     * FNV-1a hashes of what the compensated run must give */
+    const sag_ff_config_t sag_cfg = { 1, 32, 32, 100 };
+    sag_gain_next = 0;
+    plan_two_windows(10);
+    uint16_t n = app.n_inst;
+    uint32_t want1 = 2166136261u, plain0 = 2166136261u;
+    int32_t plain_tail[APP_JOINTS], biggest = 0;
+    for (uint16_t i = 0; i < n; i++) {
+        /* window 1 (the planner still holds its hips and supports): the plan plus lib/sag_ff's
+         * offsets of the planned pose */
+        uint32_t qr[MODEL_JOINTS], ql[MODEL_JOINTS];
+        for (uint8_t k = 0; k < MODEL_JOINTS; k++) {
+            qr[k] = (uint32_t)win_q[1][i][k];
+            ql[k] = (uint32_t)win_q[1][i][MODEL_JOINTS + k];
+        }
+        model_pose_t pose;
+        model_pose(qr, ql, &mplan.hip[i], &pose);
+        int32_t dq[APP_JOINTS];
+        sag_ff_offsets(&sag_cfg, qr, ql, &mplan.hip[i], &pose, mplan.support[i], dq);
+        for (uint8_t j = 0; j < APP_JOINTS; j++) {
+            want1 = fnv_step(want1, win_q[1][i][j] + dq[j]);
+            plain0 = fnv_step(plain0, win_q[0][i][j]);
+            if (dq[j] > biggest) biggest = dq[j];
+            if (-dq[j] > biggest) biggest = -dq[j];
+        }
+    }
+    for (uint8_t j = 0; j < APP_JOINTS; j++) plain_tail[j] = win_q[1][n - 1u][j];
+    TEST_ASSERT_GREATER_THAN_INT32(11930464, biggest);                  /* above 1 deg somewhere */
+    sag_gain_next = 100;
+    plan_two_windows(10);
+    sag_gain_next = 0;
+    TEST_ASSERT_EQUAL_UINT16(100, mplan.sag.gain_pct);
+    TEST_ASSERT_EQUAL_UINT8(32, mplan.sag.slope);
+    uint32_t got1 = 2166136261u, got0 = 2166136261u;
+    for (uint16_t i = 0; i < n; i++)
+        for (uint8_t j = 0; j < APP_JOINTS; j++) {
+            got1 = fnv_step(got1, win_q[1][i][j]);
+            got0 = fnv_step(got0, win_q[0][i][j]);
+        }
+    /* the same plan (window 1's smoothing joined to window 0's planned, not compensated, last
+     * sample), every goal plus its offsets; the next join is the plan's last sample again */
+    TEST_ASSERT_EQUAL_HEX32(want1, got1);
+    for (uint8_t j = 0; j < APP_JOINTS; j++) TEST_ASSERT_EQUAL_INT32(plain_tail[j], mplan.tail_q[j]);
+    TEST_ASSERT_NOT_EQUAL(plain0, got0);                                 /* window 0 compensated too */
 }
 
 static void test_real_planner_smooths_each_window_over_what_is_known(void)
@@ -1283,12 +1346,12 @@ static void test_staged_parameter_set_is_applied_whole_or_not_at_all(void)
     hello();
     ps_record_t p0 = app.params;
     const int32_t gait[4] = { 5, 10, 30000, 20000 }, ga[1] = { 99 };
-    const int32_t app_bad[6] = { 5, 500, 1, 1, 32, 32 };   /* link timeout 5 ms: neither 0 (off) nor 20..60000 */
-    const int32_t app_ok[6] = { 0, 300, 2, 1, 32, 32 };
+    const int32_t app_bad[7] = { 5, 500, 1, 1, 32, 32, 0 };   /* link timeout 5 ms: neither 0 (off) nor 20..60000 */
+    const int32_t app_ok[7] = { 0, 300, 2, 1, 32, 32, 100 };
     stage(HL_GROUP_GAIT, gait, 4);
     stage(HL_GROUP_GA, ga, 1);
     TEST_ASSERT_EQUAL_MEMORY(&p0, &app.params, sizeof p0);   /* staged, nothing applied */
-    stage(HL_GROUP_APP, app_bad, 6);
+    stage(HL_GROUP_APP, app_bad, 7);
     const hl_nack_t *n = &last_of(HL_MSG_NACK)->nack;
     TEST_ASSERT_EQUAL_UINT8(HL_NACK_PARAM, n->reason);
     TEST_ASSERT_EQUAL_UINT8(HL_MSG_STAGE_PARAMS, n->ref_type);
@@ -1308,7 +1371,7 @@ static void test_staged_parameter_set_is_applied_whole_or_not_at_all(void)
     TEST_ASSERT_EQUAL_MEMORY(&p0, &app.params, sizeof p0);
     stage(HL_GROUP_GAIT, gait, 4);
     stage(HL_GROUP_GA, ga, 1);
-    stage(HL_GROUP_APP, app_ok, 6);
+    stage(HL_GROUP_APP, app_ok, 7);
     int acks = count_type(HL_MSG_ACK, 0);
     commit();
     TEST_ASSERT_EQUAL_INT(acks + 1, count_type(HL_MSG_ACK, 0));
@@ -1323,38 +1386,42 @@ static void test_staged_parameter_set_is_applied_whole_or_not_at_all(void)
 static void test_app_group_rules_are_the_generated_ones(void)
 {
     hl_field_error_t e;
-    /* link_timeout_ms, stop_ramp_ms, log_every, servo_margin, servo_slope, servo_punch */
-    const int32_t ok_off[6] = { 0, 20, 1, 0, 2, 0 }, ok_min[6] = { 20, 5000, 100, 254, 128, 1023 },
-                  low[6] = { 19, 500, 1, 1, 32, 32 }, ramp[6] = { 1000, 19, 1, 1, 32, 32 },
-                  every[6] = { 1000, 500, 101, 1, 32, 32 }, margin[6] = { 1000, 500, 1, 255, 32, 32 },
-                  slope[6] = { 1000, 500, 1, 1, 33, 32 }, punch[6] = { 1000, 500, 1, 1, 32, 1024 };
-    TEST_ASSERT_EQUAL_INT(0, app_validate_app_group(ok_off, 6, &e));
-    TEST_ASSERT_EQUAL_INT(0, app_validate_app_group(ok_min, 6, &e));
-    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(low, 6, &e));
+    /* link_timeout_ms, stop_ramp_ms, log_every, servo_margin, servo_slope, servo_punch, sag_ff */
+    const int32_t ok_off[7] = { 0, 20, 1, 0, 2, 0, 0 }, ok_min[7] = { 20, 5000, 100, 254, 128, 1023, 200 },
+                  low[7] = { 19, 500, 1, 1, 32, 32, 0 }, ramp[7] = { 1000, 19, 1, 1, 32, 32, 0 },
+                  every[7] = { 1000, 500, 101, 1, 32, 32, 0 }, margin[7] = { 1000, 500, 1, 255, 32, 32, 0 },
+                  slope[7] = { 1000, 500, 1, 1, 33, 32, 0 }, punch[7] = { 1000, 500, 1, 1, 32, 1024, 0 },
+                  sag[7] = { 1000, 500, 1, 1, 32, 32, 201 };
+    TEST_ASSERT_EQUAL_INT(0, app_validate_app_group(ok_off, 7, &e));
+    TEST_ASSERT_EQUAL_INT(0, app_validate_app_group(ok_min, 7, &e));
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(low, 7, &e));
     TEST_ASSERT_EQUAL_UINT8(0, e.field);
-    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(ramp, 6, &e));
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(ramp, 7, &e));
     TEST_ASSERT_EQUAL_UINT8(1, e.field);
     TEST_ASSERT_EQUAL_INT32(20, e.min);
-    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(every, 6, &e));
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(every, 7, &e));
     TEST_ASSERT_EQUAL_UINT8(2, e.field);
     TEST_ASSERT_EQUAL_INT32(100, e.max);
-    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(margin, 6, &e));
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(margin, 7, &e));
     TEST_ASSERT_EQUAL_UINT8(HL_APP_SERVO_MARGIN, e.field);
     TEST_ASSERT_EQUAL_INT32(254, e.max);
     /* the slope: one of the e-manual's 7 steps 2..128, not any value between */
-    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(slope, 6, &e));
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(slope, 7, &e));
     TEST_ASSERT_EQUAL_UINT8(HL_APP_SERVO_SLOPE, e.field);
     TEST_ASSERT_EQUAL_INT32(33, e.value);
     TEST_ASSERT_EQUAL_INT32(2, e.min);
     TEST_ASSERT_EQUAL_INT32(128, e.max);
     for (int32_t v = 0; v <= 255; v++) {
-        int32_t x[6] = { 1000, 500, 1, 1, v, 32 };
+        int32_t x[7] = { 1000, 500, 1, 1, v, 32, 0 };
         int step = v == 2 || v == 4 || v == 8 || v == 16 || v == 32 || v == 64 || v == 128;
-        TEST_ASSERT_EQUAL_INT(!step, app_validate_app_group(x, 6, &e));
+        TEST_ASSERT_EQUAL_INT(!step, app_validate_app_group(x, 7, &e));
     }
-    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(punch, 6, &e));
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(punch, 7, &e));
     TEST_ASSERT_EQUAL_UINT8(HL_APP_SERVO_PUNCH, e.field);
-    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(ok_off, 5, &e));
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(sag, 7, &e));
+    TEST_ASSERT_EQUAL_UINT8(HL_APP_SAG_FF, e.field);
+    TEST_ASSERT_EQUAL_INT32(200, e.max);
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(ok_off, 6, &e));
     TEST_ASSERT_EQUAL_UINT8(255, e.field);
 }
 
@@ -1552,6 +1619,7 @@ int main(void)
     RUN_TEST(test_smooth_window_rejects_bad_arguments);
     RUN_TEST(test_smooth_window_trend_is_exact);
     RUN_TEST(test_real_planner_smooths_each_window_over_what_is_known);
+    RUN_TEST(test_real_planner_adds_the_sag_feed_forward_to_every_goal);
     RUN_TEST(test_junk_frames_do_not_keep_the_link_alive);
     RUN_TEST(test_a_good_frame_keeps_the_link_alive);
     RUN_TEST(test_mid_session_hello_keeps_the_session_and_stop_always_goes_through);

@@ -930,12 +930,15 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
                        ("bench_replan_step", "replan one step (50 instants, all unstable)"),
                        ("bench_replan_step_ik", "replan one step, IK mode"),
                        ("bench_fourier", "Fourier smoothing (8 joints x 100 samples, 10 harm.)"),
-                       ("bench_servo_tick", "servo tick encoding (SYNC_WRITE of 10 goals)")):
+                       ("bench_servo_tick", "servo tick encoding (SYNC_WRITE of 10 goals)"),
+                       ("bench_sag_slice", "sag feed-forward slice (4 instants, sag_ff 100)")):
         if not tgt.has(sym):
             p(f"  {label:<52} {'not measured: its library is not in lib/ yet':>40}")
             continue
         if sym == "bench_servo_tick":
             tgt.call("bench_servo_setup", 0)
+        if sym == "bench_sag_slice":
+            tgt.call("bench_sag_setup", 0)
         r = tgt.call(sym, 0)
         check(sym.removeprefix("bench_"), 0, r.out)
         figures[sym.removeprefix("bench_")] = r.instructions
@@ -949,6 +952,9 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
         if sym.startswith("bench_replan_step"):
             extra = f"  ({r.out[-15]} evaluations)"
             figures[sym.removeprefix("bench_") + "_evals"] = r.out[-15]
+        if sym == "bench_sag_slice":   # a planner slice: the 2 ms budget of every slice
+            extra = (f"  (one slice of {r.out[3]} instants; {verdict(r.cycles / F_CPU_HZ <= BUDGET_SLICE_S)} "
+                     f"<= {BUDGET_SLICE_S * 1e3:g} ms on the flash model)")
         p(f"  {label:<52} {'':>10} {r.instructions:>12,}   {fmt_t(r.instructions, r.cycles, r.pess)}{extra}")
 
     if tgt.has("bench_plan_slice"):
@@ -990,7 +996,7 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
                     "ga_fitness_ik": "bench_ga_fitness_ik", "ga_instant": "bench_ga_instant",
                     "ga_instant_ik": "bench_ga_instant_ik", "replan_step": "bench_replan_step",
                     "replan_step_ik": "bench_replan_step_ik", "fourier": "bench_fourier",
-                    "servo_tick": "bench_servo_tick"}
+                    "servo_tick": "bench_servo_tick", "sag_slice": "bench_sag_slice"}
         entries = [entry_of[k] for k in figures["stack"] if k in entry_of]
         fw_entries = ["fw_poll", "fw_init"] if tgt.has("fw_poll") else []
         bounds = static_stack_bounds(obj_dir, entries, any_indirect=fw_entries)

@@ -12,6 +12,19 @@ from marcha.optimize import ga as op
 
 
 
+def _app_table(params_file) -> dict:
+    """The [app] table of a parameter file (None: the defaults)."""
+    from marcha.gait import paramfile
+    pf = paramfile.load_param_file(params_file) if params_file else paramfile.defaults_param_file()
+    return pf.app
+
+
+def sag_goals(g, q, hip, app: dict) -> np.ndarray:
+    """The servo goals (n, 10) rad of planned joints q: marcha.optimize.sag with the [app] table's sag_ff."""
+    from marcha.optimize import sag
+    return sag.compensate(g, q, hip, app)
+
+
 def run_with_progress(ps, desc: str = "optimizing") -> dict:
     """op.optimize_report with a progress bar."""
     from marcha.gait import reference as gait
@@ -107,8 +120,15 @@ def optimize(params_file, out_dir, no_plots) -> None:
     before = op.pose_terms(refs, g.q_right, g.q_left, g.hip)
     after = op.pose_terms(refs, qr, ql, hip)
     t = np.array([r.t for r in refs])
-    write_csv(out / "optimized.csv", t, hip, qr, ql)
-    write_csv(out / "smoothed.csv", t, s_hip, sqr, sql)
+    # the goals the firmware sends: the servos' sag feed-forward of the [app] table on the planned joints
+    app = _app_table(params_file)
+    gq, sgq = (sag_goals(g, np.concatenate([a, b], 1), h, app) for a, b, h in ((qr, ql, hip), (sqr, sql, s_hip)))
+    write_csv(out / "optimized.csv", t, hip, gq[:, :5], gq[:, 5:])
+    write_csv(out / "smoothed.csv", t, s_hip, sgq[:, :5], sgq[:, 5:])
+    if app.get("sag_ff", 0):
+        click.echo(f"goals: sag feed-forward {app['sag_ff']} % at servo margin {app['servo_margin']}, slope "
+                   f"{app['servo_slope']}, punch {app['servo_punch']}: largest offset "
+                   f"{np.degrees(np.abs(gq - np.concatenate([qr, ql], 1)).max()):.2f} deg (the CSVs hold the goals)")
     files = [out / "optimized.csv", out / "smoothed.csv"]
     if not no_plots:
         files += plots(out, g, refs, run, before, after, np.concatenate([sqr[:, :4], sql[:, :4]], 1), qr, ql)

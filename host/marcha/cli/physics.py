@@ -30,8 +30,8 @@ def _trajectory(source_path: str, params_file: str | None, source: str):
         if params_file:
             raise CliError("--params is for a CSV; a parameter file already holds the parameters")
         from marcha.gait.paramfile import load_param_file
-        ps = load_param_file(p).params
-        return _from_params(ps, source, f"{p.name} ({source})")
+        pf = load_param_file(p)
+        return _from_params(pf.params, source, f"{p.name} ({source})", pf.app)
     except walk.WalkError as e:
         raise CliError(str(e)) from None
 
@@ -52,15 +52,19 @@ def compliance_of(pf) -> tuple[int, int, int]:
     return pf.app["servo_margin"], pf.app["servo_slope"], pf.app["servo_punch"]
 
 
-def _from_params(ps, source: str, label: str):
+def _from_params(ps, source: str, label: str, app: dict | None = None):
+    """The walk of a parameter set; app: its [app] table (the sag feed-forward sag_ff turns the joints
+    into the goals the firmware sends)."""
     from tqdm import tqdm
     from marcha.gait.reference import sample_times
     from marcha.optimize.walks import walk_joints
     from marcha.physics import walk
+    if app and app.get("sag_ff", 0):
+        label += f" sag_ff {app['sag_ff']} %"
     if source in ("optimized", "smoothed"):
         with tqdm(total=len(sample_times(ps.gait)), desc="optimizing", unit="instant", leave=False) as bar:
-            return walk.trajectory(*walk_joints(ps, source, bar.update), label)
-    return walk.trajectory(*walk_joints(ps, source), label)
+            return walk.trajectory(*walk_joints(ps, source, bar.update, app=app), label)
+    return walk.trajectory(*walk_joints(ps, source, app=app), label)
 
 
 def _case(name: str):

@@ -6,7 +6,8 @@ Python reference, so the two languages cannot drift apart silently. One module a
 ``robot`` (constants, sine table, model vectors), ``params`` (parameter header, table, validator
 vectors, docs/gait_params.md), ``gait`` (human joint table, gait vectors), ``protocol`` (host-link
 C codec, vectors, docs/protocol.md), ``ga_vectors`` (optimizer vectors, IK constants), ``fixmath``
-(atan table and vectors), ``docs`` (figures quoted by the docs).
+(atan table and vectors), ``sag_vectors`` (sag feed-forward vectors), ``docs`` (figures quoted by
+the docs).
 
 ``python -m marcha.codegen`` rewrites the files; ``python -m marcha.codegen --check`` (and the pytest
 suite) fails when a committed file is stale.
@@ -23,10 +24,10 @@ REPO = Path(__file__).resolve().parents[3]
 
 def generated() -> dict[str, Callable[[], str]]:
     """path (relative to the repository) -> generator, over every generator module."""
-    from marcha.codegen import docs, fixmath, ga_vectors, gait, params, protocol, robot
+    from marcha.codegen import docs, fixmath, ga_vectors, gait, params, protocol, robot, sag_vectors
     from marcha.gait import paramfile
     out: dict[str, Callable[[], str]] = {}
-    for mod in (robot, params, gait, protocol, ga_vectors, fixmath):
+    for mod in (robot, params, gait, protocol, ga_vectors, fixmath, sag_vectors):
         out.update(mod.GENERATED)
     # the example default parameter file is `marcha params --defaults`
     out["host/examples/default.toml"] = paramfile.defaults_toml

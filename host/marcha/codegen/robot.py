@@ -81,6 +81,13 @@ def _servo_dirs(dirs) -> str:
     return ", ".join(str(int(v)) for v in dirs)
 
 
+def _servo_model() -> dict:
+    import tomllib
+    from marcha.model.robot import robot_toml_text
+    s = tomllib.loads(robot_toml_text())["servo_model"]
+    return {"stall_nnm": int(round(float(s["stall_torque_nm"]) * 1e9)), "torque_limit": int(s["factory"]["torque_limit"])}
+
+
 def gen_robot_constants(robot: Robot = ROBOT) -> str:
     rows = []
     for r in robot.rows:
@@ -163,6 +170,11 @@ static const uint32_t MODEL_SERVO_ZERO_BAM_RIGHT[MODEL_JOINTS] = {{ {_servo_zero
 static const uint32_t MODEL_SERVO_ZERO_BAM_LEFT[MODEL_JOINTS] = {{ {_servo_zero_bam(robot.left_zero_offset_deg)} }};
 static const int8_t MODEL_SERVO_DIR_RIGHT[MODEL_JOINTS] = {{ {_servo_dirs(robot.right_dir)} }};
 static const int8_t MODEL_SERVO_DIR_LEFT[MODEL_JOINTS] = {{ {_servo_dirs(robot.left_dir)} }};
+
+/* the AX-18A servo (robot.toml [servo_model]): stall torque at the supply voltage, nN m, and the
+ * torque limit (of 1023) the servos run at */
+#define MODEL_SERVO_STALL_NNM {_servo_model()["stall_nnm"]}
+#define MODEL_SERVO_TORQUE_LIMIT {_servo_model()["torque_limit"]}
 
 #endif /* ROBOT_MODEL_CONSTANTS_H */
 """

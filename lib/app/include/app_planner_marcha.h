@@ -13,7 +13,12 @@
  * Smoothing over what is known (GA harmonics > 0): after the window's last GA instant, one more
  * slice per joint smooths that joint's window trajectory joined to the last sample played before
  * it (app_smooth_window), then slices of APP_MARCHA_POSE_BATCH instants recompute the CoM and
- * ZMP of the smoothed poses. Every instant of a smoothed window carries APP_INST_SMOOTHED. */
+ * ZMP of the smoothed poses. Every instant of a smoothed window carries APP_INST_SMOOTHED.
+ *
+ * Sag feed-forward (app group sag_ff > 0; lib/sag_ff): the window's last slices, APP_MARCHA_SAG_BATCH
+ * instants each, add to every instant's joints the compliance errors the servos (servo_margin, slope,
+ * punch) need to hold its pose under the static load (docs/physics.md); the CoM, ZMP and the join of
+ * the next window stay those of the planned pose. */
 #ifndef APP_PLANNER_MARCHA_H
 #define APP_PLANNER_MARCHA_H
 
@@ -23,6 +28,7 @@
 #include "gait.h"
 #include "gait_optimizer.h"
 #include "gait_params.h"
+#include "sag_ff.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -38,6 +44,8 @@ extern "C" {
  * a slice stays within 2 ms with the gait sampling of an instant's first slice */
 #define APP_MARCHA_EVALS_PER_SLICE 16u
 #define APP_MARCHA_EVALS_FIRST 4u
+/* instants whose sag feed-forward one slice computes (a pose, both legs' frames and torques each) */
+#define APP_MARCHA_SAG_BATCH 4u
 
 /* Smooth one joint's window x[0..n-1] (signed bam32) joined to join, the sample played just before
  * x[0]: on the n + 1 joined samples p = (join, x[0..n-1]) the line L from join to x[n-1] is removed,
@@ -74,6 +82,13 @@ typedef struct {
     vec3_um_t hip[APP_MAX_INSTANTS];            /* the GA's hip of each instant */
     model_zmp_coeffs_t zmp_k[APP_MAX_INSTANTS]; /* and its ZMP coefficients */
     ga_workspace_t ws;
+    /* sag feed-forward */
+    sag_ff_config_t sag;                  /* from the app group (gain_pct 0: off) */
+    uint8_t support[APP_MAX_INSTANTS];    /* GAIT_SUPPORT_* of each instant */
+    uint16_t sag_done;                    /* instants of the window compensated */
+    uint8_t sag_pending;                  /* 1: the window waits for its sag slices */
+    uint8_t sag_smoothed;                 /* and it was smoothed */
+    int32_t tail_dq[APP_JOINTS];          /* the offsets added to its last instant */
     /* the instant in progress (resumable GA) */
     uint8_t in_ga;                /* 1: run holds instant done's GA, not finished */
     uint8_t start_stop;           /* that instant's sample is in the start or end phase */

@@ -207,6 +207,13 @@ static int p_configure(void *ctx, const ps_record_t *rec)
     pl->has_warm = 0;
     pl->in_ga = 0;
     smooth_setup(pl);
+    /* the app group (validated by the application): the servos' compliance and the sag gain */
+    const int32_t *app = rec->values[HL_GROUP_APP];
+    pl->sag.margin = (uint8_t)app[HL_APP_SERVO_MARGIN];
+    pl->sag.slope = (uint8_t)app[HL_APP_SERVO_SLOPE];
+    pl->sag.punch = (uint16_t)app[HL_APP_SERVO_PUNCH];
+    pl->sag.gain_pct = (uint16_t)app[HL_APP_SAG_FF];
+    pl->sag_pending = 0;
     return 0;
 }
 
@@ -224,6 +231,7 @@ static int p_begin(void *ctx, uint16_t step)
     pl->join_ready = 0;
     pl->smooth_joint = 0;
     pl->pose_done = 0;
+    pl->sag_pending = 0;
     if (step == 0) {
         pl->has_warm = 0;
         pl->tail_step = -1;
@@ -282,10 +290,48 @@ static void p_stand(void *ctx, int32_t q[APP_JOINTS]);
 /* the window is complete: remember its last sample (the join of the next window) */
 static int window_done(app_marcha_planner_t *pl, const app_instant_t *out, uint8_t smoothed)
 {
-    for (uint8_t j = 0; j < APP_JOINTS; j++) pl->tail_q[j] = out[pl->n - 1u].q_bam[j];
+    /* the planned pose, without the sag feed-forward's offsets */
+    for (uint8_t j = 0; j < APP_JOINTS; j++) pl->tail_q[j] = out[pl->n - 1u].q_bam[j] - pl->tail_dq[j];
     pl->tail_step = pl->step;
     pl->smoothed = smoothed;
     return pl->n;
+}
+
+/* the window's plan is complete: done, or its sag slices first */
+static int window_complete(app_marcha_planner_t *pl, const app_instant_t *out, uint8_t smoothed)
+{
+    for (uint8_t j = 0; j < APP_JOINTS; j++) pl->tail_dq[j] = 0;
+    if (pl->sag.gain_pct == 0) return window_done(pl, out, smoothed);
+    pl->sag_pending = 1;
+    pl->sag_done = 0;
+    pl->sag_smoothed = smoothed;
+    return pl->n - 1;
+}
+
+/* one sag slice: the offsets of APP_MARCHA_SAG_BATCH instants added to their joints */
+static int sag_slice(app_marcha_planner_t *pl, app_instant_t *out)
+{
+    uint16_t end = (uint16_t)(pl->sag_done + APP_MARCHA_SAG_BATCH);
+    if (end > pl->n) end = pl->n;
+    for (uint16_t i = pl->sag_done; i < end; i++) {
+        app_instant_t *in = &out[i];
+        uint32_t q[2][MODEL_JOINTS];
+        for (uint8_t k = 0; k < MODEL_JOINTS; k++) {
+            q[MODEL_RIGHT][k] = (uint32_t)in->q_bam[k];
+            q[MODEL_LEFT][k] = (uint32_t)in->q_bam[MODEL_JOINTS + k];
+        }
+        model_pose_t pose;
+        model_pose(q[MODEL_RIGHT], q[MODEL_LEFT], &pl->hip[i], &pose);
+        int32_t dq[APP_JOINTS];
+        sag_ff_offsets(&pl->sag, q[MODEL_RIGHT], q[MODEL_LEFT], &pl->hip[i], &pose, pl->support[i], dq);
+        for (uint8_t j = 0; j < APP_JOINTS; j++) in->q_bam[j] += dq[j];
+        if (i == pl->n - 1u)
+            for (uint8_t j = 0; j < APP_JOINTS; j++) pl->tail_dq[j] = dq[j];
+    }
+    pl->sag_done = end;
+    if (end < pl->n) return pl->n - 1;
+    pl->sag_pending = 0;
+    return window_done(pl, out, pl->sag_smoothed);
 }
 
 /* the sample played just before window step: the standing pose before window 0, the last sample
@@ -342,13 +388,14 @@ static int smooth_slice(app_marcha_planner_t *pl, app_instant_t *out)
         in->flags |= APP_INST_SMOOTHED;
     }
     pl->pose_done = end;
-    return end >= pl->n ? window_done(pl, out, 1) : pl->n - 1;
+    return end >= pl->n ? window_complete(pl, out, 1) : pl->n - 1;
 }
 
 static int p_slice(void *ctx, app_instant_t *out)
 {
     app_marcha_planner_t *pl = (app_marcha_planner_t *)ctx;
     if (pl->done >= pl->n) {
+        if (pl->sag_pending) return sag_slice(pl, out);
         if (pl->smooth_h == 0 || pl->pose_done >= pl->n) return pl->n;
         return smooth_slice(pl, out);
     }
@@ -360,6 +407,7 @@ static int p_slice(void *ctx, app_instant_t *out)
         sample_of(pl, pl->step, pl->done, &s);
         instant_ref(&s, r);
         pl->start_stop = s.phase == GAIT_PHASE_START || s.phase == GAIT_PHASE_END;
+        pl->support[pl->done] = s.support;
         uint32_t n = (uint32_t)pl->step * pl->n + pl->done;
         int32_t pred[GA_GENES];   /* warm start, prediction and rate limit from the last instants, as ga_replan */
         const int32_t *warm = ga_link_previous(&pl->ga, pl->has_warm ? pl->warm : 0,
@@ -408,7 +456,7 @@ static int p_slice(void *ctx, app_instant_t *out)
     ++pl->done;
     if (pl->done < pl->n) return pl->done;
     /* the window's GA is done: smoothing slices follow (the window stays one instant short) */
-    return pl->smooth_h ? pl->n - 1 : window_done(pl, out, 0);
+    return pl->smooth_h ? pl->n - 1 : window_complete(pl, out, 0);
 }
 
 static void p_reference(void *ctx, uint16_t step, uint16_t i, app_instant_t *out)
@@ -457,6 +505,13 @@ void app_marcha_planner_init(app_marcha_planner_t *pl, app_planner_port_t *port)
     pl->in_ga = 0;
     pl->has_warm = 0;
     smooth_setup(pl);
+    pl->sag.margin = (uint8_t)hl_app_param_default[HL_APP_SERVO_MARGIN];   /* the app group's defaults */
+    pl->sag.slope = (uint8_t)hl_app_param_default[HL_APP_SERVO_SLOPE];
+    pl->sag.punch = (uint16_t)hl_app_param_default[HL_APP_SERVO_PUNCH];
+    pl->sag.gain_pct = (uint16_t)hl_app_param_default[HL_APP_SAG_FF];
+    pl->sag_pending = 0;
+    pl->sag_done = 0;
+    for (uint8_t j = 0; j < APP_JOINTS; j++) pl->tail_dq[j] = 0;
     port->ctx = pl;
     port->validate = p_validate;
     port->group_count = p_count;

@@ -73,4 +73,9 @@ static const uint32_t MODEL_SERVO_ZERO_BAM_LEFT[MODEL_JOINTS] = { 0u, 0u, 0u, 0u
 static const int8_t MODEL_SERVO_DIR_RIGHT[MODEL_JOINTS] = { 1, 1, 1, 1, 1 };
 static const int8_t MODEL_SERVO_DIR_LEFT[MODEL_JOINTS] = { 1, 1, 1, 1, 1 };
 
+/* the AX-18A servo (robot.toml [servo_model]): stall torque at the supply voltage, nN m, and the
+ * torque limit (of 1023) the servos run at */
+#define MODEL_SERVO_STALL_NNM 1800000000
+#define MODEL_SERVO_TORQUE_LIMIT 1023
+
 #endif /* ROBOT_MODEL_CONSTANTS_H */
