@@ -21,6 +21,7 @@ void bench_app_setup(uint32_t idx)
         int32_t *g = rec.values[HL_GROUP_GAIT], *a = rec.values[HL_GROUP_GA];
         bport.defaults(bport.ctx, HL_GROUP_GAIT, g);
         bport.defaults(bport.ctx, HL_GROUP_GA, a);
+        for (uint8_t i = 0; i < HL_APP_PARAM_COUNT; i++) rec.values[HL_GROUP_APP][i] = hl_app_param_default[i];
         g[GAIT_P_SAMPLES_PER_STEP] = 64;   /* T = 1 s: 15.625 ms samples, Tsd on that grid */
         g[GAIT_P_T] = 1000000;
         g[GAIT_P_TSD] = 12 * 15625;
@@ -70,7 +71,12 @@ void bench_app_slice(uint32_t idx)
  * complete. out of bench_plan_begin: windows, instants per window, the sample period (us) */
 void bench_plan_begin(uint32_t step)
 {
-    if (step == 0u) app_marcha_planner_init(&bapl, &bport);
+    if (step == 0u) {
+        app_marcha_planner_init(&bapl, &bport);
+        /* the window as at power-up (another case, bench_sag_setup, may have used it) */
+        uint8_t *w = (uint8_t *)bwin;
+        for (uint32_t k = 0; k < sizeof bwin; k++) w[k] = 0;
+    }
     int rc = bport.begin(bport.ctx, (uint16_t)step);
     bench_out_n = 0u;
     bench_out[bench_out_n++] = rc;

@@ -128,6 +128,10 @@ clamps a leg): seeds {seed} (default) / 1 / 2 / 3 give tilt max {def_tilt_max_de
 mean {def_zmp_mean_mm:.2f} / {seed0_zmp:.2f} / {seed1_zmp:.2f} / {seed2_zmp:.2f} mm, at least {seed_inside_min:.1f} % inside, foot mean ≤ {seed_foot_max:.2f} mm, joint step ≤ {seed_step_max:.2f}°.
 Command: `marcha optimize --params F` with F holding `[ga] seed = N`.
 """, _opt),
+    Region("docs/firmware.md", "sag-slice", "{sag_instr:,} instructions, {sag_ms:.2f} ms on the flash model "
+           "(`make bench-m4`, the 2 ms budget of a slice)",
+           lambda: {"sag_instr": D.bench()["sag_slice"], "sag_ms": D.bench()["sag_slice_cycles"] / 72e6 * 1e3},
+           measured=True, source="make bench-m4"),
     Region("docs/optimizer.md", "atan2-cost", "{atan2_fx} by `make bench-m4`", _bench, measured=True,
            source="make bench-m4"),
     Region("docs/optimizer.md", "defaults-cost", "(static RAM + worst stack {fw_total:,} B of 32 KB, `make bench-m4`); "
