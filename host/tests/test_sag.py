@@ -125,3 +125,34 @@ def test_optimize_writes_the_goals_with_the_feed_forward(tmp_path):
     want = np.degrees(sag.compensate(ref, q, a[:, 1:4], {"sag_ff": 100}))
     assert np.allclose(b[:, jc], want, atol=2e-3)                              # the CSV's 3 decimals
     assert np.abs(b[:, jc] - a[:, jc]).max() > 1.0                              # deg
+
+
+def _sitl_physics_walk(tmp_path, name: str, app: str) -> tuple[float, float, str]:
+    """`marcha demo --physics` (the firmware in SITL on the physics world) with an [app] table: the
+    torso's x and height at the end (mm) and the output."""
+    import re
+    p = tmp_path / f"{name}.toml"
+    p.write_text(f"[app]\n{app}\n", encoding="utf-8")
+    env = {"MARCHA_SITL_EEPROM": str(tmp_path / f"{name}.bin")}
+    r = CliRunner(env=env).invoke(main, ["demo", "--physics", "--params", str(p), "--steps", "4",
+                                         "--out", str(tmp_path / name)])
+    assert r.exit_code == 0, r.output
+    assert "0 plan(s) late" in r.output
+    m = re.search(r"physics world at [0-9.]+ s: torso at x (-?[0-9.]+) mm, y -?[0-9.]+ mm, height ([0-9.]+) mm", r.output)
+    assert m, r.output
+    return float(m.group(1)), float(m.group(2)), r.output
+
+
+def test_firmware_compliance_and_feed_forward_reach_the_physics_world(tmp_path):
+    """End to end: the SITL's firmware writes the parameter file's compliance at torque-on and plans
+    with its sag_ff; the physics world behind lib/dxl_sim walks accordingly (4 steps: the hip's
+    planned travel is 90 mm)."""
+    walks = {name: _sitl_physics_walk(tmp_path, name, app) for name, app in (
+        ("plain", "sag_ff = 0"), ("ff", "sag_ff = 100"), ("soft", "servo_slope = 64"),
+        ("soft_ff", "servo_slope = 64\nsag_ff = 100"))}
+    assert "[app] 7 values uploaded and verified" in walks["ff"][2]
+    x = {k: v[0] for k, v in walks.items()}
+    assert all(v[1] > 200.0 for v in walks.values())          # standing at the end (hip ~212 mm)
+    assert x["soft"] < x["plain"] - 3.0                        # servos half as stiff: a shorter walk
+    assert x["ff"] > x["plain"] + 8.0 and abs(x["ff"] - 90.0) < 8.0
+    assert x["soft_ff"] > x["soft"] + 10.0                     # the feed-forward follows the registers
