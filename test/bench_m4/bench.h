@@ -63,6 +63,9 @@ void bench_servo_tick(uint32_t idx);    /* counted: encode the goals prepared by
 
 /* bench_correct.c: one multi-body hip correction (ga_hip_correction) of the default gait on 2 steps */
 void bench_hip_correction(uint32_t idx);
+/* bench_app.c: one sag feed-forward slice of the planner (APP_MARCHA_SAG_BATCH instants) */
+void bench_sag_setup(uint32_t idx);   /* not counted: a default window, sag_ff 100, slices pending from idx */
+void bench_sag_slice(uint32_t idx);   /* counted: one sag slice */
 
 /* bench_gait.c: accuracy over the default gait, bench_accuracy's layout, sample n */
 uint32_t bench_gait_count(void);

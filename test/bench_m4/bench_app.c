@@ -21,6 +21,7 @@ void bench_app_setup(uint32_t idx)
         int32_t *g = rec.values[HL_GROUP_GAIT], *a = rec.values[HL_GROUP_GA];
         bport.defaults(bport.ctx, HL_GROUP_GAIT, g);
         bport.defaults(bport.ctx, HL_GROUP_GA, a);
+        for (uint8_t i = 0; i < HL_APP_PARAM_COUNT; i++) rec.values[HL_GROUP_APP][i] = hl_app_param_default[i];
         g[GAIT_P_SAMPLES_PER_STEP] = 64;   /* T = 1 s: 15.625 ms samples, Tsd on that grid */
         g[GAIT_P_T] = 1000000;
         g[GAIT_P_TSD] = 12 * 15625;
@@ -70,7 +71,12 @@ void bench_app_slice(uint32_t idx)
  * complete. out of bench_plan_begin: windows, instants per window, the sample period (us) */
 void bench_plan_begin(uint32_t step)
 {
-    if (step == 0u) app_marcha_planner_init(&bapl, &bport);
+    if (step == 0u) {
+        app_marcha_planner_init(&bapl, &bport);
+        /* the window as at power-up (another case, bench_sag_setup, may have used it) */
+        uint8_t *w = (uint8_t *)bwin;
+        for (uint32_t k = 0; k < sizeof bwin; k++) w[k] = 0;
+    }
     int rc = bport.begin(bport.ctx, (uint16_t)step);
     bench_out_n = 0u;
     bench_out[bench_out_n++] = rc;
@@ -100,4 +106,48 @@ void bench_plan_slice(uint32_t idx)
     bench_out[bench_out_n++] = in->zmp_after_um[0];
     bench_out[bench_out_n++] = in->zmp_after_um[1];
     bench_out[bench_out_n++] = (int32_t)in->fitness;
+}
+
+/* The sag feed-forward (lib/sag_ff through the planner port, the planner above reused: the bench
+ * image has no room for a second one): one sag slice, APP_MARCHA_SAG_BATCH instants of a default-gait
+ * window (a pose, both legs' frames, the torques and the compliance law's inverse each), as lib/app
+ * runs it between servo ticks with [app] sag_ff 100. */
+/* not counted: the planner with the default parameters and sag_ff 100, window 1 filled with its
+ * reference poses, its GA and smoothing done, its sag slices pending from instant idx */
+void bench_sag_setup(uint32_t idx)
+{
+    app_marcha_planner_init(&bapl, &bport);
+    ps_record_t rec;
+    bport.defaults(bport.ctx, HL_GROUP_GAIT, rec.values[HL_GROUP_GAIT]);
+    bport.defaults(bport.ctx, HL_GROUP_GA, rec.values[HL_GROUP_GA]);
+    for (uint8_t i = 0; i < HL_APP_PARAM_COUNT; i++) rec.values[HL_GROUP_APP][i] = hl_app_param_default[i];
+    rec.values[HL_GROUP_APP][HL_APP_SAG_FF] = 100;
+    if (bport.configure(bport.ctx, &rec) != 0) bapl.n = 0;
+    bport.begin(bport.ctx, 1u);
+    for (uint16_t i = 0; i < bapl.n; i++) {
+        gait_sample_t s;
+        gait_sample_at(&bapl.gait, (uint32_t)bapl.n + i, &s);
+        bport.reference(bport.ctx, 1u, i, &bwin[i]);
+        bapl.hip[i] = s.hip;
+        bapl.support[i] = s.support;
+    }
+    bapl.done = bapl.n;
+    bapl.sag_pending = 1;
+    bapl.sag_done = (uint16_t)(idx < bapl.n ? idx : 0u);
+    bapl.sag_smoothed = 0;
+}
+
+/* counted: one sag slice; out: instants complete, n, the offsets' sum over the batch's joint 2 (knee)
+ * of the right leg (signed bam32), instants compensated */
+void bench_sag_slice(uint32_t idx)
+{
+    (void)idx;
+    int32_t before = bwin[bapl.sag_done].q_bam[2];
+    uint16_t first = bapl.sag_done;
+    int done = bport.slice(bport.ctx, bwin);
+    bench_out_n = 0u;
+    bench_out[bench_out_n++] = done;
+    bench_out[bench_out_n++] = bapl.n;
+    bench_out[bench_out_n++] = bwin[first].q_bam[2] - before;
+    bench_out[bench_out_n++] = bapl.sag_done;
 }

@@ -100,6 +100,19 @@ static int fake_bus_tick(void *c, const int32_t q[APP_JOINTS], uint16_t mask, ap
     return 0;
 }
 static int fake_torque(void *c, uint8_t on) { (void)c; bus_torque = on; return 0; }
+static int n_compliance, torque_at_compliance;
+static uint8_t comp_margin, comp_slope;
+static uint16_t comp_punch;
+static int fake_compliance(void *c, uint8_t margin, uint8_t slope, uint16_t punch)
+{
+    (void)c;
+    n_compliance++;
+    torque_at_compliance = bus_torque;
+    comp_margin = margin;
+    comp_slope = slope;
+    comp_punch = punch;
+    return 0;
+}
 
 static uint8_t eeprom[512];
 static int ee_read(void *c, uint16_t a, uint8_t *b, uint16_t n) { (void)c; memcpy(b, eeprom + a, n); return 0; }
@@ -199,7 +212,7 @@ static app_t app;
 static const app_ports_t ports = {
     { 0, fake_now, 0, 0, 0 },
     { 0, fake_read, fake_space, fake_write },
-    { 0, fake_bus_tick, fake_torque, 0 },
+    { 0, fake_bus_tick, fake_torque, 0, 0 },
     { 0, sizeof eeprom, ee_read, ee_write },
     { 0, fp_validate, fp_count, fp_defaults, fp_configure, fp_steps, fp_instants, fp_instant_us, fp_begin, fp_slice,
       fp_reference, fp_stand },
@@ -298,6 +311,8 @@ void setUp(void)
     bus_mask = 0xFFFFu;
     for (uint8_t j = 0; j < APP_JOINTS; j++) bus_goal[j] = INT32_MIN;
     bus_torque = -1;
+    n_compliance = 0;
+    torque_at_compliance = -1;
     fault_id_next = 0;
     planner_stalled = 0;
     vec_q = 0;
@@ -469,7 +484,8 @@ static void test_rejected_parameter_set_changes_nothing(void)
     m.set_params.group = HL_GROUP_APP;   /* app group: wrong count */
     m.set_params.count = 2;
     host_send(HL_MSG_SET_PARAMS, &m);
-    m.set_params.count = 3;              /* link timeout 5 ms: below 20 */
+    m.set_params.count = HL_APP_PARAM_COUNT;   /* link timeout 5 ms: below 20 */
+    for (uint8_t i = 0; i < HL_APP_PARAM_COUNT; i++) m.set_params.values[i] = hl_app_param_default[i];
     m.set_params.values[0] = 5;
     m.set_params.values[1] = 500;
     m.set_params.values[2] = 1;
@@ -1161,12 +1177,20 @@ static void set_harmonics(uint16_t h)
 /* plan window 0 and play until window 1 is planned too; copies both windows' joints */
 static int32_t win_q[2][APP_MAX_INSTANTS][APP_JOINTS];
 static uint8_t win_flags[2][APP_MAX_INSTANTS];
+static int32_t sag_gain_next;   /* the app group's sag_ff for plan_two_windows */
+static void set_app_group(const int32_t *v);
 static void plan_two_windows(uint16_t h)
 {
     init_real();
     hello();
     torque_on();
     set_harmonics(h);
+    if (sag_gain_next) {
+        int32_t v[HL_APP_PARAM_COUNT];
+        for (uint8_t i = 0; i < HL_APP_PARAM_COUNT; i++) v[i] = app.params.values[HL_GROUP_APP][i];
+        v[HL_APP_SAG_FF] = sag_gain_next;
+        set_app_group(v);
+    }
     send_empty(HL_MSG_PLAN);
     for (int i = 0; i < 500 && app.state != HL_STATE_READY; i++) run_sim_us(APP_TICK_US);
     TEST_ASSERT_EQUAL_UINT8(HL_STATE_READY, app.state);
@@ -1183,6 +1207,61 @@ static void plan_two_windows(uint16_t h)
     }
     TEST_ASSERT_EQUAL_UINT16(0, app.plans_late);
     TEST_ASSERT_LESS_OR_EQUAL_UINT32(APP_SLICE_GUARD_US, app.tick_late_max_us);
+}
+
+static uint32_t fnv_step(uint32_t h, int32_t v)
+{
+    for (uint8_t k = 0; k < 4u; k++) h = (h ^ (((uint32_t)v >> (8u * k)) & 0xFFu)) * 16777619u;
+    return h;
+}
+
+static void test_real_planner_adds_the_sag_feed_forward_to_every_goal(void)
+{
+    /* on the target the test's RAM has no room for a copy of the windows: the plain run leaves
+     * FNV-1a hashes of what the compensated run must give */
+    const sag_ff_config_t sag_cfg = { 1, 32, 32, 100 };
+    sag_gain_next = 0;
+    plan_two_windows(10);
+    uint16_t n = app.n_inst;
+    uint32_t want1 = 2166136261u, plain0 = 2166136261u;
+    int32_t plain_tail[APP_JOINTS], biggest = 0;
+    for (uint16_t i = 0; i < n; i++) {
+        /* window 1 (the planner still holds its hips and supports): the plan plus lib/sag_ff's
+         * offsets of the planned pose */
+        uint32_t qr[MODEL_JOINTS], ql[MODEL_JOINTS];
+        for (uint8_t k = 0; k < MODEL_JOINTS; k++) {
+            qr[k] = (uint32_t)win_q[1][i][k];
+            ql[k] = (uint32_t)win_q[1][i][MODEL_JOINTS + k];
+        }
+        model_pose_t pose;
+        model_pose(qr, ql, &mplan.hip[i], &pose);
+        int32_t dq[APP_JOINTS];
+        sag_ff_offsets(&sag_cfg, qr, ql, &mplan.hip[i], &pose, mplan.support[i], dq);
+        for (uint8_t j = 0; j < APP_JOINTS; j++) {
+            want1 = fnv_step(want1, win_q[1][i][j] + dq[j]);
+            plain0 = fnv_step(plain0, win_q[0][i][j]);
+            if (dq[j] > biggest) biggest = dq[j];
+            if (-dq[j] > biggest) biggest = -dq[j];
+        }
+    }
+    for (uint8_t j = 0; j < APP_JOINTS; j++) plain_tail[j] = win_q[1][n - 1u][j];
+    TEST_ASSERT_GREATER_THAN_INT32(11930464, biggest);                  /* above 1 deg somewhere */
+    sag_gain_next = 100;
+    plan_two_windows(10);
+    sag_gain_next = 0;
+    TEST_ASSERT_EQUAL_UINT16(100, mplan.sag.gain_pct);
+    TEST_ASSERT_EQUAL_UINT8(32, mplan.sag.slope);
+    uint32_t got1 = 2166136261u, got0 = 2166136261u;
+    for (uint16_t i = 0; i < n; i++)
+        for (uint8_t j = 0; j < APP_JOINTS; j++) {
+            got1 = fnv_step(got1, win_q[1][i][j]);
+            got0 = fnv_step(got0, win_q[0][i][j]);
+        }
+    /* the same plan (window 1's smoothing joined to window 0's planned, not compensated, last
+     * sample), every goal plus its offsets; the next join is the plan's last sample again */
+    TEST_ASSERT_EQUAL_HEX32(want1, got1);
+    for (uint8_t j = 0; j < APP_JOINTS; j++) TEST_ASSERT_EQUAL_INT32(plain_tail[j], mplan.tail_q[j]);
+    TEST_ASSERT_NOT_EQUAL(plain0, got0);                                 /* window 0 compensated too */
 }
 
 static void test_real_planner_smooths_each_window_over_what_is_known(void)
@@ -1445,12 +1524,12 @@ static void test_staged_parameter_set_is_applied_whole_or_not_at_all(void)
     hello();
     ps_record_t p0 = app.params;
     const int32_t gait[4] = { 5, 10, 30000, 20000 }, ga[1] = { 99 };
-    const int32_t app_bad[3] = { 5, 500, 1 };   /* link timeout 5 ms: neither 0 (off) nor 20..60000 */
-    const int32_t app_ok[3] = { 0, 300, 2 };
+    const int32_t app_bad[7] = { 5, 500, 1, 1, 32, 32, 0 };   /* link timeout 5 ms: neither 0 (off) nor 20..60000 */
+    const int32_t app_ok[7] = { 0, 300, 2, 1, 32, 32, 100 };
     stage(HL_GROUP_GAIT, gait, 4);
     stage(HL_GROUP_GA, ga, 1);
     TEST_ASSERT_EQUAL_MEMORY(&p0, &app.params, sizeof p0);   /* staged, nothing applied */
-    stage(HL_GROUP_APP, app_bad, 3);
+    stage(HL_GROUP_APP, app_bad, 7);
     const hl_nack_t *n = &last_of(HL_MSG_NACK)->nack;
     TEST_ASSERT_EQUAL_UINT8(HL_NACK_PARAM, n->reason);
     TEST_ASSERT_EQUAL_UINT8(HL_MSG_STAGE_PARAMS, n->ref_type);
@@ -1470,7 +1549,7 @@ static void test_staged_parameter_set_is_applied_whole_or_not_at_all(void)
     TEST_ASSERT_EQUAL_MEMORY(&p0, &app.params, sizeof p0);
     stage(HL_GROUP_GAIT, gait, 4);
     stage(HL_GROUP_GA, ga, 1);
-    stage(HL_GROUP_APP, app_ok, 3);
+    stage(HL_GROUP_APP, app_ok, 7);
     int acks = count_type(HL_MSG_ACK, 0);
     commit();
     TEST_ASSERT_EQUAL_INT(acks + 1, count_type(HL_MSG_ACK, 0));
@@ -1485,20 +1564,126 @@ static void test_staged_parameter_set_is_applied_whole_or_not_at_all(void)
 static void test_app_group_rules_are_the_generated_ones(void)
 {
     hl_field_error_t e;
-    const int32_t ok_off[3] = { 0, 20, 1 }, ok_min[3] = { 20, 5000, 100 }, low[3] = { 19, 500, 1 },
-                  ramp[3] = { 1000, 19, 1 }, every[3] = { 1000, 500, 101 };
-    TEST_ASSERT_EQUAL_INT(0, app_validate_app_group(ok_off, 3, &e));
-    TEST_ASSERT_EQUAL_INT(0, app_validate_app_group(ok_min, 3, &e));
-    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(low, 3, &e));
+    /* link_timeout_ms, stop_ramp_ms, log_every, servo_margin, servo_slope, servo_punch, sag_ff */
+    const int32_t ok_off[7] = { 0, 20, 1, 0, 2, 0, 0 }, ok_min[7] = { 20, 5000, 100, 254, 128, 1023, 200 },
+                  low[7] = { 19, 500, 1, 1, 32, 32, 0 }, ramp[7] = { 1000, 19, 1, 1, 32, 32, 0 },
+                  every[7] = { 1000, 500, 101, 1, 32, 32, 0 }, margin[7] = { 1000, 500, 1, 255, 32, 32, 0 },
+                  slope[7] = { 1000, 500, 1, 1, 33, 32, 0 }, punch[7] = { 1000, 500, 1, 1, 32, 1024, 0 },
+                  sag[7] = { 1000, 500, 1, 1, 32, 32, 201 };
+    TEST_ASSERT_EQUAL_INT(0, app_validate_app_group(ok_off, 7, &e));
+    TEST_ASSERT_EQUAL_INT(0, app_validate_app_group(ok_min, 7, &e));
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(low, 7, &e));
     TEST_ASSERT_EQUAL_UINT8(0, e.field);
-    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(ramp, 3, &e));
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(ramp, 7, &e));
     TEST_ASSERT_EQUAL_UINT8(1, e.field);
     TEST_ASSERT_EQUAL_INT32(20, e.min);
-    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(every, 3, &e));
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(every, 7, &e));
     TEST_ASSERT_EQUAL_UINT8(2, e.field);
     TEST_ASSERT_EQUAL_INT32(100, e.max);
-    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(ok_off, 2, &e));
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(margin, 7, &e));
+    TEST_ASSERT_EQUAL_UINT8(HL_APP_SERVO_MARGIN, e.field);
+    TEST_ASSERT_EQUAL_INT32(254, e.max);
+    /* the slope: one of the e-manual's 7 steps 2..128, not any value between */
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(slope, 7, &e));
+    TEST_ASSERT_EQUAL_UINT8(HL_APP_SERVO_SLOPE, e.field);
+    TEST_ASSERT_EQUAL_INT32(33, e.value);
+    TEST_ASSERT_EQUAL_INT32(2, e.min);
+    TEST_ASSERT_EQUAL_INT32(128, e.max);
+    for (int32_t v = 0; v <= 255; v++) {
+        int32_t x[7] = { 1000, 500, 1, 1, v, 32, 0 };
+        int step = v == 2 || v == 4 || v == 8 || v == 16 || v == 32 || v == 64 || v == 128;
+        TEST_ASSERT_EQUAL_INT(!step, app_validate_app_group(x, 7, &e));
+    }
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(punch, 7, &e));
+    TEST_ASSERT_EQUAL_UINT8(HL_APP_SERVO_PUNCH, e.field);
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(sag, 7, &e));
+    TEST_ASSERT_EQUAL_UINT8(HL_APP_SAG_FF, e.field);
+    TEST_ASSERT_EQUAL_INT32(200, e.max);
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(ok_off, 6, &e));
     TEST_ASSERT_EQUAL_UINT8(255, e.field);
+}
+
+/* ------------------------------------------------------------------ compliance at torque-on */
+static void set_app_group(const int32_t *v)
+{
+    hl_msg_t m;
+    m.set_params.group = HL_GROUP_APP;
+    m.set_params.count = HL_APP_PARAM_COUNT;
+    for (uint8_t i = 0; i < HL_APP_PARAM_COUNT; i++) m.set_params.values[i] = v[i];
+    host_send(HL_MSG_SET_PARAMS, &m);
+    app_poll(&app);
+    TEST_ASSERT_EQUAL_UINT8(HL_MSG_ACK, got[n_got - 1].type);
+}
+
+static void test_torque_on_writes_the_compliance_of_the_app_group_first(void)
+{
+    /* the recording bus: TORQUE on calls compliance() with the app group's values, then torque(1) */
+    app_ports_t p = ports;
+    p.bus.compliance = fake_compliance;
+    app_init(&app, &p);
+    hello();
+    torque_on();
+    TEST_ASSERT_EQUAL_INT(1, n_compliance);
+    TEST_ASSERT_EQUAL_UINT8(1, comp_margin);      /* the defaults: the AX-18A's factory values */
+    TEST_ASSERT_EQUAL_UINT8(32, comp_slope);
+    TEST_ASSERT_EQUAL_UINT16(32, comp_punch);
+    TEST_ASSERT_EQUAL_INT(0, torque_at_compliance);   /* still off when the registers were written */
+    TEST_ASSERT_EQUAL_INT(1, bus_torque);
+    hl_msg_t m;
+    m.torque.on = 0;
+    host_send(HL_MSG_TORQUE, &m);
+    app_poll(&app);
+    TEST_ASSERT_EQUAL_INT(1, n_compliance);       /* torque off writes no compliance */
+    int32_t v[HL_APP_PARAM_COUNT];
+    for (uint8_t i = 0; i < HL_APP_PARAM_COUNT; i++) v[i] = app.params.values[HL_GROUP_APP][i];
+    v[HL_APP_SERVO_MARGIN] = 3;
+    v[HL_APP_SERVO_SLOPE] = 64;
+    v[HL_APP_SERVO_PUNCH] = 100;
+    set_app_group(v);
+    torque_on();
+    TEST_ASSERT_EQUAL_INT(2, n_compliance);
+    TEST_ASSERT_EQUAL_UINT8(3, comp_margin);
+    TEST_ASSERT_EQUAL_UINT8(64, comp_slope);
+    TEST_ASSERT_EQUAL_UINT16(100, comp_punch);
+    TEST_ASSERT_EQUAL_INT(0, torque_at_compliance);
+}
+
+static void init_real(void);
+static void run_sim_us(uint32_t dt);
+
+static void test_real_bus_torque_on_sets_every_servos_compliance_registers(void)
+{
+    init_real();
+    hello();
+    int32_t v[HL_APP_PARAM_COUNT];
+    for (uint8_t i = 0; i < HL_APP_PARAM_COUNT; i++) v[i] = app.params.values[HL_GROUP_APP][i];
+    /* factory values first: change them on the simulated servos to see the write */
+    for (uint8_t j = 0; j < DXL_JOINTS; j++) {
+        uint8_t id = dxl.map.joint[j].id;
+        TEST_ASSERT_EQUAL_INT32(32, dxl_sim_get(&sim, id, DXL_AX_CW_SLOPE));
+        TEST_ASSERT_EQUAL_INT32(0, dxl_sim_get(&sim, id, DXL_AX_TORQUE_ENABLE));
+    }
+    v[HL_APP_SERVO_MARGIN] = 2;
+    v[HL_APP_SERVO_SLOPE] = 128;
+    v[HL_APP_SERVO_PUNCH] = 300;
+    set_app_group(v);
+    torque_on();
+    run_sim_us(2u * APP_TICK_US);
+    for (uint8_t j = 0; j < DXL_JOINTS; j++) {
+        uint8_t id = dxl.map.joint[j].id;
+        TEST_ASSERT_EQUAL_INT32(2, dxl_sim_get(&sim, id, DXL_AX_CW_MARGIN));
+        TEST_ASSERT_EQUAL_INT32(2, dxl_sim_get(&sim, id, DXL_AX_CCW_MARGIN));
+        TEST_ASSERT_EQUAL_INT32(128, dxl_sim_get(&sim, id, DXL_AX_CW_SLOPE));
+        TEST_ASSERT_EQUAL_INT32(128, dxl_sim_get(&sim, id, DXL_AX_CCW_SLOPE));
+        TEST_ASSERT_EQUAL_INT32(300, dxl_sim_get(&sim, id, DXL_AX_PUNCH));
+        TEST_ASSERT_EQUAL_INT32(1, dxl_sim_get(&sim, id, DXL_AX_TORQUE_ENABLE));
+        /* what the plant of the SITL gets: the same registers */
+        dxl_sim_command_t c;
+        TEST_ASSERT_EQUAL_INT(0, dxl_sim_command(&sim, id, &c));
+        TEST_ASSERT_EQUAL_UINT8(128, c.ccw_slope);
+        TEST_ASSERT_EQUAL_UINT16(300, c.punch);
+    }
+    TEST_ASSERT_EQUAL_UINT16(0, status().rx_errors);
 }
 
 /* ------------------------------------------------------------------ hardware e-stop input */
@@ -1616,12 +1801,15 @@ int main(void)
     RUN_TEST(test_smooth_window_rejects_bad_arguments);
     RUN_TEST(test_smooth_window_trend_is_exact);
     RUN_TEST(test_real_planner_smooths_each_window_over_what_is_known);
+    RUN_TEST(test_real_planner_adds_the_sag_feed_forward_to_every_goal);
     RUN_TEST(test_junk_frames_do_not_keep_the_link_alive);
     RUN_TEST(test_a_good_frame_keeps_the_link_alive);
     RUN_TEST(test_mid_session_hello_keeps_the_session_and_stop_always_goes_through);
     RUN_TEST(test_replies_to_garbage_carry_no_garbage_sequence_number);
     RUN_TEST(test_staged_parameter_set_is_applied_whole_or_not_at_all);
     RUN_TEST(test_app_group_rules_are_the_generated_ones);
+    RUN_TEST(test_torque_on_writes_the_compliance_of_the_app_group_first);
+    RUN_TEST(test_real_bus_torque_on_sets_every_servos_compliance_registers);
     RUN_TEST(test_estop_input_is_debounced_latches_and_only_clear_leaves);
     RUN_TEST(test_firmware_accepts_exactly_the_sets_the_host_accepts);
     return UNITY_END();
