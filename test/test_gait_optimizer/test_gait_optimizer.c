@@ -126,6 +126,8 @@ static void make_ref(const opt_ref_vector_t *v, ga_instant_ref_t *r)
     for (int s = 0; s < 2; ++s) r->foot_um[s] = (vec3_um_t){ v->foot[s][0], v->foot[s][1], v->foot[s][2] };
     r->zmp_ref_um[0] = v->zmp_ref[0];
     r->zmp_ref_um[1] = v->zmp_ref[1];
+    r->com_target_um[0] = v->com_target[0];   /* read only with GA_FLAG_COM */
+    r->com_target_um[1] = v->com_target[1];
 }
 
 static ga_instant_ref_t refs[OPT_MODEL_N];
@@ -185,6 +187,8 @@ static void test_model_ga_matches_python_per_instant(void)
             ga_instant_ref_t r = refs[i];
             int32_t pred[GA_GENES];
             const int32_t *warm = ga_link_previous(&v->p, i > 0 ? v->genes[i - 1] : 0, i > 1 ? v->genes[i - 2] : 0, &r, pred);
+            if ((v->p.flags & GA_FLAG_COM) != 0u)   /* and Python's CoM deviations of i-1, i-2 */
+                ga_link_com(i > 0 ? v->com_dev[i - 1] : 0, i > 1 ? v->com_dev[i - 2] : 0, &r);
             TEST_ASSERT_EQUAL_INT(0, ga_run_instant(&r, &v->p, ga_instant_seed(OPT_MODEL_RUN_SEED, (uint32_t)i), warm, &ws, &res[i]));
         }
         int agree = 0;
@@ -231,7 +235,7 @@ static void test_joint_rate_limit_holds(void)
         }
         TEST_ASSERT_EQUAL_UINT32(p->max_step_bam, worst);
     }
-    TEST_ASSERT_EQUAL_INT(3, cases);   /* the [ga] defaults, limit_ik, limit_joints */
+    TEST_ASSERT_EQUAL_INT(5, cases);   /* the [ga] defaults, limit_ik, limit_joints, com, com_acc */
 }
 
 static void test_ga_stays_in_bands_limits_and_never_worsens(void)
@@ -361,6 +365,12 @@ static void test_params_rejected_with_field_index(void)
     p = OPT_MODEL[0].p;
     p.band[10] = -1;
     TEST_ASSERT_EQUAL_INT(12, ga_params_check(&p));
+    ga_params_t q = OPT_MODEL[0].p;
+    q.w_acc_q16 = (1000u << 16) + 1u;   /* [ga] w_acc's 1000 */
+    TEST_ASSERT_EQUAL_INT(16, ga_params_check(&q));
+    q.w_acc_q16 = 1000u << 16;
+    q.flags |= 0x80u;
+    TEST_ASSERT_EQUAL_INT(8, ga_params_check(&q));
     ga_result_t r;
     TEST_ASSERT_EQUAL_INT(-1, ga_run_instant(&refs[0], &p, 1u, 0, &ws, &r));
     TEST_ASSERT_EQUAL_INT(-1, ga_replan(refs, OPT_MODEL_N, OPT_MODEL_N - 2, 3, &OPT_MODEL[0].p, 1u, &ws, res));
@@ -388,6 +398,8 @@ static void test_params_mapping_matches_python(void)
         for (uint32_t g = 0; g < GA_GENES; ++g) TEST_ASSERT_EQUAL_INT32(e->band[g], p.band[g]);
         TEST_ASSERT_EQUAL_UINT32(e->w_smooth_q16, p.w_smooth_q16);
         TEST_ASSERT_EQUAL_INT32(e->track_um, p.track_um);
+        TEST_ASSERT_EQUAL_UINT32(e->max_step_bam, p.max_step_bam);
+        TEST_ASSERT_EQUAL_UINT32(e->w_acc_q16, p.w_acc_q16);
         TEST_ASSERT_EQUAL_INT(0, ga_params_check(&p));
     }
 }
@@ -630,6 +642,70 @@ static void test_resumable_ga_equals_one_shot(void)
     }
 }
 
+/* GA_FLAG_COM: the CoM target of ga_com_target (IK pose at the reference hip, model_pose) is
+ * Python's (consistent.com_targets' pose, the vectors' input) within the model's 2 um on all 55
+ * instants; the CoM-tracking fitness of the reference pose in IK mode is then |d| < 3 um; the
+ * second-difference term adds w_acc |d - 2 d1 + d2| for given previous deviations (d1 = 1 mm x,
+ * d2 = -0.5 mm y: |d - (2 mm, 0.5 mm)| = 2.06 mm, x 5); and ga_link_com's three cases. */
+static void test_com_tracking_fitness(void)
+{
+    load_refs();
+    const ga_params_t *p = 0;
+    for (int c = 0; c < OPT_MODEL_CASES; ++c)
+        if ((OPT_MODEL[c].p.flags & GA_FLAG_COM) != 0u && OPT_MODEL[c].p.w_acc_q16 != 0u) p = &OPT_MODEL[c].p;
+    TEST_ASSERT_NOT_NULL(p);
+    TEST_ASSERT_EQUAL_UINT32(5u << 16, p->w_acc_q16);
+    TEST_ASSERT_TRUE((p->flags & GA_FLAG_IK) != 0u);
+    ga_params_t p0 = *p;
+    p0.w_acc_q16 = 0u;
+    p0.max_step_bam = 0u;
+    ga_params_t pa = *p;
+    pa.max_step_bam = 0u;
+    int32_t worst = 0;
+    for (int i = 0; i < OPT_MODEL_N; ++i) {
+        int32_t t[2];
+        ga_com_target(&refs[i].hip_um, refs[i].foot_um, t);
+        TEST_ASSERT_INT32_WITHIN(2, OPT_MODEL_REF[i].com_target[0], t[0]);
+        TEST_ASSERT_INT32_WITHIN(2, OPT_MODEL_REF[i].com_target[1], t[1]);
+        int32_t lo[GA_GENES], hi[GA_GENES], g[GA_GENES];
+        ga_gene_ranges(&refs[i], &p0, lo, hi);
+        ga_reference_genes(&refs[i], lo, hi, g);
+        ga_instant_ref_t r = refs[i];
+        ga_link_com(0, 0, &r);
+        ga_terms_t tm;
+        const int32_t f0 = ga_fitness(&r, &p0, g, &tm);
+        TEST_ASSERT_INT32_WITHIN(2, 0, tm.com_dev_um[0]);   /* the lean pose's 2 um */
+        TEST_ASSERT_INT32_WITHIN(2, 0, tm.com_dev_um[1]);
+        TEST_ASSERT_TRUE(tm.zmp_err_um <= 3);
+        if (tm.zmp_err_um > worst) worst = tm.zmp_err_um;
+        const int32_t d1[2] = { 1000, 0 }, d2[2] = { 0, -500 };
+        ga_link_com(d1, d2, &r);
+        ga_terms_t ta;
+        const int32_t fa = ga_fitness(&r, &pa, g, &ta);
+        /* 5 |d - (2000, 500)| with |d| <= 3 um: 5 x 2061.6 um within 5 x 3 um (and the floors) */
+        TEST_ASSERT_INT32_WITHIN(20, 10308 + tm.zmp_err_um, ta.zmp_err_um);
+        TEST_ASSERT_EQUAL_INT32(f0 - tm.zmp_err_um + ta.zmp_err_um, fa);   /* the other terms stay */
+    }
+    char msg[64];
+    snprintf(msg, sizeof msg, "reference pose off its CoM target by at most %d um", (int)worst);
+    TEST_MESSAGE(msg);
+    /* ga_link_com: the first instant at rest on the target, the second the first pose held */
+    ga_instant_ref_t r;
+    memset(&r, 0x5A, sizeof r);
+    const int32_t a[2] = { 7, -9 }, b[2] = { 11, 13 };
+    ga_link_com(0, 0, &r);
+    TEST_ASSERT_EQUAL_INT32(0, r.prev_dev_um[0][0]);
+    TEST_ASSERT_EQUAL_INT32(0, r.prev_dev_um[1][1]);
+    ga_link_com(a, 0, &r);
+    TEST_ASSERT_EQUAL_INT32(7, r.prev_dev_um[0][0]);
+    TEST_ASSERT_EQUAL_INT32(-9, r.prev_dev_um[0][1]);
+    TEST_ASSERT_EQUAL_INT32(7, r.prev_dev_um[1][0]);
+    TEST_ASSERT_EQUAL_INT32(-9, r.prev_dev_um[1][1]);
+    ga_link_com(a, b, &r);
+    TEST_ASSERT_EQUAL_INT32(11, r.prev_dev_um[1][0]);
+    TEST_ASSERT_EQUAL_INT32(13, r.prev_dev_um[1][1]);
+}
+
 /* the smoothing as first written: each angle k i / n by two 64-bit divisions (the reference for
  * the division-free angle sequence of issue 16) */
 static uint32_t ref_turn_bam(uint32_t k, uint32_t i, uint32_t n)
@@ -710,6 +786,7 @@ int main(void)
     RUN_TEST(test_gate_skips_stable_instants);
     RUN_TEST(test_determinism_for_a_fixed_seed);
     RUN_TEST(test_params_rejected_with_field_index);
+    RUN_TEST(test_com_tracking_fitness);
     RUN_TEST(test_params_mapping_matches_python);
     RUN_TEST(test_atan2_matches_python);
     RUN_TEST(test_leg_ik_matches_python_and_places_the_foot);

@@ -68,8 +68,12 @@ def model_case_params() -> list[tuple[str, op.GaFixed]]:
     # rounding difference flips the gate decision between the languages)
     limit_joints = op.ga_fixed(op.faithful_params(pop=12, gens=13, threshold=2.1, elitism=1, warm_start=1,
                                                   flat_ankle=1, max_step=2.0))
+    # the CoM-tracking fitness (FLAG_COM): the played-consistent variant's GA (docs/optimizer/played.toml:
+    # fitness = 1, warm_start = 0, max_step = 2), and with the deviation's second difference weighted
+    com = op.ga_fixed(op.ga_params(fitness=1, warm_start=0, max_step=2.0))
+    com_acc = op.ga_fixed(op.ga_params(fitness=1, w_acc=5.0, max_step=2.0))
     return [("faithful", faithful), ("ours", ours), ("ik", ik), ("defaults", defaults),
-            ("limit_ik", limit_ik), ("limit_joints", limit_joints)]
+            ("limit_ik", limit_ik), ("limit_joints", limit_joints), ("com", com), ("com_acc", com_acc)]
 
 
 MODEL_RUN_SEED = 4242
@@ -83,7 +87,18 @@ def model_refs():
     from marcha.gait import reference as gait
     from marcha.gait import params
     g = gait.reference(params.GaitParams())
-    return op.sway_refs(n=12, sway_mm=25.0, zmp_gain=1.6) + op.refs_from_gait(g)[::GAIT_STRIDE]
+    refs = op.sway_refs(n=12, sway_mm=25.0, zmp_gain=1.6) + op.refs_from_gait(g)[::GAIT_STRIDE]
+    for r in refs:
+        r.com_target = com_target_um(r) / 1000.0   # the C gets the same um (the vectors' input)
+    return refs
+
+
+def com_target_um(ref) -> np.ndarray:
+    """The CoM-tracking target of one instant, um (x, y, z): the CoM of the IK pose at its hip (as
+    marcha.optimize.consistent.com_targets and ga_com_target)."""
+    qr, ql = op.ik_legs(ref.hip[None], ref.feet)
+    _, _, com = op.pose_batch(qr, ql, ref.hip[None])
+    return op.um_from_mm(com[0])
 
 
 def _ints(v) -> str:
@@ -93,7 +108,7 @@ def _ints(v) -> str:
 def _fixed_c(fp: op.GaFixed) -> str:
     return (f"{{ {fp.pop}u, {fp.gens}u, {fp.pc_q16}u, {fp.pm_q16}u, {fp.lambda_q16}u, {fp.conv_q16}u, "
             f"{fp.nonuniform_b}u, {fp.flags}u, {fp.w_foot_q16}u, {fp.w_tilt_um}u, {fp.gate_um}, "
-            f"{{ {_ints(fp.band)} }}, {fp.w_smooth_q16}u, {fp.track_um}, {fp.max_step_bam}u }}")
+            f"{{ {_ints(fp.band)} }}, {fp.w_smooth_q16}u, {fp.track_um}, {fp.max_step_bam}u, {fp.w_acc_q16}u }}")
 
 
 def gen_optimizer_vectors() -> str:
@@ -141,20 +156,21 @@ def gen_optimizer_vectors() -> str:
     # model instants
     refs = model_refs()
     out.append(f"#define OPT_MODEL_N {len(refs)}\n#define OPT_MODEL_RUN_SEED {MODEL_RUN_SEED}u")
-    out.append("typedef struct { int32_t q_bam[2][4]; int32_t hip[3]; int32_t acc[3]; int32_t foot[2][3]; int32_t zmp_ref[2]; } opt_ref_vector_t;")
+    out.append("typedef struct { int32_t q_bam[2][4]; int32_t hip[3]; int32_t acc[3]; int32_t foot[2][3]; int32_t zmp_ref[2];\n"
+               "                 int32_t com_target[2]; } opt_ref_vector_t;")
     out.append("static const opt_ref_vector_t OPT_MODEL_REF[OPT_MODEL_N] = {")
     for ref in refs:
         f = ref.fixed()
         out.append(f"    {{ {{ {{ {_ints(f['q_bam'][0])} }}, {{ {_ints(f['q_bam'][1])} }} }}, {{ {_ints(f['hip_um'])} }}, "
                    f"{{ {_ints(f['acc_um_s2'])} }}, {{ {{ {_ints(f['foot_um'][0])} }}, {{ {_ints(f['foot_um'][1])} }} }}, "
-                   f"{{ {_ints(f['zmp_ref_um'])} }} }},")
+                   f"{{ {_ints(f['zmp_ref_um'])} }}, {{ {_ints(op.um_from_mm(ref.com_target[:2]))} }} }},")
     out.append("};")
     cases = model_case_params()
     out.append(f"#define OPT_MODEL_CASES {len(cases)}")
     out.append("typedef struct { const char *name; ga_params_t p; int32_t lo[OPT_MODEL_N][11], hi[OPT_MODEL_N][11];\n"
                "                 int32_t ref_fitness[OPT_MODEL_N]; int32_t fitness[OPT_MODEL_N]; int32_t zmp_err[OPT_MODEL_N];\n"
                "                 int32_t foot_err[OPT_MODEL_N]; uint8_t skipped[OPT_MODEL_N];\n"
-               "                 int32_t genes[OPT_MODEL_N][11]; } opt_model_vector_t;")
+               "                 int32_t genes[OPT_MODEL_N][11]; int32_t com_dev[OPT_MODEL_N][2]; } opt_model_vector_t;")
     out.append("static const opt_model_vector_t OPT_MODEL[OPT_MODEL_CASES] = {")
     for name, fp in cases:
         res = op.replan(refs, fp, MODEL_RUN_SEED)
@@ -167,7 +183,8 @@ def gen_optimizer_vectors() -> str:
                    f"      {{ {_ints([np.floor(r.terms.zmp_err * 1000) for r in res])} }},\n"
                    f"      {{ {_ints([np.floor(r.terms.foot_err.mean() * 1000) for r in res])} }},\n"
                    f"      {{ {_ints([int(r.skipped) for r in res])} }},\n"
-                   f"      {{ {', '.join('{ ' + _ints(r.genes) + ' }' for r in res)} }} }},")
+                   f"      {{ {', '.join('{ ' + _ints(r.genes) + ' }' for r in res)} }},\n"
+                   f"      {{ {', '.join('{ ' + _ints(np.rint((r.terms.com[:2] - q.com_target[:2]) * 1000)) + ' }' for r, q in zip(res, refs))} }} }},")
     out.append("};\n")
     # fitness terms on random genes within the ranges of instant 3
     fp = cases[1][1]
@@ -213,7 +230,8 @@ def gen_optimizer_vectors() -> str:
     out.append("};\n")
     # [ga] of params.toml -> ga_params_t (ga_params_from_gait)
     variants = [op.params.GaParams(), op.faithful_params(), op.ga_params(depth=3.7, band_joint=2.3, band_hip=4.1,
-                                                                          band_hip_z=0.7, w_tilt=1.7, nonuniform=1)]
+                                                                          band_hip_z=0.7, w_tilt=1.7, nonuniform=1),
+                op.ga_params(fitness=1, w_acc=3.3, max_step=1.7, correct=2)]
     out.append(f"#define OPT_MAP_N {len(variants)}")
     out.append("typedef struct { gait_ga_params_t u; ga_params_t p; } opt_map_vector_t;")
     out.append("static const opt_map_vector_t OPT_MAP[OPT_MAP_N] = {")

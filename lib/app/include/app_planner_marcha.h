@@ -62,6 +62,7 @@ typedef struct {
     int32_t warm[GA_GENES];       /* best genes of the last instant planned */
     int32_t warm_prev[GA_GENES];  /* and of the one before (GA_FLAG_PREDICT) */
     uint8_t has_warm;             /* how many of the two are valid */
+    int32_t com_dev[2][2];        /* GA_FLAG_COM: their CoM x, y deviations from their targets, um */
     /* smoothing over what is known */
     uint16_t smooth_h;            /* harmonics used (0: smoothing off), see APP_SMOOTH_WORK_MAX */
     uint8_t smooth_joint;         /* next joint to smooth (APP_JOINTS: all done) */

@@ -276,6 +276,16 @@ static void fill_pose(const app_marcha_planner_t *pl, const ga_instant_ref_t *r,
     model_zmp_apply(&r->zmp_k, &pose.com, out->zmp_after_um);
 }
 
+/* GA_FLAG_COM ([ga] fitness = 1): the instant's CoM target, the CoM of the IK pose at its reference
+ * hip (r->hip_um as instant_ref set it: the corrected hip when the hip is corrected), and the CoM
+ * deviations of the last two instants planned, as ga_replan (ga_link_com) */
+static void link_com(const app_marcha_planner_t *pl, ga_instant_ref_t *r)
+{
+    if ((pl->ga.flags & GA_FLAG_COM) == 0u) return;
+    ga_com_target(&r->hip_um, r->foot_um, r->com_target_um);
+    ga_link_com(pl->has_warm ? pl->com_dev[0] : 0, pl->has_warm > 1u ? pl->com_dev[1] : 0, r);
+}
+
 static void p_reference(void *ctx, uint16_t step, uint16_t i, app_instant_t *out);
 static void p_stand(void *ctx, int32_t q[APP_JOINTS]);
 
@@ -364,6 +374,7 @@ static int p_slice(void *ctx, app_instant_t *out)
         int32_t pred[GA_GENES];   /* warm start, prediction and rate limit from the last instants, as ga_replan */
         const int32_t *warm = ga_link_previous(&pl->ga, pl->has_warm ? pl->warm : 0,
                                                pl->has_warm > 1u ? pl->warm_prev : 0, r, pred);
+        link_com(pl, r);
         if (ga_instant_begin(&pl->run, r, &pl->ga, ga_instant_seed(pl->gau.seed, n), warm, &pl->ws, res) != 0)
             return -1;
         pl->in_ga = 1;
@@ -403,6 +414,10 @@ static int p_slice(void *ctx, app_instant_t *out)
     for (uint8_t g = 0; g < GA_GENES; g++) {
         pl->warm_prev[g] = pl->warm[g];
         pl->warm[g] = res->genes[g];
+    }
+    for (uint8_t k = 0; k < 2u; k++) {   /* GA_FLAG_COM: written by its fitness */
+        pl->com_dev[1][k] = pl->com_dev[0][k];
+        pl->com_dev[0][k] = res->terms.com_dev_um[k];
     }
     if (pl->has_warm < 2u) pl->has_warm++;
     ++pl->done;

@@ -45,7 +45,9 @@ extern "C" {
                                    * leg is placed on its reference foot, sole level, by ga_leg_ik */
 #define GA_FLAG_PREDICT 0x20u     /* ga_replan: warm genes extrapolated at constant velocity,
                                    * 2 g[i-1] - g[i-2] (ours) */
-#define GA_FLAGS_ALL 0x3Fu
+#define GA_FLAG_COM 0x40u         /* CoM-tracking fitness ([ga] fitness = 1, ours): the ZMP term is
+                                   * |CoM_xy - com_target| + w_acc |d - 2 d1 + d2| (ga_fitness) */
+#define GA_FLAGS_ALL 0x7Fu
 #define GA_MAX_STEP_BAM_MAX 0x20000000u   /* 45 deg: the largest joint-rate limit */
 
 /* One instant's reference: everything the fitness needs, prepared once per instant. */
@@ -59,6 +61,10 @@ typedef struct {
     vec3_um_t prev_hip_um;        /* for the continuity term (set by ga_run_instant from warm) */
     uint8_t has_prev_q;           /* 1: prev_q_bam holds the previous instant's joint genes */
     int32_t prev_q_bam[GA_JOINT_GENES];   /* for the joint-rate limit (set by ga_replan / the caller) */
+    int32_t com_target_um[2];     /* GA_FLAG_COM: the instant's target CoM x, y (the caller's: the CoM
+                                   * of the IK pose at the (corrected) reference hip, ga_com_target) */
+    int32_t prev_dev_um[2][2];    /* GA_FLAG_COM: CoM x, y deviation from the target of instants i-1
+                                   * and i-2 (set by ga_link_com / ga_replan) */
 } ga_instant_ref_t;
 
 typedef struct {
@@ -83,6 +89,8 @@ typedef struct {
                                    * this from the previous instant's (IK mode: the IK's joints are
                                    * clamped, the fitness sees the foot/tilt left; joint genes: their
                                    * ranges); 0: off; <= GA_MAX_STEP_BAM_MAX */
+    uint32_t w_acc_q16;           /* GA_FLAG_COM: um of fitness per um of the CoM deviation's second
+                                   * difference d - 2 d1 + d2 (0..1000 << 16) */
 } ga_params_t;
 
 /* Terms of one fitness evaluation. */
@@ -91,6 +99,7 @@ typedef struct {
     int32_t zmp_err_um;           /* |ZMP_ref - ZMP| */
     int32_t foot_err_um[2];       /* 3-D sole-point distance to its reference, by side */
     int32_t tilt_q30[2];          /* sin of each sole's tilt from level, Q30 */
+    int32_t com_dev_um[2];        /* GA_FLAG_COM only: CoM x, y minus the instant's target */
 } ga_terms_t;
 
 typedef struct {
@@ -125,7 +134,7 @@ int32_t ga_rng_range(uint32_t *state, int32_t lo, int32_t hi);
 /* ------------------------------------------------------------------ GA */
 /* Checks params: 0 when valid, else the 1-based index of the first bad field in the
  * order pop, gens, pc, pm, lambda, conv, nonuniform_b, flags, w_foot, w_tilt, gate, band,
- * w_smooth, track, max_step. */
+ * w_smooth, track, max_step, w_acc. */
 int ga_params_check(const ga_params_t *p);
 
 /* The [ga] group of data/params.toml (lib/gait_params' gait_ga_params_t, already checked by
@@ -139,6 +148,9 @@ void ga_leg_angles(const int32_t genes4[4], uint8_t flags, uint32_t q_bam[MODEL_
 /* The fitness of spec 3 (minimized), um:
  *   F = |ZMP_ref - ZMP(c)| + W (d_R + d_L)/2 + w_tilt (sin tilt_R + sin tilt_L)/2
  *       [+ w_smooth |hip - prev_hip|^2 / 1 mm when ref->has_prev].
+ * With GA_FLAG_COM the first term is the CoM-tracking one, d = CoM_xy(c) - ref->com_target_um:
+ *   |d| + w_acc |d - 2 d1 + d2|   (d1, d2 = ref->prev_dev_um[0], [1]; the w_acc part when w_acc > 0),
+ * which is also terms->zmp_err_um (the gate's measure); terms->com_dev_um = d.
  * One model_pose and one model_zmp_apply (plus two ga_leg_ik in GA_FLAG_IK mode, where the
  * joint genes are ignored); terms may be NULL. This is the function whose Cortex-M4 cost is
  * budgeted (3,000 instructions per evaluation). */
@@ -223,9 +235,21 @@ uint32_t ga_instant_seed(uint32_t run_seed, uint32_t instant);
 const int32_t *ga_link_previous(const ga_params_t *p, const int32_t *prev, const int32_t *prev2,
                                 ga_instant_ref_t *r, int32_t warm[GA_GENES]);
 
+/* GA_FLAG_COM: the CoM deviations of the two instants before instant i into r->prev_dev_um, as
+ * ga_replan and marcha.optimize.ga.previous_deviations: dev1 (dev2) the x, y CoM deviation of the
+ * best of instant i-1 (i-2), i.e. its terms.com_dev_um; no dev1 (the walk's first instant): zeros, at
+ * rest on the target; dev1 without dev2 (the second): dev2 = dev1, the first pose held before. */
+void ga_link_com(const int32_t *dev1, const int32_t *dev2, ga_instant_ref_t *r);
+
+/* The CoM-tracking target of an instant: CoM x, y (um) of the IK pose (ga_leg_ik both legs, sole
+ * level on foot_um, no rate limit; model_pose) at the hip hip_um, as
+ * marcha.optimize.consistent.com_targets. The caller passes the (corrected) reference hip. */
+void ga_com_target(const vec3_um_t *hip_um, const vec3_um_t foot_um[2], int32_t target_um[2]);
+
 /* Replan instants first..first+count-1 of a step (or a whole gait) into results[], in slices
  * as the caller likes: instant i warm-starts from results[i-1] when i > 0 (with
- * GA_FLAG_PREDICT and i > 1: from 2 results[i-1] - results[i-2]). Returns the number of
+ * GA_FLAG_PREDICT and i > 1: from 2 results[i-1] - results[i-2]); with GA_FLAG_COM refs[] carry the
+ * com_target_um and the previous deviations are linked by ga_link_com from results[]. Returns the number of
  * instants done, or -1 on bad params or a range outside n. */
 int ga_replan(const ga_instant_ref_t *refs, uint16_t n, uint16_t first, uint16_t count,
               const ga_params_t *p, uint32_t run_seed, ga_workspace_t *ws, ga_result_t *results);

@@ -24,6 +24,7 @@ int ga_params_check(const ga_params_t *p)
     if (p->w_smooth_q16 > (10u << 16)) return 13;
     if (p->track_um < 0 || p->track_um > 20000) return 14;
     if (p->max_step_bam > GA_MAX_STEP_BAM_MAX) return 15;
+    if (p->w_acc_q16 > (1000u << 16)) return 16;
     return 0;
 }
 
@@ -425,6 +426,26 @@ const int32_t *ga_link_previous(const ga_params_t *p, const int32_t *prev, const
     return warm;
 }
 
+void ga_link_com(const int32_t *dev1, const int32_t *dev2, ga_instant_ref_t *r)
+{
+    if (dev2 == 0) dev2 = dev1;   /* the second instant: the first pose held before it */
+    for (uint32_t k = 0; k < 2u; ++k) {
+        r->prev_dev_um[0][k] = dev1 != 0 ? dev1[k] : 0;   /* the first: at rest on the target */
+        r->prev_dev_um[1][k] = dev2 != 0 ? dev2[k] : 0;
+    }
+}
+
+void ga_com_target(const vec3_um_t *hip_um, const vec3_um_t foot_um[2], int32_t target_um[2])
+{
+    uint32_t q[2][MODEL_JOINTS];
+    model_pose_t pose;
+    ga_leg_ik(MODEL_RIGHT, hip_um, &foot_um[MODEL_RIGHT], q[MODEL_RIGHT]);
+    ga_leg_ik(MODEL_LEFT, hip_um, &foot_um[MODEL_LEFT], q[MODEL_LEFT]);
+    model_pose(q[MODEL_RIGHT], q[MODEL_LEFT], hip_um, &pose);
+    target_um[0] = pose.com.x;
+    target_um[1] = pose.com.y;
+}
+
 int ga_replan(const ga_instant_ref_t *refs, uint16_t n, uint16_t first, uint16_t count,
               const ga_params_t *p, uint32_t run_seed, ga_workspace_t *ws, ga_result_t *results)
 {
@@ -434,6 +455,8 @@ int ga_replan(const ga_instant_ref_t *refs, uint16_t n, uint16_t first, uint16_t
         int32_t pred[GA_GENES];
         const int32_t *warm = ga_link_previous(p, i > 0u ? results[i - 1u].genes : 0,
                                                i > 1u ? results[i - 2u].genes : 0, &r, pred);
+        if ((p->flags & GA_FLAG_COM) != 0u)
+            ga_link_com(i > 0u ? results[i - 1u].terms.com_dev_um : 0, i > 1u ? results[i - 2u].terms.com_dev_um : 0, &r);
         if (ga_run_instant(&r, p, ga_instant_seed(run_seed, i), warm, ws, &results[i]) != 0)
             return -1;
     }

@@ -72,6 +72,26 @@ void ga_ik_legs_limited(const ga_instant_ref_t *ref, const ga_params_t *p, const
     ql[4] = (uint32_t)0u - ql[0];
 }
 
+static int32_t sat_signed32(int64_t v)
+{
+    return v > INT32_MAX ? INT32_MAX : (v < INT32_MIN ? INT32_MIN : (int32_t)v);
+}
+
+/* GA_FLAG_COM: |d| + w_acc |d - 2 d1 + d2|, d = CoM_xy - target (um; saturated into 32 bits) */
+static uint32_t com_term(const ga_instant_ref_t *ref, const ga_params_t *p, const vec3_um_t *com, int32_t dev[2])
+{
+    dev[0] = sat_signed32((int64_t)com->x - ref->com_target_um[0]);
+    dev[1] = sat_signed32((int64_t)com->y - ref->com_target_um[1]);
+    uint64_t e = ga_penalty_norm2(dev[0], dev[1]);
+    if (p->w_acc_q16 != 0u) {
+        const int32_t (*pd)[2] = ref->prev_dev_um;
+        const int32_t ax = sat_signed32((int64_t)dev[0] - 2 * (int64_t)pd[0][0] + pd[1][0]);
+        const int32_t ay = sat_signed32((int64_t)dev[1] - 2 * (int64_t)pd[0][1] + pd[1][1]);
+        e += ((uint64_t)p->w_acc_q16 * ga_penalty_norm2(ax, ay)) >> 16;   /* < 2^58 */
+    }
+    return e > UINT32_MAX ? UINT32_MAX : (uint32_t)e;
+}
+
 int32_t ga_fitness(const ga_instant_ref_t *ref, const ga_params_t *p, const int32_t genes[GA_GENES],
                    ga_terms_t *terms)
 {
@@ -104,7 +124,13 @@ int32_t ga_fitness(const ga_instant_ref_t *ref, const ga_params_t *p, const int3
     int32_t zmp[2];
     model_zmp_apply(&ref->zmp_k, com, zmp);
 
-    uint32_t zerr = ga_penalty_norm2(ref->zmp_ref_um[0] - zmp[0], ref->zmp_ref_um[1] - zmp[1]);
+    uint32_t zerr;
+    int32_t dev[2] = { 0, 0 };
+    if ((p->flags & GA_FLAG_COM) == 0u) {
+        zerr = ga_penalty_norm2(ref->zmp_ref_um[0] - zmp[0], ref->zmp_ref_um[1] - zmp[1]);
+    } else {
+        zerr = com_term(ref, p, com, dev);
+    }
     uint32_t d[2], tilt[2];
     for (int s = 0; s < 2; ++s) {
         d[s] = ga_penalty_norm3(sole[s].x - ref->foot_um[s].x, sole[s].y - ref->foot_um[s].y,
@@ -128,6 +154,8 @@ int32_t ga_fitness(const ga_instant_ref_t *ref, const ga_params_t *p, const int3
             terms->foot_err_um[s] = sat32((int64_t)d[s]);
             terms->tilt_q30[s] = (int32_t)tilt[s];
         }
+        terms->com_dev_um[0] = dev[0];
+        terms->com_dev_um[1] = dev[1];
     }
     return sat32(f);
 }

@@ -19,7 +19,8 @@ void ga_params_from_gait(const gait_ga_params_t *u, ga_params_t *o)
     o->nonuniform_b = (uint8_t)u->nonuniform_b;
     o->flags = (uint8_t)((u->elitism ? GA_FLAG_ELITISM : 0u) | (u->warm_start ? GA_FLAG_WARM_START : 0u) |
                          (u->nonuniform ? GA_FLAG_NONUNIFORM : 0u) | (u->flat_ankle ? GA_FLAG_FLAT_ANKLE : 0u) |
-                         (u->ik ? GA_FLAG_IK : 0u) | (u->predict ? GA_FLAG_PREDICT : 0u));
+                         (u->ik ? GA_FLAG_IK : 0u) | (u->predict ? GA_FLAG_PREDICT : 0u) |
+                         (u->fitness == 1u ? GA_FLAG_COM : 0u));
     o->w_foot_q16 = (uint32_t)u->w_q16;
     /* um of fitness per deg -> per unit sin(tilt): x 180/pi */
     o->w_tilt_um = (uint32_t)div_round_pos((int64_t)u->w_tilt_um_per_deg * 5729578, 100000);
@@ -36,4 +37,7 @@ void ga_params_from_gait(const gait_ga_params_t *u, ga_params_t *o)
     o->track_um = u->track_um;
     /* joint-rate limit mdeg -> bam32 (x 2^32 / 360000) */
     o->max_step_bam = (uint32_t)div_round_pos((int64_t)u->max_step_mdeg << 32, 360000);
+    /* the CoM-tracking fitness's weight (Q16 as the params file's c_scale); [ga] correct is the
+     * caller's (the hip reference it corrects), not the GA's */
+    o->w_acc_q16 = (uint32_t)u->w_acc_q16;
 }
