@@ -1158,6 +1158,68 @@ static void set_harmonics(uint16_t h)
     TEST_ASSERT_EQUAL_INT(acks + 1, count_type(HL_MSG_ACK, 0));
 }
 
+/* [ga] fitness = 1 (GA_FLAG_COM) in the firmware's planner: window 0 as planned by the slices equals
+ * the one-shot GA chained over the same instants (ga_link_previous, then ga_link_com with each
+ * instant's target from ga_com_target at its reference hip and the deviations of the two instants
+ * before), instant by instant: fitness, joints, and the CoM the planner logs within the lean pose's
+ * 2 um of target + deviation. (Scratch: the planner's own workspace, idle once the window is READY.) */
+static void test_real_planner_with_the_com_tracking_fitness_links_targets_and_deviations(void)
+{
+    init_real();
+    hello();
+    torque_on();
+    hl_msg_t m;
+    m.set_params.group = HL_GROUP_GA;
+    m.set_params.count = app.params.count[HL_GROUP_GA];
+    memcpy(m.set_params.values, app.params.values[HL_GROUP_GA], sizeof m.set_params.values);
+    m.set_params.values[GAIT_GA_P_FITNESS] = 1;
+    m.set_params.values[GAIT_GA_P_W_ACC] = 5 << 16;   /* w_acc 5 */
+    m.set_params.values[GAIT_GA_P_HARMONICS] = 0;     /* the GA's joints, unsmoothed */
+    int acks = count_type(HL_MSG_ACK, 0);
+    host_send(HL_MSG_SET_PARAMS, &m);
+    app_poll(&app);
+    TEST_ASSERT_EQUAL_INT(acks + 1, count_type(HL_MSG_ACK, 0));
+    send_empty(HL_MSG_PLAN);
+    for (int i = 0; i < 500 && app.state != HL_STATE_READY; i++) run_sim_us(APP_TICK_US);
+    TEST_ASSERT_EQUAL_UINT8(HL_STATE_READY, app.state);
+    const ga_params_t *p = &mplan.ga;
+    TEST_ASSERT_TRUE((p->flags & GA_FLAG_COM) != 0u);
+    TEST_ASSERT_EQUAL_UINT32(5u << 16, p->w_acc_q16);
+    ga_result_t res[3];   /* instant i, i-1, i-2 (rotating) */
+    int optimized = 0;
+    for (uint16_t i = 0; i < app.n_inst; i++) {
+        gait_sample_t gs;
+        TEST_ASSERT_EQUAL_INT(0, gait_sample_at(&mplan.gait, i, &gs));
+        ga_instant_ref_t r;
+        memset(&r, 0, sizeof r);
+        for (uint8_t side = 0; side < 2u; side++) {
+            for (uint8_t j = 0; j < 4u; j++) r.q_bam[side][j] = (int32_t)gs.q_bam[side][j];
+            r.foot_um[side] = gs.foot[side];
+        }
+        r.hip_um = gs.hip;
+        TEST_ASSERT_EQUAL_INT(0, model_zmp_coeffs(&gs.hip_acc, MODEL_ZMP_CORRECTED, &r.zmp_k));
+        r.zmp_ref_um[0] = gs.zmp_um[0];
+        r.zmp_ref_um[1] = gs.zmp_um[1];
+        const ga_result_t *r1 = i > 0u ? &res[(i + 2u) % 3u] : 0, *r2 = i > 1u ? &res[(i + 1u) % 3u] : 0;
+        int32_t pred[GA_GENES];
+        const int32_t *warm = ga_link_previous(p, r1 ? r1->genes : 0, r2 ? r2->genes : 0, &r, pred);
+        ga_com_target(&r.hip_um, r.foot_um, r.com_target_um);
+        ga_link_com(r1 ? r1->terms.com_dev_um : 0, r2 ? r2->terms.com_dev_um : 0, &r);
+        ga_result_t *out = &res[i % 3u];
+        TEST_ASSERT_EQUAL_INT(0, ga_run_instant(&r, p, ga_instant_seed(mplan.gau.seed, i), warm, &mplan.ws, out));
+        const app_instant_t *in = &app.buf[0][i];
+        TEST_ASSERT_EQUAL_UINT32((uint32_t)out->fitness_um, in->fitness);
+        for (uint8_t j = 0; j < 4u; j++) {
+            TEST_ASSERT_EQUAL_INT32(out->genes[j], in->q_bam[j]);
+            TEST_ASSERT_EQUAL_INT32(out->genes[4u + j], in->q_bam[MODEL_JOINTS + j]);
+        }
+        for (uint8_t k = 0; k < 2u; k++)
+            TEST_ASSERT_INT32_WITHIN(2, r.com_target_um[k] + out->terms.com_dev_um[k], in->com_um[k]);
+        optimized += !out->skipped;
+    }
+    TEST_ASSERT_GREATER_THAN_INT(app.n_inst / 2, optimized);   /* 73 of 80: the GA works on most */
+}
+
 /* plan window 0 and play until window 1 is planned too; copies both windows' joints */
 static int32_t win_q[2][APP_MAX_INSTANTS][APP_JOINTS];
 static uint8_t win_flags[2][APP_MAX_INSTANTS];
@@ -1610,6 +1672,7 @@ int main(void)
     RUN_TEST(test_real_bus_one_sync_write_per_tick_at_100_hz);
     RUN_TEST(test_real_planner_validates_with_the_shared_definition);
     RUN_TEST(test_real_planner_plans_a_window_of_the_gait_reference);
+    RUN_TEST(test_real_planner_with_the_com_tracking_fitness_links_targets_and_deviations);
     RUN_TEST(test_real_bus_silent_servo_is_a_fault);
     RUN_TEST(test_smooth_window_reproduces_a_trend_plus_harmonics);
     RUN_TEST(test_smooth_window_of_a_noisy_window_is_smoother_continuous_and_within_limits);
