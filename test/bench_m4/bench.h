@@ -51,6 +51,9 @@ uint32_t bench_ga_default_count(void);
 void bench_ga_default_setup(uint32_t idx);      /* not counted: prepare input idx */
 void bench_ga_fitness_default(uint32_t idx);    /* counted: ga_fitness of the prepared input */
 void bench_ga_default_legs(uint32_t idx);   /* not counted: legs clamped, soles tilted, IK flag, max_step */
+/* the CoM-tracking fitness ([ga] fitness = 1, w_acc 5) on the same inputs: bench_ga_default_count */
+void bench_ga_com_setup(uint32_t idx);          /* not counted: prepare input idx (target, deviations) */
+void bench_ga_fitness_com(uint32_t idx);        /* counted: ga_fitness of the prepared input */
 
 /* bench_app.c: the firmware's planner on the default gait, window by window, slice by slice */
 #define BENCH_PLAN_SLICES_MAX 2000u   /* a window taking more slices is a broken harness */

@@ -309,3 +309,38 @@ void bench_ga_default_legs(uint32_t idx)
     bench_out[bench_out_n++] = (fit_default.flags & GA_FLAG_IK) != 0u;
     bench_out[bench_out_n++] = (int32_t)fit_default.max_step_bam;
 }
+
+/* The CoM-tracking fitness ([ga] fitness = 1 with w_acc 5 on the default configuration: GA_FLAG_COM,
+ * the second-difference term on) on the default configuration's inputs: each instant's target the
+ * CoM of the IK pose at its reference hip (ga_com_target, as the firmware's planner), the previous
+ * deviations 1 mm and -0.5 mm off (x, y). */
+static ga_params_t fit_com;
+static ga_instant_ref_t com_ref;
+static int32_t com_genes[GA_GENES];
+
+void bench_ga_com_setup(uint32_t idx)
+{
+    default_input(idx, com_genes, &com_ref);
+    fit_com = fit_default;
+    fit_com.flags |= GA_FLAG_COM;
+    fit_com.w_acc_q16 = 5u << 16;
+    ga_com_target(&com_ref.hip_um, com_ref.foot_um, com_ref.com_target_um);
+    const int32_t d1[2] = { 1000, -500 }, d2[2] = { 500, 0 };
+    ga_link_com(d1, d2, &com_ref);
+}
+
+void bench_ga_fitness_com(uint32_t idx)
+{
+    (void)idx;
+    ga_terms_t t;
+    int32_t f = ga_fitness(&com_ref, &fit_com, com_genes, &t);
+    bench_out_n = 0u;
+    bench_out[bench_out_n++] = f;
+    bench_out[bench_out_n++] = t.zmp_err_um;
+    bench_out[bench_out_n++] = t.com_dev_um[0];
+    bench_out[bench_out_n++] = t.com_dev_um[1];
+    bench_out[bench_out_n++] = t.foot_err_um[0];
+    bench_out[bench_out_n++] = t.foot_err_um[1];
+    bench_out[bench_out_n++] = t.tilt_q30[0];
+    bench_out[bench_out_n++] = t.tilt_q30[1];
+}

@@ -58,6 +58,11 @@ int main(void)
         bench_ga_default_legs(i);
         dump("ga_default_legs", i);
     }
+    for (uint32_t i = 0; i < bench_ga_default_count(); ++i) {
+        bench_ga_com_setup(i);
+        bench_ga_fitness_com(i);
+        dump("ga_fitness_com", i);
+    }
     bench_plan_begin(0u);
     {
         const uint32_t windows = (uint32_t)bench_out[1], n = (uint32_t)bench_out[2];

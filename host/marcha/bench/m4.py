@@ -866,6 +866,23 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
                 figures["stack"]["ga_fitness_default"] = max(r.stack_bytes for r in def_runs)
                 ik_runs = all_ik + def_runs
                 figures["fitness_ik_all"] = max(figures["fitness_ik"], figures["fitness_default"])
+                if tgt.has("bench_ga_fitness_com"):
+                    # the CoM-tracking fitness ([ga] fitness = 1, w_acc on) on the same inputs
+                    com_runs = []
+                    for i in range(n_def):
+                        tgt.call("bench_ga_com_setup", i)
+                        r = tgt.call("bench_ga_fitness_com", i)
+                        check("ga_fitness_com", i, r.out)
+                        com_runs.append(r)
+                    figures["n_checked_extra"] += n_def
+                    cc = [r.own_instructions() for r in com_runs]
+                    figures["fitness_com"] = max(cc)
+                    figures["fitness_com_mean"] = sum(cc) / len(cc)
+                    figures["fitness_com_cycles"] = max(r.own_cycles() for r in com_runs)
+                    figures["fitness_com_pess"] = max(r.own_pess() for r in com_runs)
+                    figures["stack"]["ga_fitness_com"] = max(r.stack_bytes for r in com_runs)
+                    ik_runs = ik_runs + com_runs
+                    figures["fitness_ik_all"] = max(figures["fitness_ik_all"], figures["fitness_com"])
             if max(r.instructions for r in ik_runs) > profiled.instructions:
                 profiled = max(ik_runs, key=lambda r: r.instructions)
                 profiled_label = (f"ga_fitness in IK mode (input {ik_runs.index(profiled)} of {len(ik_runs)}: "
@@ -905,6 +922,10 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
             lbl = f"  IK, default config. ({figures['n_default']} inputs, rate limit on)"
             p(f"  {lbl:<52} {figures['fitness_default_mean']:>10,.0f} {figures['fitness_default']:>12,}   "
               f"{fmt_t(figures['fitness_default'], figures['fitness_default_cycles'], figures['fitness_default_pess'])}")
+        if "fitness_com" in figures:
+            lbl = f"  IK, [ga] fitness = 1 (CoM tracking, w_acc on)"
+            p(f"  {lbl:<52} {figures['fitness_com_mean']:>10,.0f} {figures['fitness_com']:>12,}   "
+              f"{fmt_t(figures['fitness_com'], figures['fitness_com_cycles'], figures['fitness_com_pess'])}")
     else:
         p(f"  {'fitness: ga_fitness':<52} {'not measured: lib/gait_optimizer missing':>40}")
 
@@ -1086,6 +1107,9 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
         fit_lines.append((f"the default configuration: IK, joint-rate limit on with a previous instant, "
                           f"{figures['n_default']} inputs, {figures['n_default_tilted']} of them with a tilted sole, "
                           f"{figures['n_default_clamped']} with a leg at a joint limit", "fitness_default"))
+    if "fitness_com" in figures:
+        fit_lines.append((f"the CoM-tracking fitness, [ga] fitness = 1 with w_acc on, the default configuration's "
+                          f"{figures['n_default']} inputs", "fitness_com"))
     for mode, key in fit_lines:
         label = f" ({mode})" if mode else ""
         n = figures[key]

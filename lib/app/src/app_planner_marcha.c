@@ -415,9 +415,11 @@ static int p_slice(void *ctx, app_instant_t *out)
         pl->warm_prev[g] = pl->warm[g];
         pl->warm[g] = res->genes[g];
     }
-    for (uint8_t k = 0; k < 2u; k++) {   /* GA_FLAG_COM: written by its fitness */
-        pl->com_dev[1][k] = pl->com_dev[0][k];
-        pl->com_dev[0][k] = res->terms.com_dev_um[k];
+    if (pl->ga.flags & GA_FLAG_COM) {   /* the deviations its fitness wrote */
+        for (uint8_t k = 0; k < 2u; k++) {
+            pl->com_dev[1][k] = pl->com_dev[0][k];
+            pl->com_dev[0][k] = res->terms.com_dev_um[k];
+        }
     }
     if (pl->has_warm < 2u) pl->has_warm++;
     ++pl->done;

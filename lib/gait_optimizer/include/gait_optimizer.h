@@ -99,7 +99,8 @@ typedef struct {
     int32_t zmp_err_um;           /* |ZMP_ref - ZMP| */
     int32_t foot_err_um[2];       /* 3-D sole-point distance to its reference, by side */
     int32_t tilt_q30[2];          /* sin of each sole's tilt from level, Q30 */
-    int32_t com_dev_um[2];        /* GA_FLAG_COM only: CoM x, y minus the instant's target */
+    int32_t com_dev_um[2];        /* GA_FLAG_COM: CoM x, y minus the instant's target (ga_fitness
+                                   * writes it only then; the GA's results hold 0 otherwise) */
 } ga_terms_t;
 
 typedef struct {

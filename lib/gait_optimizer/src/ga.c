@@ -188,6 +188,7 @@ int ga_run_begin(ga_run_t *st, ga_fitness_fn fit, const void *ctx, const ga_para
         out->genes[g] = clamp32(start[g], lo[g], hi[g]);
         if (st->warm_on) st->warm[g] = clamp32(warm[g], lo[g], hi[g]);
     }
+    out->terms.com_dev_um[0] = out->terms.com_dev_um[1] = 0;   /* written by GA_FLAG_COM's fitness only */
     out->fitness_um = fit(ctx, out->genes, &out->terms);
     out->ref_fitness_um = out->fitness_um;
     out->evals = 1u;
@@ -267,6 +268,7 @@ int ga_run_step(ga_run_t *st, uint32_t max_evals)
     const int32_t *lo = ws->lo, *hi = ws->hi;
     uint32_t used = 0u;
     ga_terms_t t;
+    t.com_dev_um[0] = t.com_dev_um[1] = 0;   /* written by GA_FLAG_COM's fitness only */
     if (st->phase == 0u) {
         /* initial population: uniform in the bands (already within the joint limits) */
         while (st->i < pop) {

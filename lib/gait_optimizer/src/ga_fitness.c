@@ -72,33 +72,33 @@ void ga_ik_legs_limited(const ga_instant_ref_t *ref, const ga_params_t *p, const
     ql[4] = (uint32_t)0u - ql[0];
 }
 
-static int32_t sat_signed32(int64_t v)
+/* GA_FLAG_COM: |d| + w_acc |d - 2 d1 + d2|, d = CoM_xy - target (um). The differences wrap modulo
+ * 2^32 (as limit_joint's): CoM, targets and deviations are within metres, far inside it. */
+static inline uint32_t com_term(const ga_instant_ref_t *ref, const ga_params_t *p, const vec3_um_t *com, int32_t dev[2])
 {
-    return v > INT32_MAX ? INT32_MAX : (v < INT32_MIN ? INT32_MIN : (int32_t)v);
-}
-
-/* GA_FLAG_COM: |d| + w_acc |d - 2 d1 + d2|, d = CoM_xy - target (um; saturated into 32 bits) */
-static uint32_t com_term(const ga_instant_ref_t *ref, const ga_params_t *p, const vec3_um_t *com, int32_t dev[2])
-{
-    dev[0] = sat_signed32((int64_t)com->x - ref->com_target_um[0]);
-    dev[1] = sat_signed32((int64_t)com->y - ref->com_target_um[1]);
+    dev[0] = (int32_t)((uint32_t)com->x - (uint32_t)ref->com_target_um[0]);
+    dev[1] = (int32_t)((uint32_t)com->y - (uint32_t)ref->com_target_um[1]);
     uint64_t e = ga_penalty_norm2(dev[0], dev[1]);
     if (p->w_acc_q16 != 0u) {
         const int32_t (*pd)[2] = ref->prev_dev_um;
-        const int32_t ax = sat_signed32((int64_t)dev[0] - 2 * (int64_t)pd[0][0] + pd[1][0]);
-        const int32_t ay = sat_signed32((int64_t)dev[1] - 2 * (int64_t)pd[0][1] + pd[1][1]);
+        const int32_t ax = (int32_t)((uint32_t)dev[0] - 2u * (uint32_t)pd[0][0] + (uint32_t)pd[1][0]);
+        const int32_t ay = (int32_t)((uint32_t)dev[1] - 2u * (uint32_t)pd[0][1] + (uint32_t)pd[1][1]);
         e += ((uint64_t)p->w_acc_q16 * ga_penalty_norm2(ax, ay)) >> 16;   /* < 2^58 */
     }
     return e > UINT32_MAX ? UINT32_MAX : (uint32_t)e;
 }
 
-int32_t ga_fitness(const ga_instant_ref_t *ref, const ga_params_t *p, const int32_t genes[GA_GENES],
-                   ga_terms_t *terms)
+/* The fitness with the mode of its first term a compile-time constant (com: GA_FLAG_COM): ga_fitness
+ * tests the flag once and tail-calls the CoM body, so the default body is the one it was before the
+ * CoM mode (tested inline, the mode cost the default configuration's worst 15 M4 instructions) */
+static inline __attribute__((always_inline)) int32_t fitness_body(const ga_instant_ref_t *ref, const ga_params_t *p,
+                                                                  const int32_t genes[GA_GENES], ga_terms_t *terms,
+                                                                  const int com)
 {
     uint32_t qr[MODEL_JOINTS], ql[MODEL_JOINTS];
     const vec3_um_t hip = { genes[GA_GENE_HIP_X], genes[GA_GENE_HIP_Y], genes[GA_GENE_HIP_Z] };
     /* the terms need only the soles, their normals and the CoM */
-    const vec3_um_t *sole, *com;
+    const vec3_um_t *sole, *com_pos;
     const int32_t *normal[2];   /* each sole normal's x, y */
     model_pose_t full;
     model_pose_lean_t lean;
@@ -111,7 +111,7 @@ int32_t ga_fitness(const ga_instant_ref_t *ref, const ga_params_t *p, const int3
         sole = lean.sole;
         normal[0] = lean.sole_normal_xy_q30[0];
         normal[1] = lean.sole_normal_xy_q30[1];
-        com = &lean.com;
+        com_pos = &lean.com;
     } else {
         ga_leg_angles(&genes[0], p->flags, qr);
         ga_leg_angles(&genes[4], p->flags, ql);
@@ -119,17 +119,17 @@ int32_t ga_fitness(const ga_instant_ref_t *ref, const ga_params_t *p, const int3
         sole = full.sole;
         normal[0] = full.sole_normal_q30[0];
         normal[1] = full.sole_normal_q30[1];
-        com = &full.com;
+        com_pos = &full.com;
     }
     int32_t zmp[2];
-    model_zmp_apply(&ref->zmp_k, com, zmp);
+    model_zmp_apply(&ref->zmp_k, com_pos, zmp);
 
     uint32_t zerr;
-    int32_t dev[2] = { 0, 0 };
-    if ((p->flags & GA_FLAG_COM) == 0u) {
+    int32_t dev[2];
+    if (!com) {
         zerr = ga_penalty_norm2(ref->zmp_ref_um[0] - zmp[0], ref->zmp_ref_um[1] - zmp[1]);
     } else {
-        zerr = com_term(ref, p, com, dev);
+        zerr = com_term(ref, p, com_pos, dev);
     }
     uint32_t d[2], tilt[2];
     for (int s = 0; s < 2; ++s) {
@@ -154,8 +154,23 @@ int32_t ga_fitness(const ga_instant_ref_t *ref, const ga_params_t *p, const int3
             terms->foot_err_um[s] = sat32((int64_t)d[s]);
             terms->tilt_q30[s] = (int32_t)tilt[s];
         }
-        terms->com_dev_um[0] = dev[0];
-        terms->com_dev_um[1] = dev[1];
+        if (com) {
+            terms->com_dev_um[0] = dev[0];
+            terms->com_dev_um[1] = dev[1];
+        }
     }
     return sat32(f);
+}
+
+static __attribute__((noinline)) int32_t fitness_com(const ga_instant_ref_t *ref, const ga_params_t *p,
+                                                     const int32_t genes[GA_GENES], ga_terms_t *terms)
+{
+    return fitness_body(ref, p, genes, terms, 1);
+}
+
+int32_t ga_fitness(const ga_instant_ref_t *ref, const ga_params_t *p, const int32_t genes[GA_GENES],
+                   ga_terms_t *terms)
+{
+    if ((p->flags & GA_FLAG_COM) != 0u) return fitness_com(ref, p, genes, terms);   /* a tail call */
+    return fitness_body(ref, p, genes, terms, 0);
 }
