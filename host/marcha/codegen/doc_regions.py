@@ -176,6 +176,7 @@ Command: `marcha optimize --params F` with F holding `[ga] seed = N`.
 | budget | measured | verdict |
 |---|---|---|
 | <= 3,000 instructions per fitness evaluation | joint genes {fitness:,}; IK mode, rate limit off {fitness_ik:,} (level legs {fitness_ik_level:,}, clamped legs {fitness_ik_clamped:,}); the default configuration (IK, joint-rate limit on with a previous instant; {n_default} inputs, {n_default_tilted} with a tilted sole, {n_default_clamped} with a leg at a joint limit) {fitness_default:,} | {v_fit} |
+| <= 3,000 instructions per fitness evaluation, the CoM-tracking fitness (`[ga] fitness = 1`, `w_acc` on, the default configuration's {n_default} inputs) | {fitness_com:,} (mean {fitness_com_mean:,.0f}) | {v_fit_com} |
 | replanning of one step within 50 % of a 1 s step at 72 MHz | joint genes {replan_step_s:.3f} s at CPI 1.25, {replan_step_cm_s:.3f} s by the flash model, {replan_step_pess_s:.3f} s at the pessimistic end; IK mode {replan_step_ik_s:.3f} / {replan_step_ik_cm_s:.3f} / {replan_step_ik_pess_s:.3f} s | {v_step} on the flash model |
 | the firmware planner window of the default gait (gait sampling, GA, smoothing, CoM/ZMP) within 50 % of its step | worst of {win_n} windows: {win_s:.3f} s at CPI 1.25, {win_cm_s:.3f} s by the flash model, {win_pess_s:.3f} s at the pessimistic end | {v_win} on the flash model |
 | every planner slice <= 2 ms | worst slice ({win_slice_kind}): {slice_ms:.2f} ms at CPI 1.25, {slice_cm_ms:.2f} ms by the flash model, {slice_pess_ms:.2f} ms at the pessimistic end | {v_slice} on the flash model |

@@ -393,6 +393,7 @@ def bench_figures() -> dict:
     v["slice_pess_ms"] = w["slice_pess"] / F_HZ * 1e3
     verdict = lambda ok: "PASS" if ok else "FAIL"
     v["v_fit"] = verdict(max(b["fitness"], b["fitness_ik"], b["fitness_default"]) <= 3000)
+    v["v_fit_com"] = verdict(b["fitness_com"] <= 3000)
     v["v_step"] = verdict(max(v["replan_step_cm_s"], v["replan_step_ik_cm_s"]) <= 0.5)   # judged on the flash model
     v["v_win"] = verdict(v["win_cm_s"] <= 0.5 * w["step_s"])
     v["v_slice"] = verdict(v["slice_cm_ms"] <= 2.0)
