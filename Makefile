@@ -84,7 +84,7 @@ $(VENV)/.installed: host/pyproject.toml
 	@command -v $(PYTHON) >/dev/null || { echo "setup: $(PYTHON) not found" >&2; exit 1; }
 	@[ -x $(PY) ] || $(PYTHON) -m venv $(VENV)
 	@echo "setup: installing the marcha Python package into $(VENV)"
-	@$(PY) -m pip install -q --disable-pip-version-check -e 'host[test,bench]'
+	@$(PY) -m pip install -q --disable-pip-version-check -e 'host[test,bench,search]'
 	@touch $@
 
 setup: $(BUILD)/.deb-deps $(BUILD)/.deb-fuzz $(VENV)/.installed

@@ -1,0 +1,152 @@
+"""One candidate of the gait search: its walk, its figures, its objective.
+
+``evaluate(task)`` is a pure function of a picklable task (the candidate's index and parameter
+values, the robustness cases, the constraints): the same task gives the same result on any engine
+and in any process (the GA is seeded from the task, the physics world is deterministic). Steps,
+cheapest first; a candidate stops at the first constraint it fails:
+
+1. the parameter set is validated (definition ranges, cross-field rules, firmware limits);
+2. the optimizer plans the walk (marcha.optimize.walks.walk_joints: per-instant GA);
+3. the on-chip planner proxy: every planner window's time on the chip, from the GA twin's
+   evaluation count per instant (the C GA makes the same draws and decisions) and bench-m4's
+   flash-model figures, within ``window_share`` of the step T;
+4. the played trajectory's ZMP figures (marcha.optimize.played) against the targets;
+5. the physics walk in each robustness case, the hardest first ("all combined"), stopping at
+   the first fall.
+
+Objective (CMA-ES minimizes it): a feasible candidate scores minus its worst-case forward speed
+(mm/s, the slowest case); an infeasible one scores above every feasible one, lower the further
+it got (``PENALTY`` per constraint stage left, less the share of the failing walk it finished).
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+# bench-m4's flash-model figures of the firmware planner (docs/performance.md, "budget lines"):
+# one fitness evaluation (APP_MARCHA_EVALS_PER_SLICE's comment: about 82 us), the rest of an
+# instant (its first slice samples the gait and begins the GA: 1.59 ms less its 4 evaluations),
+# a smoothing or CoM/ZMP slice (longest 1.83 ms). On the default gait this model gives
+# 2,105 evaluations x 82 us + 80 x 1.26 ms + 15 x 1.83 ms = 0.301 s for its worst window, the
+# bench's own figure for it.
+EVAL_S = 82e-6
+INSTANT_S = 1.26e-3
+SMOOTH_SLICE_S = 1.83e-3
+POSE_BATCH = 16            # lib/app APP_MARCHA_POSE_BATCH
+PENALTY = 1000.0
+
+
+def window_times_s(evals: np.ndarray, n: int, harmonics: int) -> np.ndarray:
+    """The planner's time per window (windows of n instants) on the chip, by the proxy above."""
+    w = -(-len(evals) // n)
+    smooth = (10 + -(-n // POSE_BATCH)) * SMOOTH_SLICE_S if harmonics > 0 else 0.0
+    return np.array([float(evals[i * n:(i + 1) * n].sum()) * EVAL_S + n * INSTANT_S + smooth for i in range(w)])
+
+
+def support_margin(rec: dict, walk_mask: np.ndarray) -> np.ndarray:
+    """Signed distance (mm, > 0 inside) of the measured CoP to the polygon of the loaded soles,
+    at every walk tick with a loaded sole."""
+    from marcha.gait.reference import convex_hull
+    from marcha.optimize.played import polygon_margin
+    from marcha.physics.walk import LOADED_N
+    cop = rec["cop"]
+    out = []
+    for k in np.nonzero(walk_mask & np.isfinite(cop[:, 0]))[0]:
+        loaded = rec["sole_n"][k] > LOADED_N
+        if loaded.any():
+            out.append(polygon_margin(convex_hull(rec["sole_poly"][k][loaded].reshape(-1, 2)), cop[k]))
+    return np.array(out)
+
+
+def _params(values: dict):
+    from marcha.gait import params as P
+    return P.ParamSet(gait=P.make("gait", values["gait"]), ga=P.make("ga", values["ga"]))
+
+
+def planned_walk(ps, source: str):
+    """(gait reference, joints (n, 10) rad, hips (n, 3) mm, GA evaluations per instant) of the
+    optimizer's walk (source "optimized" or "smoothed", as marcha.optimize.walks.walk_joints)."""
+    from marcha.gait import reference as gait
+    from marcha.optimize import ga as op
+    ref = gait.reference(ps.gait)
+    run = op.optimize_gait(op.refs_from_gait(ref), ps.ga)
+    qr, ql = run.joints_rad()
+    q, hip = np.concatenate([qr, ql], 1), np.asarray(run.hip, dtype=float)
+    if source == "smoothed":
+        n = 2 * ps.gait.samples_per_step
+        q = op.smooth_joints(q, ps.ga.harmonics, n)
+        hip = op.smooth_joints(hip, ps.ga.harmonics, n)
+    return ref, q, hip, np.array([r.evals for r in run.results])
+
+
+def evaluate(task: dict) -> dict:
+    """A candidate's result (see the module doc). task: index, values (group -> field -> value,
+    already decoded), rejected (None or why), repairs, cases (Variants), source, targets."""
+    import marcha.physics  # noqa: F401  (MUJOCO_GL before mujoco loads)
+    from marcha.optimize.played import played_figures
+    from marcha.physics import walk
+    t_cpu = time.process_time()
+    cases = task["cases"]
+    stages = 3 + len(cases)          # params, on-chip, played, then one stage per case
+    res = {"index": task["index"], "values": task["values"], "repairs": task.get("repairs", []),
+           "feasible": False, "fail": None, "speed_mm_s": None, "margin_mm": None, "cases": []}
+
+    def done(stage_left: float, why: str) -> dict:
+        res["fail"] = why
+        res["f"] = float(PENALTY * stage_left)
+        res["cpu_s"] = time.process_time() - t_cpu
+        return res
+
+    if task.get("rejected"):
+        return done(stages, task["rejected"])
+    ps = _params(task["values"])
+    ref, q, hip, evals = planned_walk(ps, task["source"])
+    n = ps.gait.samples_per_step
+    win = window_times_s(np.asarray(evals), n, ps.ga.harmonics)
+    budget = task["targets"]["window_share"] * ps.gait.T
+    res["window_s"] = float(win.max())
+    res["window_budget_s"] = float(budget)
+    if win.max() > budget:
+        return done(stages - 1 + min(1.0, win.max() / budget - 1.0) * 0.99,
+                    f"on-chip planner window {win.max():.3f} s > {budget:.3f} s ({task['targets']['window_share']:g} T)")
+    pf = played_figures(ref, q, hip).summary()
+    res["played"] = pf
+    tz, ti = task["targets"].get("played_zmp_mean_mm"), task["targets"].get("played_inside_pct")
+    miss = []
+    if tz is not None and pf["zmp_mean_mm"] > tz:
+        miss.append(f"played ZMP error mean {pf['zmp_mean_mm']:.1f} mm > {tz:g} mm")
+    if ti is not None and pf["inside_pct"] < ti:
+        miss.append(f"played ZMP inside {pf['inside_pct']:.1f} % < {ti:g} %")
+    if miss:
+        excess = (max(0.0, pf["zmp_mean_mm"] - tz) / tz if tz else 0.0) + \
+                 (max(0.0, ti - pf["inside_pct"]) / max(ti, 1e-9) if ti else 0.0)
+        return done(stages - 2 + min(1.0, excess) * 0.99, "; ".join(miss))
+    traj = walk.trajectory(ref, q, hip, f"candidate {task['index']}")
+    speeds, margins = [], []
+    for i, v in enumerate(cases):
+        pb = walk.play(traj, v)
+        m = walk.metrics(pb)
+        r = pb.rec
+        mask = r["t"] >= 0.0
+        mg = support_margin(r, mask)
+        row = {"case": v.name, "fell": m["fell"], "fell_at_s": m["fell_at_s"], "fell_after_steps": m["fell_after_steps"],
+               "forward_mm": m["forward_mm"], "walk_s": m["walk_s"],
+               "speed_mm_s": m["forward_mm"] / m["walk_s"] if m["walk_s"] > 0 else 0.0,
+               "margin_mm": float(np.percentile(mg, 5)) if len(mg) else float("nan"),
+               "cop_err_mean_mm": m["cop_err_mean_mm"], "max_slip_mm": m["max_slip_mm"]}
+        res["cases"].append(row)
+        if m["fell"]:
+            got = max(0.0, min(1.0, (m["fell_at_s"] or 0.0) / max(m["walk_s"], 1e-9)))
+            return done(len(cases) - i - got * 0.99,
+                        f"fell in case {v.name!r} at {m['fell_at_s']:.2f} s (step {m['fell_after_steps']} of {ps.gait.k})")
+        speeds.append(row["speed_mm_s"])
+        margins.append(row["margin_mm"])
+    res["feasible"] = True
+    res["speed_mm_s"] = float(min(speeds))
+    res["margin_mm"] = float(np.nanmin(margins)) if not all(math.isnan(x) for x in margins) else float("nan")
+    res["f"] = -res["speed_mm_s"]
+    res["cpu_s"] = time.process_time() - t_cpu
+    return res
+
