@@ -1,0 +1,178 @@
+"""marcha search (issue 17): the space file's validation, the candidate decoding, the on-chip
+planner proxy against bench-m4's figure, and a tiny search (2 generations x 3 candidates, walks of
+2 steps, 2 cases): the same results in process, in a process pool, on a Dask LocalCluster, and after
+an interruption and a resume."""
+import re
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from marcha.cli import main
+from marcha.search import run as R
+from marcha.search.engine import DaskEngine, InProcess, Pool
+from marcha.search.evaluate import planned_walk, window_times_s
+from marcha.search.space import SpaceError, decode, loads_space
+
+ROOT = Path(__file__).resolve().parents[2]
+TINY = """
+[search]
+seed = 5
+generations = 2
+popsize = 3
+steps = 2
+cases = ["nominal", "all combined"]
+[fixed.gait]
+samples_per_step = 20
+[fixed.ga]
+pop = 6
+gens = 4
+[space.gait]
+Lp = { min = 40.0, max = 100.0 }
+T = { min = 0.6, max = 1.2 }
+[targets]
+played_zmp_mean_mm = 200.0
+"""
+
+
+def test_the_example_space_file_loads():
+    from marcha.search.space import load_space
+    sp = load_space(ROOT / "host/examples/search_space.toml")
+    assert [d.key for d in sp.dims][:3] == ["gait.Lp", "gait.T", "gait.Tsd"]
+    assert sp.settings["steps"] == 20 and len(sp.cases) == 9 and sp.cases[0].name == "all combined"
+    ps, why, _ = decode(sp, sp.u0())
+    assert why is None and ps.gait.k == 20 and ps.gait.Lp == 60.0
+
+
+@pytest.mark.parametrize("text, where", [
+    ("[space.gait]\nLp = { min = 40.0, max = 130.0 }\nT = { min = 0.5, max = 1.0 }", r"space\.gait\.Lp\.max: 130 mm is outside the allowed range 0\.\.120 mm"),
+    ("[space.gait]\nsamples_per_step = { min = 20, max = 100 }\nT = { min = 0.5, max = 1.0 }", r"samples_per_step\.max: 100 samples is outside the allowed range 4\.\.80"),
+    ("[space.gait]\nLp = { min = 80.0, max = 40.0 }\nT = { min = 0.5, max = 1.0 }", r"space\.gait\.Lp: min 80 must be below max 40"),
+    ("[space.gait]\nLq = { min = 1.0, max = 2.0 }\nT = { min = 0.5, max = 1.0 }", r"space\.gait\.Lq: unknown field"),
+    ("[space.gait]\nTss = { min = 0.3, max = 0.6 }\nT = { min = 0.5, max = 1.0 }", r"space\.gait\.Tss: not searched: it follows T - Tsd"),
+    ("[space.gait]\nLp = { min = 40.0, max = 80.0, start = 90.0 }\nT = { min = 0.5, max = 1.0 }", r"Lp\.start: 90 mm is outside the allowed range 40\.\.80 mm"),
+    ("[space.gait]\nLp = { min = 40.0, max = 80.0 }", r"\[space\]: 1 searched field\(s\); CMA-ES needs at least 2"),
+    ("[search]\ncases = [\"nominal\", \"ice\"]\n[space.gait]\nLp = { min = 40.0, max = 80.0 }\nT = { min = 0.5, max = 1.0 }", r"search\.cases: 'ice' is not a robustness case"),
+    ("[search]\npopsize = 1\n[space.gait]\nLp = { min = 40.0, max = 80.0 }\nT = { min = 0.5, max = 1.0 }", r"search\.popsize: 1 is outside the allowed range 2\.\.256"),
+    ("[search]\nsteps = 2.5\n[space.gait]\nLp = { min = 40.0, max = 80.0 }\nT = { min = 0.5, max = 1.0 }", r"search\.steps: 2\.5 must be a whole number"),
+    ("[targets]\nplayed_inside_pct = 120\n[space.gait]\nLp = { min = 40.0, max = 80.0 }\nT = { min = 0.5, max = 1.0 }", r"targets\.played_inside_pct: 120 is outside the allowed range 0\.\.100"),
+    ("[fixed.gait]\nHc = 150.0\n[space.gait]\nLp = { min = 40.0, max = 80.0 }\nT = { min = 0.5, max = 1.0 }", r"start point is not a valid parameter set: gait\.Hc = 150 mm"),
+    ("[serach]\n", r"\[serach\]: unknown table"),
+    ("[search\n", r"file: not valid TOML"),
+])
+def test_a_bad_space_file_names_the_field_and_the_range(text, where):
+    with pytest.raises(SpaceError, match=where):
+        loads_space(text, "s.toml")
+
+
+def test_decode_rounds_onto_the_firmware_grid_and_rejects_what_is_left():
+    sp = loads_space(TINY.replace("Lp = { min = 40.0, max = 100.0 }", "Tsd = { min = 0.05, max = 0.4 }"), "s.toml")
+    ps, why, notes = decode(sp, [0.37, 0.5])
+    # T 0.9 s on 20 samples: 45,000 us each; Tsd 0.1795 s -> 4 samples (0.18 s), Tss the rest
+    assert why is None and ps.gait.T == 0.9 and ps.gait.Tsd == 0.18 and ps.gait.Tss == pytest.approx(0.72)
+    sp2 = loads_space(TINY.replace("Lp = { min = 40.0, max = 100.0 }", "Hc = { min = 150.0, max = 215.0 }"), "s.toml")
+    ps, why, _ = decode(sp2, [0.0, 0.5])
+    assert ps is None and why.startswith("gait.Hc = 150 mm is not allowed") and "cannot reach the floor" in why
+
+
+def test_the_planner_proxy_matches_bench_m4_on_the_default_gait():
+    """The proxy's worst window of the default gait against the flash-model figure bench-m4 measured
+    (docs/performance.md's budget lines, kept current by make doc-figures): within 10 %."""
+    from marcha.gait.params import default_params
+    text = (ROOT / "docs/performance.md").read_text(encoding="utf-8")
+    m = re.search(r"worst of (\d+) windows: [\d.]+ s at CPI 1\.25, ([\d.]+) s by the flash model", text)
+    assert m, "docs/performance.md: the planner window's budget line"
+    ps = default_params()
+    _, _, _, evals = planned_walk(ps, "optimized")
+    win = window_times_s(evals, ps.gait.samples_per_step, ps.ga.harmonics)
+    assert len(win) == int(m.group(1))
+    assert win.max() == pytest.approx(float(m.group(2)), rel=0.10)
+    # fewer samples per step, fewer instants to plan per window
+    assert window_times_s(evals, 40, ps.ga.harmonics).max() < 0.6 * win.max()
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """The tiny search in this process, uninterrupted."""
+    sp = loads_space(TINY, "tiny.toml")
+    out = tmp_path_factory.mktemp("ref")
+    st = R.run_search(sp, TINY, out, InProcess(), resume=False, progress=False)
+    return sp, st, out
+
+
+def test_the_tiny_search_finds_and_ranks(reference):
+    sp, st, _ = reference
+    res = st.results
+    assert [r["index"] for r in res] == list(range(6)) and st.generation == 2
+    assert all(r["generation"] == r["index"] // 3 for r in res)
+    # 2-step walks: short, slow (the start and stop phases), but they walk: every candidate feasible
+    feas = [r for r in res if r["feasible"]]
+    assert feas, [r["fail"] for r in res]
+    for r in feas:
+        assert [c["case"] for c in r["cases"]] == ["all combined", "nominal"]
+        assert r["speed_mm_s"] == pytest.approx(min(c["speed_mm_s"] for c in r["cases"]))
+        assert 0.0 < r["speed_mm_s"] < r["values"]["gait"]["Lp"] / 2 / r["values"]["gait"]["T"] * 1.2
+        assert r["f"] == -r["speed_mm_s"] and r["window_s"] <= r["window_budget_s"]
+    b = R.best(res)
+    assert b["speed_mm_s"] == max(r["speed_mm_s"] for r in feas)
+    fr = R.front(res)
+    assert b in fr
+    for r in feas:   # nothing on the front is beaten on both figures
+        assert not any(o["speed_mm_s"] > r["speed_mm_s"] and o["margin_mm"] > r["margin_mm"] for o in feas) or r not in fr
+
+
+def test_dask_gives_the_same_results(reference, tmp_path):
+    sp, st, _ = reference
+    out = tmp_path
+    eng = DaskEngine("local", 2, processes=False)
+    try:
+        st2 = R.run_search(sp, TINY, out, eng, resume=False, progress=False)
+    finally:
+        eng.close()
+    assert [R.comparable(r) for r in st2.results] == [R.comparable(r) for r in st.results]
+
+
+def test_an_interrupted_search_resumes_to_the_same_results(reference, tmp_path):
+    sp, st, _ = reference
+    eng = Pool(2)
+    try:
+        with pytest.raises(R.Interrupted):
+            R.run_search(sp, TINY, tmp_path, eng, resume=False, progress=False, stop_after=4)
+    finally:
+        eng.close()
+    mid = R.load_state(tmp_path, sp, TINY, resume=True)
+    assert mid.generation == 1 and len(mid.pending["results"]) == 1
+    st2 = R.run_search(sp, TINY, tmp_path, InProcess(), resume=True, progress=False)
+    assert [R.comparable(r) for r in st2.results] == [R.comparable(r) for r in st.results]
+    # another space file does not resume this checkpoint
+    with pytest.raises(R.SearchError, match="another space file"):
+        R.load_state(tmp_path, sp, TINY + "\n# changed\n", resume=True)
+
+
+def test_the_cli_writes_the_best_file_and_the_front(reference, tmp_path):
+    sp, st, out = reference
+    space = tmp_path / "tiny.toml"
+    space.write_text(TINY)
+    shutil.copy(out / R.CHECKPOINT, tmp_path / R.CHECKPOINT)   # complete: the command only writes
+    r = CliRunner().invoke(main, ["search", "run", str(space), "--out", str(tmp_path), "--jobs", "1", "--no-progress"])
+    assert r.exit_code == 0, r.output
+    b = R.best(st.results)
+    assert f"best: candidate {b['index']}: worst-case speed {b['speed_mm_s']:.1f} mm/s" in r.output
+    from marcha.gait.paramfile import load_param_file
+    pf = load_param_file(tmp_path / "best.toml").check_firmware()
+    assert pf.params.gait.Lp == pytest.approx(b["values"]["gait"]["Lp"]) and pf.params.gait.k == 2
+    assert (tmp_path / "front.png").stat().st_size > 1000
+    rows = (tmp_path / "candidates.csv").read_text().splitlines()
+    assert len(rows) == 7 and rows[0].startswith("index,generation,feasible")
+    assert f"| {b['index']} | {b['generation']} | {b['speed_mm_s']:.1f} |" in (tmp_path / "front.md").read_text()
+
+
+def test_the_cli_refuses_a_bad_space_file(tmp_path):
+    p = tmp_path / "bad.toml"
+    p.write_text("[space.gait]\nLp = { min = 40.0, max = 130.0 }\nT = { min = 0.5, max = 1.0 }\n")
+    for cmd in ("check", "run"):
+        r = CliRunner().invoke(main, ["search", cmd, str(p), "--out", str(tmp_path)] if cmd == "run" else
+                               ["search", cmd, str(p)])
+        assert r.exit_code == 1 and "space.gait.Lp.max: 130 mm is outside the allowed range 0..120 mm" in r.output
