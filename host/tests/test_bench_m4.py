@@ -183,3 +183,33 @@ def test_planner_window_slices_match_native(built):
         assert r.cycles > r.instructions
         kinds.append(r.out[2])
     assert kinds[0] == 0   # an instant's first slice samples the gait and begins its GA
+
+
+def test_planner_window_takes_a_given_gait(built):
+    """bench_plan_values (marcha search bench): the defaults written in give the default planner
+    slice for slice; another gait plans its own windows; a set the firmware refuses is reported."""
+    from marcha.bench import plan_m4
+    from marcha.gait import params as P
+    from marcha.gait.paramfile import ParamFile, defaults_param_file
+    elf, native = built
+    nat = bench_m4.native_outputs(native)
+    tgt = bench_m4.Target(elf)
+    assert plan_m4.configure(tgt, defaults_param_file()) == nat[("plan_begin", 0)]
+    for k in range(3):
+        assert tgt.call("bench_plan_slice", k).out == nat[("plan_slice", k)]
+    d = defaults_param_file()
+    g = P.make("gait", {**d.params.gait.as_dict(), "samples_per_step": 40, "T": 0.6, "Tsd": 0.15, "Tss": 0.45, "k": 20})
+    pf = ParamFile("t", P.ParamSet(g, d.params.ga), d.app)
+    tgt = bench_m4.Target(elf)
+    rc, windows, n, period_us = plan_m4.configure(tgt, pf)[:4]
+    assert (rc, n, period_us) == (0, 40, 15000) and windows > nat[("plan_begin", 0)][1]
+    r = tgt.call("bench_plan_slice", 0)
+    assert r.out[0] >= 0 and r.out[2] == 0
+    wire = d.wire_values()
+    wire["gait"][[s.name for s in P.SPECS["gait"]].index("Tsd")] += 1    # Tss + Tsd != T
+
+    class Refused:
+        def wire_values(self):
+            return wire
+    with pytest.raises(bench_m4.HarnessError, match="refused the parameters"):
+        plan_m4.configure(bench_m4.Target(elf), Refused())

@@ -137,7 +137,7 @@ def scaling_cmd(space_file, n_evals, overhead_tasks, with_dask) -> None:
     import numpy as np
     from marcha.optimize.prng import instant_seed
     from marcha.search import run as R
-    from marcha.search.engine import DaskEngine, InProcess, Pool
+    from marcha.search.engine import DaskEngine, Pool
     space, text = _space(space_file)
     st = R.new_state(space, text)
     np.random.seed(instant_seed(space.settings["seed"], 1) or 1)
@@ -147,7 +147,7 @@ def scaling_cmd(space_file, n_evals, overhead_tasks, with_dask) -> None:
     click.echo(f"{len(tasks)} candidates of {space.source} (walks of {space.settings['steps']} steps, "
                f"{len(space.cases)} cases); {os.cpu_count()} CPUs, load average before: "
                + " ".join(f"{x:.2f}" for x in os.getloadavg()))
-    configs = [("in-process", lambda: InProcess()), ("process pool, 1 worker", lambda: Pool(1)),
+    configs = [("process pool, 1 worker", lambda: Pool(1)),
                ("process pool, 2 workers", lambda: Pool(2))]
     if with_dask:
         configs += [("Dask LocalCluster, 1 worker", lambda: DaskEngine("local", 1)),
@@ -173,3 +173,31 @@ def scaling_cmd(space_file, n_evals, overhead_tasks, with_dask) -> None:
                    f"{np.mean([r['cpu_s'] for r in res]):>11.2f} {1e3 * over:>17.2f}  {same}")
     click.echo("load average after: " + " ".join(f"{x:.2f}" for x in os.getloadavg()) +
                " (other jobs on the machine lower the 2-worker figures)")
+
+
+@search.command("bench")
+@click.argument("params_file", metavar="PARAMS.toml", type=click.Path(dir_okay=False))
+@click.option("--elf", default="build/bench_m4/bench.elf", show_default=True, type=click.Path(dir_okay=False),
+              help="the bench-m4 image (built by `make bench-m4`, or `make build/bench_m4/bench.elf`)")
+def bench_cmd(params_file, elf) -> None:
+    """The firmware's limits and the on-chip planner budget (bench-m4's emulated Cortex-M4, flash model)
+    of a parameter file, e.g. a search's best.toml: every planner window within 50 % of the step T,
+    every slice within 2 ms."""
+    from marcha.gait.paramfile import load_param_file
+    pf = load_param_file(params_file).check_firmware()
+    click.echo(f"{params_file}: within the firmware's limits (data/params.toml firmware_max, the C validator's rules)")
+    if not Path(elf).is_file():
+        raise CliError(f"--elf {elf}: no such file; build it with `make build/bench_m4/bench.elf`")
+    from marcha.bench.m4 import HarnessError
+    from marcha.bench.plan_m4 import planner_figures
+    try:
+        w = planner_figures(Path(elf), pf)
+    except HarnessError as e:
+        raise CliError(f"bench: {e}") from None
+    g = pf.params.gait
+    click.echo(f"firmware planner on this gait (T {g.T:g} s, {g.samples_per_step} instants a window, GA pop "
+               f"{pf.params.ga.pop} x {pf.params.ga.gens} generations), {w['n']} windows, Cortex-M4 at 72 MHz, flash model:")
+    click.echo(f"  worst window ({w['worst']}): {w['instr']:,} instructions, {w['window_s']:.3f} s of "
+               f"{w['budget_s']:.3f} s (50 % of the step)  {'PASS' if w['window_ok'] else 'FAIL'}")
+    click.echo(f"  longest slice: {w['slice_instr']:,} instructions, {1e3 * w['slice_s']:.2f} ms of 2 ms "
+               f"({w['slice_kind']})  {'PASS' if w['slice_ok'] else 'FAIL'}")
