@@ -176,3 +176,13 @@ def test_the_cli_refuses_a_bad_space_file(tmp_path):
         r = CliRunner().invoke(main, ["search", cmd, str(p), "--out", str(tmp_path)] if cmd == "run" else
                                ["search", cmd, str(p)])
         assert r.exit_code == 1 and "space.gait.Lp.max: 130 mm is outside the allowed range 0..120 mm" in r.output
+
+
+def test_search_bench_checks_the_firmware_limits_first(tmp_path):
+    p = tmp_path / "p.toml"
+    p.write_text("[gait]\nsamples_per_step = 100\nT = 1.0\n")
+    r = CliRunner().invoke(main, ["search", "bench", str(p), "--elf", str(tmp_path / "none.elf")])
+    assert r.exit_code == 1 and "gait.samples_per_step = 100" in r.output and "firmware takes at most 80" in r.output
+    p.write_text("[gait]\nLp = 80.0\n")
+    r = CliRunner().invoke(main, ["search", "bench", str(p), "--elf", str(tmp_path / "none.elf")])
+    assert r.exit_code == 1 and "within the firmware's limits" in r.output and "none.elf: no such file" in r.output

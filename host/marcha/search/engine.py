@@ -32,13 +32,20 @@ class InProcess:
         pass
 
 
+def _ignore_sigint() -> None:
+    """Pool workers leave Ctrl-C to the search (which checkpoints and stops); a worker killed by it
+    would break the pool instead."""
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 class Pool:
     """A local process pool of ``jobs`` workers, kept over the whole search."""
     name = "process pool"
 
     def __init__(self, jobs: int):
         self.workers = jobs
-        self._ex = ProcessPoolExecutor(max_workers=jobs)
+        self._ex = ProcessPoolExecutor(max_workers=jobs, initializer=_ignore_sigint)
 
     def map(self, tasks):
         futs = [self._ex.submit(evaluate, t) for t in tasks]
