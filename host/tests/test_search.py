@@ -138,8 +138,12 @@ def test_an_interrupted_search_resumes_to_the_same_results(reference, tmp_path):
     sp, st, _ = reference
     eng = Pool(2)
     try:
-        with pytest.raises(R.Interrupted):
-            R.run_search(sp, TINY, tmp_path, eng, resume=False, progress=False, stop_after=4)
+        with pytest.raises(R.Interrupted):      # inside generation 0 (CMA-ES not told yet)
+            R.run_search(sp, TINY, tmp_path, eng, resume=False, progress=False, stop_after=1)
+        mid = R.load_state(tmp_path, sp, TINY, resume=True)
+        assert mid.generation == 0 and len(mid.pending["results"]) == 1
+        with pytest.raises(R.Interrupted):      # resumed, then stopped inside generation 1
+            R.run_search(sp, TINY, tmp_path, eng, resume=True, progress=False, stop_after=3)
     finally:
         eng.close()
     mid = R.load_state(tmp_path, sp, TINY, resume=True)

@@ -14,8 +14,12 @@ points are stored in the checkpoint before they are evaluated, candidate ``g * p
 point j of generation g, and ``tell`` takes the objectives in that order, whatever the engine.
 
 Checkpoint (``checkpoint.pkl`` in the output folder, rewritten atomically after every evaluation):
-the space file's text, the CMA-ES object after the last ``tell``, the generation being evaluated
-with its points and the results already in, and every earlier result.
+the space file's text, the generation being evaluated with its points and the results already in,
+and every earlier result (its point and objective). The CMA-ES object itself is not stored: a
+pickled and restored pycma object samples differently from the live one (its mirrored sampling
+keeps state the pickle drops), so a resume rebuilds it by replaying the search's own calls (seed,
+``ask``, ``tell`` with the stored objectives) and checks that every replayed point equals the
+stored one.
 """
 from __future__ import annotations
 
@@ -46,11 +50,16 @@ class Interrupted(Exception):
 @dataclass
 class State:
     space_text: str
-    es: object
+    es: object = None                       # rebuilt by replay (not pickled)
     generation: int = 0                     # generations told
     pending: dict | None = None             # {"gen", "X", "results": {index: result}}
     results: list = field(default_factory=list)
     wall_s: float = 0.0                     # evaluation wall time over all sessions
+
+    def __getstate__(self):
+        d = dict(self.__dict__)
+        d["es"] = None
+        return d
 
     def all_results(self) -> list[dict]:
         out = list(self.results)
@@ -65,13 +74,41 @@ def _save(state: State, path: Path) -> None:
     os.replace(tmp, path)
 
 
-def new_state(space: Space, text: str) -> State:
+def new_es(space: Space):
     import cma
     s = space.settings
-    es = cma.CMAEvolutionStrategy(space.u0(), s["sigma"], {"bounds": [0.0, 1.0], "seed": s["seed"] or 1,
-                                                           "popsize": s["popsize"], "verbose": -9,
-                                                           "tolfun": 0, "tolx": 0, "tolflatfitness": 10 ** 9})
-    return State(text, es)
+    return cma.CMAEvolutionStrategy(space.u0(), s["sigma"], {"bounds": [0.0, 1.0], "seed": s["seed"] or 1,
+                                                             "popsize": s["popsize"], "verbose": -9,
+                                                             "tolfun": 0, "tolx": 0, "tolflatfitness": 10 ** 9})
+
+
+def ask(space: Space, es, generation: int) -> list[np.ndarray]:
+    """Generation g's points: the NumPy generator pycma samples from seeded from the search seed."""
+    np.random.seed(instant_seed(space.settings["seed"], generation + 1) or 1)
+    return [np.asarray(x, dtype=float) for x in es.ask()]
+
+
+def new_state(space: Space, text: str) -> State:
+    return State(text, new_es(space))
+
+
+def replay(space: Space, st: State, where: str = "checkpoint"):
+    """The CMA-ES object of a stored state: every told generation asked and told again, then the
+    pending generation asked; each replayed point must equal the stored one."""
+    es = new_es(space)
+    pop = space.settings["popsize"]
+    for g in range(st.generation):
+        rows = st.results[g * pop:(g + 1) * pop]
+        X = ask(space, es, g)
+        if len(rows) != pop or any(not np.array_equal(x, np.asarray(r["u"])) for x, r in zip(X, rows)):
+            raise SearchError(f"{where}: generation {g} does not replay (another pycma version?); use --fresh")
+        es.tell(X, [r["f"] for r in rows])
+    if st.pending is not None:
+        X = ask(space, es, st.pending["gen"])
+        if any(not np.array_equal(x, np.asarray(y)) for x, y in zip(X, st.pending["X"])):
+            raise SearchError(f"{where}: generation {st.pending['gen']} does not replay (another pycma version?); "
+                              "use --fresh")
+    return es
 
 
 def load_state(out_dir: Path, space: Space, text: str, resume: bool) -> State:
@@ -85,6 +122,7 @@ def load_state(out_dir: Path, space: Space, text: str, resume: bool) -> State:
             raise SearchError(f"{p}: not a search checkpoint; remove it or use --fresh")
         if hashlib.sha256(st.space_text.encode()).digest() != hashlib.sha256(text.encode()).digest():
             raise SearchError(f"{p}: the checkpoint is of another space file; use --fresh to start over")
+        st.es = replay(space, st, str(p))
         return st
     return new_state(space, text)
 
@@ -116,8 +154,7 @@ def run_search(space: Space, text: str, out_dir: Path, engine, resume: bool = Tr
         while st.generation < gens:
             g = st.generation
             if st.pending is None or st.pending["gen"] != g:
-                np.random.seed(instant_seed(space.settings["seed"], g + 1) or 1)
-                X = [np.asarray(x, dtype=float) for x in st.es.ask()]
+                X = ask(space, st.es, g)
                 st.pending = {"gen": g, "X": X, "results": {}}
                 _save(st, ck)
             X = st.pending["X"]
