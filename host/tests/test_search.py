@@ -37,6 +37,15 @@ played_zmp_mean_mm = 200.0
 """
 
 
+def test_the_found_gait_is_a_valid_firmware_parameter_file():
+    """host/examples/search_best.toml (marcha search run on the example space): the loader and the
+    firmware's limits take it, and it is a 20-step walk."""
+    from marcha.gait.paramfile import load_param_file
+    pf = load_param_file(ROOT / "host/examples/search_best.toml").check_firmware()
+    assert pf.params.gait.k == 20 and pf.params.gait.samples_per_step <= 80
+    assert "walks every case of the robustness set" in (ROOT / "host/examples/search_best.toml").read_text()
+
+
 def test_the_example_space_file_loads():
     from marcha.search.space import load_space
     sp = load_space(ROOT / "host/examples/search_space.toml")
@@ -126,7 +135,7 @@ def test_the_tiny_search_finds_and_ranks(reference):
 def test_dask_gives_the_same_results(reference, tmp_path):
     sp, st, _ = reference
     out = tmp_path
-    eng = DaskEngine("local", 2, processes=False)
+    eng = DaskEngine("local", 2)          # two worker processes: the tasks and results are pickled
     try:
         st2 = R.run_search(sp, TINY, out, eng, resume=False, progress=False)
     finally:
