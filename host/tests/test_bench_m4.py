@@ -186,7 +186,7 @@ def test_planner_window_slices_match_native(built):
 
 
 def test_planner_window_takes_a_given_gait(built):
-    """bench_plan_values (marcha search bench): the defaults written in give the default planner
+    """marcha search bench: the planner port configured with the defaults plans the default gait
     slice for slice; another gait plans its own windows; a set the firmware refuses is reported."""
     from marcha.bench import plan_m4
     from marcha.gait import params as P
@@ -194,15 +194,16 @@ def test_planner_window_takes_a_given_gait(built):
     elf, native = built
     nat = bench_m4.native_outputs(native)
     tgt = bench_m4.Target(elf)
-    assert plan_m4.configure(tgt, defaults_param_file()) == nat[("plan_begin", 0)]
+    d = defaults_param_file()
+    assert plan_m4.configure(tgt, d) == nat[("plan_begin", 0)]
+    plan_m4.begin(tgt, 0)
     for k in range(3):
         assert tgt.call("bench_plan_slice", k).out == nat[("plan_slice", k)]
-    d = defaults_param_file()
     g = P.make("gait", {**d.params.gait.as_dict(), "samples_per_step": 40, "T": 0.6, "Tsd": 0.15, "Tss": 0.45, "k": 20})
-    pf = ParamFile("t", P.ParamSet(g, d.params.ga), d.app)
     tgt = bench_m4.Target(elf)
-    rc, windows, n, period_us = plan_m4.configure(tgt, pf)[:4]
+    rc, windows, n, period_us = plan_m4.configure(tgt, ParamFile("t", P.ParamSet(g, d.params.ga), d.app))
     assert (rc, n, period_us) == (0, 40, 15000) and windows > nat[("plan_begin", 0)][1]
+    plan_m4.begin(tgt, 0)
     r = tgt.call("bench_plan_slice", 0)
     assert r.out[0] >= 0 and r.out[2] == 0
     wire = d.wire_values()

@@ -85,7 +85,8 @@ def test_params_needs_exactly_one_mode(tmp_path):
 
 
 def test_examples_suit_the_offline_commands_too():
-    files = sorted(EXAMPLES.iterdir())
+    # (search_space.toml is a `marcha search` space file, not a parameter file: docs/search.md)
+    files = sorted(f for f in EXAMPLES.iterdir() if f.name != "search_space.toml")
     assert {f.suffix for f in files} >= {".toml", ".json"}
     for f in files:
         ps = paramfile.load_params(f)                                 # marcha plan/optimize/sweep's reader

@@ -68,27 +68,10 @@ void bench_app_slice(uint32_t idx)
  * parameters, as app_init does) opens window step, then each counted bench_plan_slice is one
  * planner slice (gait sampling + one GA instant, or one smoothing slice) until the window is
  * complete. out of bench_plan_begin: windows, instants per window, the sample period (us) */
-/* bench_plan_begin's parameters when bench_plan_custom is 1 (the host writes both before step 0:
- * `marcha search bench`, the planner window of a found gait): the C values of the gait and GA groups
- * in definition order, as SET_PARAMS carries them; configure validates them as the firmware does */
-int32_t bench_plan_values[2][PS_MAX_VALUES];
-uint32_t bench_plan_custom;
-
 void bench_plan_begin(uint32_t step)
 {
-    int rc = 0;
-    if (step == 0u) {
-        app_marcha_planner_init(&bapl, &bport);
-        if (bench_plan_custom == 1u) {
-            ps_record_t rec;
-            for (uint8_t v = 0; v < PS_MAX_VALUES; v++) {
-                rec.values[HL_GROUP_GAIT][v] = bench_plan_values[0][v];
-                rec.values[HL_GROUP_GA][v] = bench_plan_values[1][v];
-            }
-            if (bport.configure(bport.ctx, &rec) != 0) rc = -2;   /* refused: out[0] = -2 */
-        }
-    }
-    if (rc == 0) rc = bport.begin(bport.ctx, (uint16_t)step);
+    if (step == 0u) app_marcha_planner_init(&bapl, &bport);
+    int rc = bport.begin(bport.ctx, (uint16_t)step);
     bench_out_n = 0u;
     bench_out[bench_out_n++] = rc;
     bench_out[bench_out_n++] = bport.steps(bport.ctx);
