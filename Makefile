@@ -241,7 +241,7 @@ FUZZ_APP_BIN := $(FUZZ)/fuzz_app$(if $(filter 1,$(FUZZ_APP_STRICT)),_strict)
 fuzz-ci: $(FUZZ)/fuzz_dxl_status $(FUZZ)/fuzz_host_link $(FUZZ_APP_BIN)
 	@mkdir -p $(FUZZ)/ci_dxl $(FUZZ)/ci_link $(FUZZ)/ci_app
 	$(FUZZ)/fuzz_dxl_status -max_total_time=$(FUZZ_CI_SECONDS) -print_final_stats=1 -artifact_prefix=$(FUZZ)/ $(FUZZ)/ci_dxl test/fuzz/corpus_dxl
-	$(FUZZ)/fuzz_host_link -max_total_time=$(FUZZ_CI_SECONDS) -print_final_stats=1 -artifact_prefix=$(FUZZ)/ $(FUZZ)/ci_link test/fuzz/corpus_link
+	$(FUZZ)/fuzz_host_link -max_total_time=$(FUZZ_CI_SECONDS) -max_len=$(FUZZ_LINK_MAX_LEN) -print_final_stats=1 -artifact_prefix=$(FUZZ)/ $(FUZZ)/ci_link test/fuzz/corpus_link
 	$(FUZZ_APP_BIN) -max_total_time=$(FUZZ_CI_SECONDS) -max_len=1024 -print_final_stats=1 -artifact_prefix=$(FUZZ)/ $(FUZZ)/ci_app test/fuzz/corpus_app
 
 .PHONY: bench-dxl fuzz-dxl fuzz-seeds fuzz-ci
@@ -262,14 +262,18 @@ sitl-walk: setup $(NATIVE)/marcha_sitl
 
 FUZZ_SECONDS ?= 60
 FUZZ ?= $(BUILD)/fuzz
+# -O2 (the sanitizers stay on): unrolls the CRC's bit loop, whose compares libFuzzer otherwise traces
+# one by one; -max_len=1024: five wire frames of the largest size (HL_MAX_WIRE, 199 B), more than the
+# largest seed (568 B); the decoder restarts at each delimiter, so longer inputs only repeat it
+FUZZ_LINK_MAX_LEN := 1024
 $(FUZZ)/fuzz_host_link: test/fuzz/fuzz_host_link.c $(wildcard lib/host_link/src/*.c lib/host_link/include/*.h) $(BUILD)/.deb-fuzz
 	@mkdir -p $(FUZZ)
-	clang -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -Ilib/host_link/include \
+	clang -g -O2 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -Ilib/host_link/include \
 	  -o $@ $< $(wildcard lib/host_link/src/*.c)
 
 fuzz-link: $(FUZZ)/fuzz_host_link
 	@mkdir -p $(FUZZ)/corpus_link
-	$(FUZZ)/fuzz_host_link -max_total_time=$(FUZZ_SECONDS) -print_final_stats=1 -artifact_prefix=$(FUZZ)/ \
+	$(FUZZ)/fuzz_host_link -max_total_time=$(FUZZ_SECONDS) -max_len=$(FUZZ_LINK_MAX_LEN) -print_final_stats=1 -artifact_prefix=$(FUZZ)/ \
 	  $(FUZZ)/corpus_link test/fuzz/corpus_link
 
 # make fuzz-app FUZZ_SECONDS=60   libFuzzer on app_poll (lib/app) fed host bytes, servos on lib/dxl_sim
