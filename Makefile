@@ -282,12 +282,13 @@ fuzz-link: $(FUZZ)/fuzz_host_link
 # nor drops the connection (the firmware before these fixes did both; FUZZ_APP_STRICT=0 leaves the
 # two checks out)
 FUZZ_APP_FLAGS := -DFUZZ_APP_CHECK_LINK_TIMER=$(FUZZ_APP_STRICT) -DFUZZ_APP_CHECK_SESSION=$(FUZZ_APP_STRICT)
-# lib/app without the marcha planner (the target has its own), the bus stack, the link, the store
+# lib/app without the marcha planner (the target has its own), the bus stack, the link, the store;
+# -O2 with the sanitizers on (fewer traced compares; test/fuzz/fuzz_app.c's header: its speed)
 FUZZ_APP_SRCS := $(filter-out lib/app/src/app_planner_marcha.c,$(wildcard lib/app/src/*.c)) \
                  $(wildcard lib/dynamixel/src/*.c lib/dxl_sim/src/*.c lib/host_link/src/*.c lib/param_store/src/*.c)
 $(FUZZ_APP_BIN): test/fuzz/fuzz_app.c $(FUZZ_APP_SRCS) $(LIB_HDRS) $(BUILD)/.deb-fuzz
 	@mkdir -p $(FUZZ)
-	clang -g -O1 -std=c11 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined $(FUZZ_APP_FLAGS) \
+	clang -g -O2 -std=c11 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined $(FUZZ_APP_FLAGS) \
 	  $(LIB_INCS) -o $@ $< $(FUZZ_APP_SRCS)
 
 fuzz-app: $(FUZZ_APP_BIN)

@@ -4,19 +4,29 @@
  *
  * Input: byte 0: bytes handed to one app_poll (1..64, bits 0-5) and the host's transmit room (bits
  * 6-7: plenty, one frame, none: LOG records dropped); byte 1: simulated time between polls,
- * 50 us x (1 + byte 1); the rest: the host byte stream. After the stream, 30 ms more (3 ticks).
+ * 50 us x (1 + bits 0-4 of byte 1), 50..1600 us (bits 5-7 unused); the rest: the host byte stream.
+ * After the stream, 30 ms more (3 ticks).
  *
  * Invariants checked (abort() = a finding), besides the sanitizers:
  *   - every goal the application hands the bus, and every goal register of the simulated servos,
  *     is within the joint limits (app_clamp_joints changes nothing; the joint map's positions);
  *   - a frame the firmware refuses (its first answer is a NACK, decoder errors included) changes
  *     no state: state, torque, goal mask, parameters, plan, walk, fault, goals, log counter;
- *   - FUZZ_APP_CHECK_LINK_TIMER=1: a refused frame does not renew the link timer (last_rx_us).
- *     Off by default: today's firmware renews it on any frame with a valid CRC (issue 15 item 1);
- *     `make fuzz-app FUZZ_APP_STRICT=1` turns it on, and the fix of item 1 turns it on for good;
- *   - FUZZ_APP_CHECK_SESSION=1: a refused frame does not drop the session (connected). Off by
- *     default: a HELLO of another protocol version drops it today (item 6); FUZZ_APP_STRICT=1 too;
+ *   - FUZZ_APP_CHECK_LINK_TIMER=1: a frame refused before it reaches a command (NACK CRC, LENGTH,
+ *     FRAMING, UNKNOWN_TYPE, RANGE, NOT_CONNECTED, VERSION) does not renew the link timer
+ *     (last_rx_us). A command after the handshake refused for the state or its parameters renews
+ *     it: docs/protocol.md counts it as accepted (link supervision), and it is still checked to
+ *     change nothing else;
+ *   - FUZZ_APP_CHECK_SESSION=1: a refused frame does not drop the session (connected);
  *   - every frame the firmware sends is delimited; each answer to an input frame decodes and unpacks.
+ * Both checks are on in `make fuzz-app` (FUZZ_APP_STRICT=1, the default).
+ *
+ * Speed (docs/testing.md, "Fuzzing"): most of a run's time is servo ticks on the byte-level bus
+ * simulation, so the time between polls is at most 1.6 ms (was 12.8 ms: up to 1,300 ticks for a
+ * 1 KB input, now at most 170; a frame still spreads over ticks, and 1 KB at 1.6 ms a byte still
+ * outlasts the default 1 s link timeout); the servos' goal registers are read from the simulated
+ * control tables found once a run (dxl_sim_get searched the servos and the register table ten
+ * times a tick); built with -O2, the sanitizers on.
  * Built and run by `make fuzz-app FUZZ_SECONDS=60` (clang -fsanitize=fuzzer,address,undefined). */
 #include <stddef.h>
 #include <stdint.h>
@@ -62,6 +72,19 @@ typedef struct {
 static snap_t before;
 static uint8_t awaiting_answer;   /* the completed frame's first answer decides refused or accepted */
 static uint8_t refused;           /* compare before the next byte (handling is complete by then) */
+static uint8_t refused_link;      /* refused below the command level: the link timer is not renewed */
+
+/* NACK reasons of a frame refused before it reaches a command (COBS, length, CRC, type, payload
+ * size, field range, before the handshake, a HELLO of another version): such a frame is not
+ * "accepted" (docs/protocol.md, link supervision) and must not renew the link timer. A command
+ * after the handshake refused for the state or its parameters (STATE, PARAM, NO_PLAN, STORE,
+ * TORQUE_OFF, ESTOP_INPUT) renews it by the protocol's definition; it must change nothing else */
+static int link_level_refusal(uint8_t reason)
+{
+    return reason == HL_NACK_CRC || reason == HL_NACK_LENGTH || reason == HL_NACK_UNKNOWN_TYPE ||
+           reason == HL_NACK_RANGE || reason == HL_NACK_FRAMING || reason == HL_NACK_NOT_CONNECTED ||
+           reason == HL_NACK_VERSION;
+}
 
 static void take(snap_t *s)
 {
@@ -92,6 +115,7 @@ static void check_unchanged(void)
 #if !FUZZ_APP_CHECK_LINK_TIMER
     now.last_rx_us = before.last_rx_us;
 #endif
+    if (!refused_link) now.last_rx_us = before.last_rx_us;
 #if !FUZZ_APP_CHECK_SESSION
     now.connected = before.connected;
 #endif
@@ -154,6 +178,7 @@ static void h_write(void *c, const uint8_t *p, uint16_t n)
         CHECK(hl_msg_unpack(f.type, f.payload, f.len, &m, &e) == 0);
         if (awaiting_answer) {
             refused = f.type == HL_MSG_NACK;
+            refused_link = refused && link_level_refusal(m.nack.reason);
             awaiting_answer = 0;
         }
 #ifdef FUZZ_APP_TRACE
@@ -193,11 +218,24 @@ static int b_tick(void *c, const int32_t q[APP_JOINTS], uint16_t mask, app_bus_r
 static int b_torque(void *c, uint8_t on) { (void)c; return dxl_port.torque(dxl_port.ctx, on); }
 static void b_servos(void *c, hl_servos_t *out) { (void)c; dxl_port.servos(dxl_port.ctx, out); }
 
+/* each joint's simulated servo, found once a run (dxl_sim_get would search the servos and the
+ * register table for each of the ten reads of every tick) */
+static const dxl_sim_servo_t *joint_servo[DXL_JOINTS];
+
+static void find_joint_servos(void)
+{
+    for (uint8_t j = 0; j < DXL_JOINTS; j++) {
+        joint_servo[j] = dxl_sim_servo(&sim, dxl.map.joint[j].id);
+        CHECK(joint_servo[j] != NULL);
+    }
+}
+
 static void check_servo_goals(void)
 {
     for (uint8_t j = 0; j < DXL_JOINTS; j++) {
         const dxl_joint_t *jt = &dxl.map.joint[j];
-        int32_t g = dxl_sim_get(&sim, jt->id, DXL_AX_GOAL_POSITION);
+        const uint8_t *ct = joint_servo[j]->ct;   /* Goal Position: 2 bytes, little-endian */
+        int32_t g = (int32_t)ct[DXL_AX_GOAL_POSITION] | (int32_t)ct[DXL_AX_GOAL_POSITION + 1u] << 8;
         CHECK(g >= jt->pos_min && g <= jt->pos_max);
     }
 }
@@ -282,11 +320,11 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     if (size < 2) return 0;
     per_poll = (uint16_t)(1u + (data[0] & 63u));
     tx_room = (data[0] >> 6) == 0 ? 4096u : (data[0] >> 6) == 1 ? HL_MAX_WIRE : (data[0] >> 6) == 2 ? 8u : 0u;
-    uint32_t gap_us = 50u * (1u + data[1]);
+    uint32_t gap_us = 50u * (1u + (data[1] & 31u));
     in_p = data + 2;
     in_n = size - 2;
     in_i = 0;
-    awaiting_answer = refused = 0;
+    awaiting_answer = refused = refused_link = 0;
     hl_decoder_init(&mirror);
     out_n = 0;
     memset(eeprom, 0xFF, sizeof eeprom);
@@ -294,6 +332,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     dxl_sim_init(&sim, 1000000u);
     for (uint8_t id = 9; id <= 18; id++) dxl_sim_add_servo(&sim, id);
     app_bus_dxl_init(&dxl, dxl_sim_port(&sim), &dxl_port);
+    find_joint_servos();
 
     app_ports_t io;
     memset(&io, 0, sizeof io);

@@ -103,6 +103,7 @@ static int app_seeds(void)
     int err = 0;
     const int32_t gait[4] = { 2, 4, 10000, 200000 }, gait_bad[4] = { 9, 4, 10000, 0 };
     const int32_t app_ok[3] = { 200, 300, 1 }, app_bad[3] = { 5, 300, 1 };
+    const int32_t app_junk[3] = { 50, 300, 1 };   /* link timeout 50 ms: lost within the junk */
     buf_t s;
     /* a whole walk: connect, torque, parameters, plan, wait, start, walk, stop, estop, clear */
     memset(&s, 0, sizeof s);
@@ -121,20 +122,20 @@ static int app_seeds(void)
     bare(&s, HL_MSG_ESTOP);
     statuses(&s, 2);
     bare(&s, HL_MSG_CLEAR);
-    err |= app_seed("walk", 8u, 39u, &s);          /* 8 bytes a poll, a poll every 2 ms */
+    err |= app_seed("walk", 8u, 31u, &s);          /* 8 bytes a poll, a poll every 1.6 ms */
     /* the same walk with the link full (LOG records dropped) */
-    err |= app_seed("walk_tx_full", 0x80u | 8u, 39u, &s);
+    err |= app_seed("walk_tx_full", 0x80u | 8u, 31u, &s);
     /* walking, then only unknown-type frames (the junk sender of the dead host) */
     memset(&s, 0, sizeof s);
     seq = 0;
     hello(&s, HL_PROTOCOL_VERSION);
     torque(&s, 1);
-    set_params(&s, HL_GROUP_APP, 3, app_ok);
+    set_params(&s, HL_GROUP_APP, 3, app_junk);
     bare(&s, HL_MSG_PLAN);
     statuses(&s, 20);
     bare(&s, HL_MSG_START);
     for (int k = 0; k < 40; k++) unknown(&s);
-    err |= app_seed("walk_then_junk_sender", 10u, 99u, &s);   /* a frame every 5 ms */
+    err |= app_seed("walk_then_junk_sender", 10u, 31u, &s);   /* a frame every 1.6 ms: 64 ms of junk */
     /* refused frames: not connected, bad parameters (each group), HELLO of another version mid-walk */
     memset(&s, 0, sizeof s);
     seq = 0;
@@ -171,7 +172,7 @@ static int app_seeds(void)
     const uint8_t zero = 0;
     put(&s, &zero, 1);
     statuses(&s, 2);
-    err |= app_seed("legacy", 4u, 39u, &s);
+    err |= app_seed("legacy", 4u, 31u, &s);
     return err;
 }
 
