@@ -278,9 +278,9 @@ fuzz-link: $(FUZZ)/fuzz_host_link
 
 # make fuzz-app FUZZ_SECONDS=60   libFuzzer on app_poll (lib/app) fed host bytes, servos on lib/dxl_sim
 # (test/fuzz/fuzz_app.c: goals within the joint limits, refused frames change nothing).
-# FUZZ_APP_STRICT=1 (the default) also checks that a refused frame neither renews the link timer
-# nor drops the connection (the firmware before these fixes did both; FUZZ_APP_STRICT=0 leaves the
-# two checks out)
+# FUZZ_APP_STRICT=1 (the default) also checks that a frame refused below the command level does not
+# renew the link timer and that no refused frame drops the connection (the firmware before these
+# fixes did both; FUZZ_APP_STRICT=0 leaves the two checks out)
 FUZZ_APP_FLAGS := -DFUZZ_APP_CHECK_LINK_TIMER=$(FUZZ_APP_STRICT) -DFUZZ_APP_CHECK_SESSION=$(FUZZ_APP_STRICT)
 # lib/app without the marcha planner (the target has its own), the bus stack, the link, the store;
 # -O2 with the sanitizers on (fewer traced compares; test/fuzz/fuzz_app.c's header: its speed)

@@ -1184,6 +1184,31 @@ static void test_a_good_frame_keeps_the_link_alive(void)
     TEST_ASSERT_EQUAL_UINT8(HL_STATE_WALKING, app.state);
 }
 
+/* a command after the handshake that is refused for the state is still an accepted frame
+ * (docs/protocol.md, link supervision): it keeps the link alive and is no rx_error; the app
+ * fuzzer's strict link-timer check (test/fuzz/fuzz_app.c) relies on exactly this split */
+static void test_a_command_refused_for_its_state_keeps_the_link_alive(void)
+{
+    walk_long();
+    hl_msg_t m;
+    m.set_params.group = HL_GROUP_GAIT;   /* not while walking: NACK STATE */
+    m.set_params.count = 4;
+    int32_t v[4] = { 5, 10, 30000, 20000 };
+    memcpy(m.set_params.values, v, sizeof v);
+    uint16_t errors = status().rx_errors;
+    for (int k = 0; k < 25; k++) {   /* 2.5 s, well past the 1 s timeout */
+        int from = n_got;
+        host_send(HL_MSG_SET_PARAMS, &m);
+        app_poll(&app);
+        TEST_ASSERT_EQUAL_INT(1, count_type(HL_MSG_NACK, from));
+        TEST_ASSERT_EQUAL_UINT8(HL_NACK_STATE, last_of(HL_MSG_NACK)->nack.reason);
+        run_us(100000);
+    }
+    TEST_ASSERT_EQUAL_INT(-1, find_event(HL_EVENT_LINK_LOST, 0));
+    TEST_ASSERT_EQUAL_UINT8(HL_STATE_WALKING, app.state);
+    TEST_ASSERT_EQUAL_UINT16(errors, status().rx_errors);
+}
+
 static void test_mid_session_hello_keeps_the_session_and_stop_always_goes_through(void)
 {
     walk_long();
@@ -1436,6 +1461,7 @@ int main(void)
     RUN_TEST(test_real_planner_smooths_each_window_over_what_is_known);
     RUN_TEST(test_junk_frames_do_not_keep_the_link_alive);
     RUN_TEST(test_a_good_frame_keeps_the_link_alive);
+    RUN_TEST(test_a_command_refused_for_its_state_keeps_the_link_alive);
     RUN_TEST(test_mid_session_hello_keeps_the_session_and_stop_always_goes_through);
     RUN_TEST(test_replies_to_garbage_carry_no_garbage_sequence_number);
     RUN_TEST(test_staged_parameter_set_is_applied_whole_or_not_at_all);
