@@ -1,7 +1,9 @@
 /* libFuzzer target: the host link frame decoder and message unpacker on arbitrary bytes.
  * Checks, besides the sanitizers: every decoded frame's payload fits; a payload that unpacks
  * packs back to the same bytes; a decoded frame re-encodes and decodes to itself.
- * Run: make fuzz-link FUZZ_SECONDS=60 */
+ * Run: make fuzz-link FUZZ_SECONDS=60 (-O2 and -max_len=1024, five largest wire frames: the Makefile;
+ * libFuzzer's default 4096-byte inputs spent most of the time in traced compares per byte, see
+ * docs/testing.md "Fuzzing") */
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
