@@ -123,3 +123,34 @@ def test_com_fitness_gait_refs_and_bad_values():
         params.make("ga", {"fitness": 2})
     with pytest.raises(params.ParamError, match="correct"):
         params.make("ga", {"correct": 5})
+
+
+# ---------------------------------------------------------------- the windowed correction (the planner's)
+def test_window_ranges_shrink_and_reach_the_walk_ends_within_the_rest_phase():
+    n, s_start, p = 505, 24, 58
+    rng = consistent.window_ranges(n, 160, 240, 2, p, s_start)
+    assert rng == [(160 - 2 * 59, 240 + 2 * 59), (160 - 59, 240 + 59)]
+    assert consistent.window_ranges(n, 80, 160, 2, p, s_start) == [(0, 160 + 118), (0, 160 + 59)]  # 80 - 59 <= S0
+    assert consistent.window_ranges(n, 400, 480, 2, p, s_start)[0] == (400 - 118, n)
+
+
+def test_windowed_correction_is_the_whole_walk_one_with_the_kernel_truncated(ref, monkeypatch):
+    """With P = K (the kernel untruncated) the windows stitch to corrected_reference exactly; at the
+    default P = ceil(K / 2) within 0.5 mm (the truncated kernel's tail; 0.26 mm measured, at the
+    walk's end), and the windowed walk's own multi-body ZMP error is no worse."""
+    whole = consistent.corrected_reference(ref, 2)
+    win = consistent.windowed_reference(ref, 2)
+    _, k = gait.cart_table_kernel(ref.params)
+    assert consistent.window_margin(ref) == (k + 1) // 2 == 58
+    d = np.abs(win.hip - whole.hip)
+    assert d[:, 2].max() == 0.0
+    assert 0.05 < d[:, :2].max() < 0.5
+    e_win, e_whole = instant_error(win), instant_error(whole)
+    assert e_win.mean() < e_whole.mean() + 0.05 and e_win.max() < e_whole.max() + 0.1
+    monkeypatch.setattr(consistent, "window_margin", lambda r, robot=None: k)
+    exact = consistent.windowed_reference(ref, 2)
+    assert np.abs(exact.hip - whole.hip).max() < 1e-9
+    # a window's neighbour samples (pad = 1) are the next and previous windows' own
+    w = ref.params.samples_per_step
+    mid = consistent.correction_window(ref, 2, w, 2 * w, pad=1)
+    assert np.abs(mid[0] - (exact.hip[w - 1, :2] - ref.hip[w - 1, :2])).max() < 0.05

@@ -21,6 +21,12 @@ def cases() -> dict:
                                      "samples_per_step": 30, "Dcp": 5.0, "Lcp": 38.0, "Fp": 45.0}), 1)}
 
 
+def window_cases() -> dict:
+    """tag -> (gait params, iterations) of the windowed correction's vectors: the default gait (the
+    planner's walk, 2 iterations: [ga] correct = 2) and the coarse walk (1)."""
+    return {"DEFAULT": (make("gait", {}), 2), "COARSE": (cases()["COARSE"][0], 1)}
+
+
 def gen() -> str:
     from marcha.codegen.params import _c_literal
     parts = [f"/* {NOTE} */\n#ifndef CORRECT_VECTORS_H\n#define CORRECT_VECTORS_H\n#include \"gait_params.h\"\n"]
@@ -34,6 +40,22 @@ def gen() -> str:
 #define CORRECT_ITER_{tag} {it}
 #define CORRECT_N_{tag} {len(dc)}
 static const int32_t CORRECT_DC_{tag}[CORRECT_N_{tag}][2] = {{
+{rows}
+}};
+""")
+    for tag, (p, it) in window_cases().items():
+        ref = gait.reference(p)
+        n, w = len(ref.zmp), p.samples_per_step
+        dc = np.concatenate([consistent.correction_window(ref, it, s0, min(s0 + w, n)) for s0 in range(0, n, w)])
+        dc = np.rint(dc * 1000.0).astype(int)
+        c = p.c_values()
+        init = ", ".join(_c_literal(s, c[s.c_name]) for s in SPECS["gait"])
+        rows = ",\n".join("    " + ", ".join(f"{{ {x}, {y} }}" for x, y in dc[i:i + 6]) for i in range(0, len(dc), 6))
+        parts.append(f"""/* the windowed correction (correction_window), one window per step, stitched */
+static const gait_params_t CORRECTW_PARAMS_{tag} = {{ {init} }};
+#define CORRECTW_ITER_{tag} {it}
+#define CORRECTW_N_{tag} {len(dc)}
+static const int32_t CORRECTW_DC_{tag}[CORRECTW_N_{tag}][2] = {{
 {rows}
 }};
 """)

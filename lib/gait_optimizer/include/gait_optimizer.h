@@ -276,6 +276,33 @@ int ga_smooth_fourier(const int32_t *x, uint16_t n, uint16_t h, int32_t *y);
 int ga_hip_correction(const gait_params_t *p, uint8_t iterations, uint16_t n, int32_t dc_um[][2],
                       int32_t work_um[][2]);
 
+/* The windowed correction (marcha.optimize.consistent.correction_window; the firmware planner's):
+ * the correction of samples [s0, s1) only, by the iterations above over shrinking ranges around the
+ * window (iteration j: the window +- (I - j + 1)(P + 1) samples, extended to the walk's end where
+ * that comes within the rest phase of it), the kernel truncated to P = ga_correct_margin(p) taps
+ * and normalized over them, the rest shifts and end terms where a range reaches the walk's end.
+ * Resumable: ga_correct_begin, then ga_correct_step(units) until it returns 1 (0: more to do, -1:
+ * error); a unit is one IK pose of one sample or one kernel sum (a slice bound). dc_um receives
+ * dc of samples [o0, o1) = [s0 - 1, s1 + 1) clamped to the walk (o1 - o0 rows; its first row is
+ * sample o0). work_um is scratch of ga_correct_work(p, iterations, s0, s1) rows. */
+typedef struct {
+    const gait_params_t *p;
+    int32_t (*dc)[2];              /* work: dc_{j-1} then dc_j over [base, base + len) */
+    int32_t (*x)[2];               /* work: -e then the rest-shifted -e over the same rows */
+    int32_t (*out)[2];
+    int64_t w_q14, gq8, b[2][2], pw;
+    int32_t r_q30;
+    vec3_um_t ring[3][MODEL_CENTRES];
+    int32_t zref[3][2];
+    uint16_t n, s0, s1, kw, s_start, base, len, lo, hi, o0, o1, cur;
+    uint8_t iterations, it, phase;
+} ga_correct_state_t;
+uint16_t ga_correct_margin(const gait_params_t *p);
+uint32_t ga_correct_work(const gait_params_t *p, uint8_t iterations, uint16_t s0, uint16_t s1);
+int ga_correct_begin(ga_correct_state_t *st, const gait_params_t *p, uint8_t iterations, uint16_t s0,
+                     uint16_t s1, int32_t dc_um[][2], int32_t work_um[][2], uint32_t work_rows);
+int ga_correct_step(ga_correct_state_t *st, uint32_t units);
+
 #ifdef __cplusplus
 }
 #endif

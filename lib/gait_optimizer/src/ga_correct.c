@@ -167,3 +167,244 @@ int ga_hip_correction(const gait_params_t *p, uint8_t iterations, uint16_t n, in
     }
     return 0;
 }
+
+/* ------------------------------------------------------------------ the windowed correction */
+enum { CW_POSE = 0, CW_SHIFT = 1, CW_CONV = 2, CW_DONE = 3 };
+
+uint16_t ga_correct_margin(const gait_params_t *p)
+{
+    uint16_t k = 0;
+    (void)gait_ct_kernel(p, &k);
+    return (uint16_t)((k + 1u) / 2u);
+}
+
+/* range [lo, hi) of iteration j (1..I) */
+static void cw_range(const ga_correct_state_t *st, uint8_t j, uint16_t *lo, uint16_t *hi)
+{
+    const int32_t m = (int32_t)st->kw + 1, f = (int32_t)st->iterations - (int32_t)j + 1;
+    const int32_t l = (int32_t)st->s0 - f * m, h = (int32_t)st->s1 + f * m;
+    *lo = l <= (int32_t)st->s_start ? 0u : (uint16_t)l;
+    *hi = h >= (int32_t)st->n - 1 - (int32_t)st->s_start ? st->n : (uint16_t)h;
+}
+
+uint32_t ga_correct_work(const gait_params_t *p, uint8_t iterations, uint16_t s0, uint16_t s1)
+{
+    ga_correct_state_t st;
+    st.n = (uint16_t)gait_sample_count(p);
+    st.s0 = s0;
+    st.s1 = s1;
+    st.kw = ga_correct_margin(p);
+    st.s_start = (uint16_t)gait_start_samples(p);
+    st.iterations = iterations;
+    uint16_t lo, hi;
+    cw_range(&st, 1, &lo, &hi);
+    const uint32_t a = lo ? lo - 1u : 0u, b = hi < st.n ? hi + 1u : st.n;
+    return 2u * (b - a);
+}
+
+/* the kernel sum at sample m over x (the walk's ends held), Q16 um */
+static void cw_conv(const ga_correct_state_t *st, uint32_t m, int64_t out_q16[2])
+{
+    const int32_t (*x)[2] = (const int32_t(*)[2])st->x;
+    const uint32_t bs = st->base, last = st->n - 1u;
+    int64_t acc[2] = { (int64_t)x[m - bs][0] << 30, (int64_t)x[m - bs][1] << 30 };
+    int64_t w = (int64_t)1 << 30;
+    for (uint32_t d = 1; d <= st->kw; ++d) {
+        w = (w * st->r_q30 + (1 << 29)) >> 30;
+        const uint32_t a = (m + d < last ? m + d : last) - bs, b = (m >= d ? m - d : 0u) - bs;
+        acc[0] += w * ((int64_t)x[a][0] + x[b][0]);
+        acc[1] += w * ((int64_t)x[a][1] + x[b][1]);
+    }
+    for (uint32_t c = 0; c < 2u; ++c) out_q16[c] = div_round(acc[c], st->w_q14);
+}
+
+/* r^e, Q30 */
+static int64_t cw_pow(int32_t r_q30, uint32_t e)
+{
+    int64_t pl = (int64_t)1 << 30, base = r_q30;
+    for (; e; e >>= 1) {
+        if (e & 1u) pl = (pl * base + (1 << 29)) >> 30;
+        base = (base * base + (1 << 29)) >> 30;
+    }
+    return pl;
+}
+
+/* pose c into the ring (hip + dc_{j-1}) */
+static void cw_pose(ga_correct_state_t *st, uint32_t c)
+{
+    gait_sample_t s;
+    const uint32_t k = c % 3u;
+    (void)gait_sample_at(st->p, c, &s);
+    const int32_t *dc = st->dc[c - st->base];
+    const vec3_um_t hip = { s.hip.x + dc[0], s.hip.y + dc[1], s.hip.z };
+    uint32_t qr[MODEL_JOINTS], ql[MODEL_JOINTS];
+    model_pose_t pose;
+    ga_leg_ik(MODEL_RIGHT, &hip, &s.foot[MODEL_RIGHT], qr);
+    ga_leg_ik(MODEL_LEFT, &hip, &s.foot[MODEL_LEFT], ql);
+    model_pose(qr, ql, &hip, &pose);
+    for (uint32_t i = 0; i < MODEL_CENTRES; ++i) st->ring[k][i] = pose.centre[i];
+    st->zref[k][0] = s.zmp_um[0];
+    st->zref[k][1] = s.zmp_um[1];
+}
+
+/* x[m] = -(ZMP_mb(m) - ZMP_ref(m)) from the ring (poses m - 1, m, m + 1; held at the walk's ends) */
+static void cw_emit(ga_correct_state_t *st, uint32_t m)
+{
+    const uint32_t k = m % 3u;
+    const vec3_um_t *prev = m == 0u ? st->ring[k] : st->ring[(m + 2u) % 3u];
+    const vec3_um_t *next = m + 1u < st->n ? st->ring[(m + 1u) % 3u] : st->ring[k];
+    int32_t z[2];
+    mb_zmp(prev, st->ring[k], next, st->gq8, z);
+    st->x[m - st->base][0] = -(z[0] - st->zref[k][0]);
+    st->x[m - st->base][1] = -(z[1] - st->zref[k][1]);
+}
+
+static void cw_iteration_start(ga_correct_state_t *st)
+{
+    cw_range(st, (uint8_t)(st->it + 1u), &st->lo, &st->hi);
+    st->cur = st->lo ? (uint16_t)(st->lo - 1u) : 0u;
+    st->phase = CW_POSE;
+}
+
+/* the rest shifts (both amplitudes from the unshifted x, as rest_shift) and the end terms */
+static void cw_shift(ga_correct_state_t *st)
+{
+    const uint32_t n = st->n, s0 = st->s_start, bs = st->base;
+    int32_t (*x)[2] = st->x;
+    const int at0 = st->lo == 0u, atn = st->hi == n;
+    if (s0 >= 2u && (at0 || atn)) {
+        int64_t phi = 0, w = (int64_t)1 << 30;
+        for (int64_t d = 1; d <= (int64_t)s0; ++d) {
+            w = (w * st->r_q30 + (1 << 29)) >> 30;
+            phi += div_round(w * 4 * d * ((int64_t)s0 - d), (int64_t)s0 * s0);
+        }
+        int64_t a[2][2] = { { 0, 0 }, { 0, 0 } };   /* Q16 um: start, end */
+        for (uint32_t end = 0; end < 2u; ++end) {
+            if (!(end ? atn : at0)) continue;
+            const int32_t *x0 = x[(end ? n - 1u : 0u) - bs];
+            int64_t sum[2] = { 0, 0 };
+            w = (int64_t)1 << 30;
+            for (uint32_t d = 1; d <= st->kw; ++d) {
+                w = (w * st->r_q30 + (1 << 29)) >> 30;
+                const uint32_t i = end ? (d < n ? n - 1u - d : 0u) : (d < n ? d : n - 1u);
+                sum[0] += w * (x[i - bs][0] - x0[0]);
+                sum[1] += w * (x[i - bs][1] - x0[1]);
+            }
+            a[end][0] = -div_round(sum[0], phi >> 16);
+            a[end][1] = -div_round(sum[1], phi >> 16);
+        }
+        for (uint32_t end = 0; end < 2u; ++end) {
+            if (!(end ? atn : at0)) continue;
+            for (int64_t i = 0; i <= (int64_t)s0 && i < (int64_t)n; ++i) {
+                const uint32_t j = end ? (uint32_t)(n - 1u - (uint32_t)i) : (uint32_t)i;
+                for (uint32_t c = 0; c < 2u; ++c)
+                    x[j - bs][c] += (int32_t)div_round(a[end][c] * 4 * i * ((int64_t)s0 - i), (int64_t)s0 * s0 << 16);
+            }
+        }
+    }
+    int64_t cv[2];
+    for (uint32_t c = 0; c < 2u; ++c) st->b[0][c] = st->b[1][c] = 0;
+    if (at0) {
+        cw_conv(st, 0u, cv);
+        for (uint32_t c = 0; c < 2u; ++c) st->b[0][c] = ((int64_t)x[0u - bs][c] << 16) - cv[c];
+    }
+    if (atn) {
+        cw_conv(st, n - 1u, cv);
+        for (uint32_t c = 0; c < 2u; ++c) st->b[1][c] = ((int64_t)x[n - 1u - bs][c] << 16) - cv[c];
+    }
+    if (st->it + 1u < st->iterations) {   /* the next range and a neighbour each side */
+        uint16_t lo, hi;
+        cw_range(st, (uint8_t)(st->it + 2u), &lo, &hi);
+        st->o0 = lo ? (uint16_t)(lo - 1u) : 0u;
+        st->o1 = hi < n ? (uint16_t)(hi + 1u) : (uint16_t)n;
+    } else {
+        st->o0 = st->s0 ? (uint16_t)(st->s0 - 1u) : 0u;
+        st->o1 = st->s1 < n ? (uint16_t)(st->s1 + 1u) : (uint16_t)n;
+    }
+    st->pw = at0 ? cw_pow(st->r_q30, st->o0) : 0;
+    st->cur = st->o0;
+    st->phase = CW_CONV;
+}
+
+int ga_correct_begin(ga_correct_state_t *st, const gait_params_t *p, uint8_t iterations, uint16_t s0,
+                     uint16_t s1, int32_t dc_um[][2], int32_t work_um[][2], uint32_t work_rows)
+{
+    const uint32_t n = gait_sample_count(p);
+    if (n < 2u || n > 65535u || iterations < 1u || iterations > GA_CORRECT_ITER_MAX || s0 >= s1 || s1 > n ||
+        !dc_um || !work_um)
+        return -1;
+    const uint32_t need = ga_correct_work(p, iterations, s0, s1);
+    if (work_rows < need) return -1;
+    st->p = p;
+    st->n = (uint16_t)n;
+    st->s0 = s0;
+    st->s1 = s1;
+    st->iterations = iterations;
+    st->it = 0;
+    uint16_t k = 0;
+    st->r_q30 = gait_ct_kernel(p, &k);
+    st->kw = (uint16_t)((k + 1u) / 2u);
+    st->s_start = (uint16_t)gait_start_samples(p);
+    int64_t wsum = (int64_t)1 << 30, w = (int64_t)1 << 30;   /* W = sum_{-P..P} r^|d|, Q30 */
+    for (uint32_t d = 1; d <= st->kw; ++d) {
+        w = (w * st->r_q30 + (1 << 29)) >> 30;
+        wsum += 2 * w;
+    }
+    st->w_q14 = wsum >> 16;
+    st->gq8 = g_dt2_q8(gait_sample_period_us(p));
+    uint16_t lo, hi;
+    cw_range(st, 1, &lo, &hi);
+    st->base = lo ? (uint16_t)(lo - 1u) : 0u;
+    st->len = (uint16_t)(need / 2u);
+    st->dc = work_um;
+    st->x = work_um + st->len;
+    st->out = dc_um;
+    for (uint32_t i = 0; i < st->len; ++i) st->dc[i][0] = st->dc[i][1] = 0;
+    cw_iteration_start(st);
+    return 0;
+}
+
+int ga_correct_step(ga_correct_state_t *st, uint32_t units)
+{
+    while (units) {
+        if (st->phase == CW_DONE) return 1;
+        if (st->phase == CW_POSE) {
+            const uint32_t c = st->cur, b = st->hi < st->n ? st->hi + 1u : st->n;
+            cw_pose(st, c);
+            if (c >= 1u && c - 1u >= st->lo && c - 1u < st->hi && c > (st->lo ? st->lo - 1u : 0u))
+                cw_emit(st, c - 1u);
+            if (c + 1u >= b) {
+                if (b == st->n) cw_emit(st, st->n - 1u);   /* the last pose held after the walk */
+                st->phase = CW_SHIFT;
+            } else {
+                st->cur = (uint16_t)(c + 1u);
+            }
+        } else if (st->phase == CW_SHIFT) {
+            cw_shift(st);
+        } else {
+            const uint32_t m = st->cur, n = st->n;
+            int64_t cv[2];
+            cw_conv(st, m, cv);
+            const int64_t pl = st->hi == n ? cw_pow(st->r_q30, n - 1u - m) : 0;
+            const int last = st->it + 1u >= st->iterations;
+            for (uint32_t c = 0; c < 2u; ++c) {
+                const int64_t v = cv[c] + ((st->b[0][c] * st->pw) >> 30) + ((st->b[1][c] * pl) >> 30);
+                const int32_t d = (int32_t)((v + 32768) >> 16);
+                if (last) st->out[m - st->o0][c] = st->dc[m - st->base][c] + d;
+                else st->dc[m - st->base][c] += d;
+            }
+            st->pw = (st->pw * st->r_q30 + (1 << 29)) >> 30;
+            if (m + 1u >= st->o1) {
+                if (++st->it >= st->iterations) {
+                    st->phase = CW_DONE;
+                    return 1;
+                }
+                cw_iteration_start(st);
+            } else {
+                st->cur = (uint16_t)(m + 1u);
+            }
+        }
+        --units;
+    }
+    return st->phase == CW_DONE ? 1 : 0;
+}
