@@ -257,3 +257,46 @@ def test_stdio_mode_answers_the_handshake(binary, tmp_path):
     finally:
         p.kill()
         p.wait()
+
+
+def test_planner_applies_the_windowed_hip_correction_as_python(sitl):
+    """[ga] correct = 2: the firmware planner corrects each window's hip (ga_correct_begin/step) before
+    its GA; with the gate keeping the reference pose (threshold 50 mm, no warm start, max_step 45 deg,
+    no smoothing) every kept instant's CoM is that of the IK pose at the hip of
+    marcha.optimize.consistent.windowed_reference, the Python twin."""
+    import numpy as np
+
+    from marcha.gait import params as P
+    from marcha.gait import reference as gaitref
+    from marcha.model import kinematics as kin
+    from marcha.optimize import consistent
+
+    s = sitl()
+    c = connect(s, k=2)
+    names = [sp.name for sp in P.SPECS["ga"]]
+    spec = {sp.name: sp for sp in P.SPECS["ga"]}
+    ga = c.get_params(GA)
+    for name, v in (("threshold", 50.0), ("harmonics", 0), ("warm_start", 0), ("max_step", 45.0), ("correct", 2)):
+        ga[names.index(name)] = spec[name].to_c(v)
+    c.set_params(GA, ga)
+    plan_and_start(c)
+    st = wait_state(c, [S["IDLE"], S["FAULT"], S["ESTOP"]], timeout=60)
+    time.sleep(0.05)
+    assert st["state"] == S["IDLE"] and st["plans_late"] == 0
+    logs = c.logs
+    ref = gaitref.reference(P.make("gait", {"k": 2}))
+    win = consistent.windowed_reference(ref, 2)
+    q = consistent.ik_walk(win.hip, win.foot)
+    m = kin.link_masses()
+    com = (m[None, :, None] * consistent.link_centres_walk(q, win.hip)).sum(1) / m.sum()
+    n = len(ref.zmp)
+    kept = [l for l in logs if l["flags"] & 0x02 and l["index"] < n]
+    assert len(kept) > 0.8 * n
+    d = np.array([[l["com_x_um"] / 1000.0 - com[l["index"], 0], l["com_y_um"] / 1000.0 - com[l["index"], 1]] for l in kept])
+    plain = consistent.ik_walk(ref.hip, ref.foot)
+    com0 = (m[None, :, None] * consistent.link_centres_walk(plain, ref.hip)).sum(1) / m.sum()
+    moved = np.abs(com[:, :2] - com0[:, :2]).max()
+    print(f"firmware vs Python CoM of the corrected IK walk: max {np.abs(d).max():.3f} mm over {len(kept)} kept "
+          f"instants of {n} (the correction moves the CoM by up to {moved:.1f} mm)")
+    assert moved > 3.0
+    assert np.abs(d).max() < 0.1

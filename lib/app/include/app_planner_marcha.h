@@ -38,6 +38,9 @@ extern "C" {
  * a slice stays within 2 ms with the gait sampling of an instant's first slice */
 #define APP_MARCHA_EVALS_PER_SLICE 16u
 #define APP_MARCHA_EVALS_FIRST 4u
+/* units of the windowed hip correction per planner slice (one IK pose of a sample, or one kernel
+ * sum of 2P + 1 taps; ga_correct_step) */
+#define APP_MARCHA_CORRECT_UNITS 1u
 
 /* Smooth one joint's window x[0..n-1] (signed bam32) joined to join, the sample played just before
  * x[0]: on the n + 1 joined samples p = (join, x[0..n-1]) the line L from join to x[n-1] is removed,
@@ -80,6 +83,14 @@ typedef struct {
     ga_instant_ref_t cur_ref;     /* its linked reference */
     ga_result_t cur_res;
     ga_run_t run;
+    /* the played-consistent hip ([ga] correct > 0): the windowed correction of the window's samples
+     * (ga_correct_begin/step, one unit a slice, its scratch the window's own plan buffer before the
+     * GA fills it), then dc of samples [corr_o0, corr_o0 + corr_len) for the GA's hip reference */
+    uint8_t corr_active;          /* 1: the window's correction is in progress */
+    uint8_t corr_ready;           /* 1: corr_dc holds this window's correction */
+    uint16_t corr_o0, corr_len;
+    int16_t corr_dc[APP_MAX_INSTANTS + 2][2];   /* um (|dc| < 32 mm; saturated) */
+    ga_correct_state_t corr;
 } app_marcha_planner_t;
 
 /* Fill port with the functions and ctx = pl (defaults loaded). */

@@ -193,6 +193,24 @@ static void smooth_setup(app_marcha_planner_t *pl)
     pl->tail_step = -1;
 }
 
+/* the windowed correction's scratch: the plan buffer of the window being planned, as rows of two
+ * int32 (work rows, then the o1 - o0 output rows) */
+#define APP_CORRECT_SCRATCH_ROWS ((uint32_t)(sizeof(app_instant_t) * APP_MAX_INSTANTS / (2u * sizeof(int32_t))))
+
+static void window_samples(const app_marcha_planner_t *pl, uint16_t w, uint16_t *s0, uint16_t *s1)
+{
+    const uint32_t a = (uint32_t)w * pl->n, b = a + pl->n;
+    *s0 = (uint16_t)a;
+    *s1 = (uint16_t)(b < pl->total ? b : pl->total);
+}
+
+static uint32_t corr_rows_needed(const app_marcha_planner_t *pl, uint16_t w)
+{
+    uint16_t s0, s1;
+    window_samples(pl, w, &s0, &s1);
+    return ga_correct_work(&pl->gait, (uint8_t)pl->gau.correct, s0, s1) + (uint32_t)(s1 - s0) + 2u;
+}
+
 static int p_configure(void *ctx, const ps_record_t *rec)
 {
     app_marcha_planner_t *pl = (app_marcha_planner_t *)ctx;
@@ -206,7 +224,11 @@ static int p_configure(void *ctx, const ps_record_t *rec)
     pl->windows = (uint16_t)((pl->total + pl->n - 1u) / pl->n);
     pl->has_warm = 0;
     pl->in_ga = 0;
+    pl->corr_active = pl->corr_ready = 0;
     smooth_setup(pl);
+    if (pl->gau.correct > GA_CORRECT_ITER_MAX) return -1;
+    for (uint16_t w = 0; pl->gau.correct && w < pl->windows; w++)   /* the scratch: one plan buffer */
+        if (corr_rows_needed(pl, w) > APP_CORRECT_SCRATCH_ROWS) return -1;
     return 0;
 }
 
@@ -228,7 +250,58 @@ static int p_begin(void *ctx, uint16_t step)
         pl->has_warm = 0;
         pl->tail_step = -1;
     }
+    pl->corr_active = pl->corr_ready = 0;
+    if (pl->gau.correct) {   /* the scratch is given in the first slice (the plan buffer) */
+        if (corr_rows_needed(pl, step) > APP_CORRECT_SCRATCH_ROWS) return -1;
+        pl->corr_active = 1;
+    }
     return 0;
+}
+
+static int16_t sat16(int32_t v) { return v > INT16_MAX ? INT16_MAX : v < INT16_MIN ? INT16_MIN : (int16_t)v; }
+
+/* one slice of the window's correction (before its first GA instant); 1 when it is complete */
+static int correct_slice(app_marcha_planner_t *pl, app_instant_t *out)
+{
+    int32_t (*rows)[2] = (int32_t(*)[2])(void *)out;
+    uint16_t s0, s1;
+    window_samples(pl, pl->step, &s0, &s1);
+    const uint32_t work = ga_correct_work(&pl->gait, (uint8_t)pl->gau.correct, s0, s1);
+    if (pl->corr_active == 1u) {
+        if (ga_correct_begin(&pl->corr, &pl->gait, (uint8_t)pl->gau.correct, s0, s1, rows + work, rows, work) != 0)
+            return -1;
+        pl->corr_active = 2;
+        return 0;
+    }
+    const int st = ga_correct_step(&pl->corr, APP_MARCHA_CORRECT_UNITS);
+    if (st <= 0) return st;
+    pl->corr_o0 = s0 ? (uint16_t)(s0 - 1u) : 0u;
+    pl->corr_len = (uint16_t)((s1 < pl->total ? s1 + 1u : pl->total) - pl->corr_o0);
+    for (uint16_t i = 0; i < pl->corr_len; i++) {
+        pl->corr_dc[i][0] = sat16(rows[work + i][0]);
+        pl->corr_dc[i][1] = sat16(rows[work + i][1]);
+    }
+    pl->corr_active = 0;
+    pl->corr_ready = 1;
+    return 1;
+}
+
+/* the corrected hip of sample n: hip + dc, its acceleration + the second difference of dc (the ends
+ * held), as marcha.optimize.consistent.with_hip */
+static void apply_correction(const app_marcha_planner_t *pl, uint32_t n, gait_sample_t *s)
+{
+    if (!pl->corr_ready) return;
+    if (n >= pl->total) n = pl->total - 1u;
+    const uint32_t i = n - pl->corr_o0;
+    const uint32_t a = i ? i - 1u : i, b = i + 1u < pl->corr_len ? i + 1u : i;
+    const int64_t dt = gait_sample_period_us(&pl->gait);
+    const int64_t dt2 = dt * dt;
+    s->hip.x += pl->corr_dc[i][0];
+    s->hip.y += pl->corr_dc[i][1];
+    const int64_t ax = (int64_t)pl->corr_dc[b][0] - 2 * (int64_t)pl->corr_dc[i][0] + pl->corr_dc[a][0];
+    const int64_t ay = (int64_t)pl->corr_dc[b][1] - 2 * (int64_t)pl->corr_dc[i][1] + pl->corr_dc[a][1];
+    s->hip_acc.x += (int32_t)((ax * 1000000000000LL + (ax >= 0 ? dt2 / 2 : -dt2 / 2)) / dt2);   /* um/s^2 */
+    s->hip_acc.y += (int32_t)((ay * 1000000000000LL + (ay >= 0 ? dt2 / 2 : -dt2 / 2)) / dt2);
 }
 
 static void sample_of(const app_marcha_planner_t *pl, uint16_t step, uint16_t i, gait_sample_t *s)
@@ -355,9 +428,14 @@ static int p_slice(void *ctx, app_instant_t *out)
     ga_instant_ref_t *r = &pl->cur_ref;
     ga_result_t *res = &pl->cur_res;
     uint32_t budget = APP_MARCHA_EVALS_PER_SLICE;
+    if (pl->corr_active) {   /* the window's hip correction comes first */
+        const int c = correct_slice(pl, out);
+        return c < 0 ? -1 : 0;
+    }
     if (!pl->in_ga) {   /* the instant's first slice: sample, link, begin its GA */
         gait_sample_t s;
         sample_of(pl, pl->step, pl->done, &s);
+        apply_correction(pl, (uint32_t)pl->step * pl->n + pl->done, &s);
         instant_ref(&s, r);
         pl->start_stop = s.phase == GAIT_PHASE_START || s.phase == GAIT_PHASE_END;
         uint32_t n = (uint32_t)pl->step * pl->n + pl->done;
@@ -456,6 +534,7 @@ void app_marcha_planner_init(app_marcha_planner_t *pl, app_planner_port_t *port)
     pl->step = pl->done = 0;
     pl->in_ga = 0;
     pl->has_warm = 0;
+    pl->corr_active = pl->corr_ready = 0;
     smooth_setup(pl);
     port->ctx = pl;
     port->validate = p_validate;
