@@ -92,9 +92,10 @@ def com_targets(ref: gait.GaitRef, robot: Robot = ROBOT) -> np.ndarray:
 
 def gait_refs(ps, ref: gait.GaitRef | None = None, robot: Robot = ROBOT):
     """(gait reference, per-instant GA references) of a ParamSet: the reference hip corrected
-    ``[ga] correct`` times, and with ``[ga] fitness = 1`` each instant's CoM target (com_targets)."""
+    ``[ga] correct`` times by the windowed correction (windowed_reference: the firmware planner's, one
+    window per step), and with ``[ga] fitness = 1`` each instant's CoM target (com_targets)."""
     ref = gait.reference(ps.gait) if ref is None else ref
-    ref = corrected_reference(ref, ps.ga.correct, robot)
+    ref = windowed_reference(ref, ps.ga.correct, robot)
     refs = op.refs_from_gait(ref)
     if ps.ga.fitness == 1:
         for r, c in zip(refs, com_targets(ref, robot)):
