@@ -284,7 +284,8 @@ int ga_hip_correction(const gait_params_t *p, uint8_t iterations, uint16_t n, in
  * Resumable: ga_correct_begin, then ga_correct_step(units) until it returns 1 (0: more to do, -1:
  * error); a unit is one IK pose of one sample or one kernel sum (a slice bound). dc_um receives
  * dc of samples [o0, o1) = [s0 - 1, s1 + 1) clamped to the walk (o1 - o0 rows; its first row is
- * sample o0). work_um is scratch of ga_correct_work(p, iterations, s0, s1) rows. */
+ * sample o0). work_um is scratch of ga_correct_work(p, iterations, s0, s1) rows (the range's dc and
+ * x, then the pose ring). */
 typedef struct {
     const gait_params_t *p;
     int32_t (*dc)[2];              /* work: dc_{j-1} then dc_j over [base, base + len) */
@@ -292,8 +293,8 @@ typedef struct {
     int32_t (*out)[2];
     int64_t w_q14, gq8, b[2][2], pw;
     int32_t r_q30;
-    vec3_um_t ring[3][MODEL_CENTRES];
-    int32_t zref[3][2];
+    vec3_um_t (*ring)[MODEL_CENTRES];   /* work: the last three poses' link centres */
+    int32_t (*zref)[2];                 /* work: and their ZMP references */
     uint16_t n, s0, s1, kw, s_start, base, len, lo, hi, o0, o1, cur;
     uint8_t iterations, it, phase;
 } ga_correct_state_t;

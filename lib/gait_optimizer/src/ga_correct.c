@@ -170,6 +170,9 @@ int ga_hip_correction(const gait_params_t *p, uint8_t iterations, uint16_t n, in
 
 /* ------------------------------------------------------------------ the windowed correction */
 enum { CW_POSE = 0, CW_SHIFT = 1, CW_CONV = 2, CW_DONE = 3 };
+/* rows (two int32) of the pose ring: 3 x MODEL_CENTRES centres and 3 ZMP references */
+#define CW_RING_ROWS ((uint32_t)((3u * MODEL_CENTRES * sizeof(vec3_um_t) + 3u * 2u * sizeof(int32_t) + \
+                                  2u * sizeof(int32_t) - 1u) / (2u * sizeof(int32_t))))
 
 uint16_t ga_correct_margin(const gait_params_t *p)
 {
@@ -199,7 +202,7 @@ uint32_t ga_correct_work(const gait_params_t *p, uint8_t iterations, uint16_t s0
     uint16_t lo, hi;
     cw_range(&st, 1, &lo, &hi);
     const uint32_t a = lo ? lo - 1u : 0u, b = hi < st.n ? hi + 1u : st.n;
-    return 2u * (b - a);
+    return 2u * (b - a) + CW_RING_ROWS;
 }
 
 /* the kernel sum at sample m over x (the walk's ends held), Q16 um */
@@ -355,9 +358,11 @@ int ga_correct_begin(ga_correct_state_t *st, const gait_params_t *p, uint8_t ite
     uint16_t lo, hi;
     cw_range(st, 1, &lo, &hi);
     st->base = lo ? (uint16_t)(lo - 1u) : 0u;
-    st->len = (uint16_t)(need / 2u);
+    st->len = (uint16_t)((need - CW_RING_ROWS) / 2u);
     st->dc = work_um;
     st->x = work_um + st->len;
+    st->ring = (vec3_um_t(*)[MODEL_CENTRES])(void *)(work_um + 2u * st->len);
+    st->zref = (int32_t(*)[2])(void *)(st->ring + 3);
     st->out = dc_um;
     for (uint32_t i = 0; i < st->len; ++i) st->dc[i][0] = st->dc[i][1] = 0;
     cw_iteration_start(st);
