@@ -69,8 +69,8 @@ def test_correction_changes_only_the_hip_xy_and_starts_and_ends_at_rest(ref):
 
 def test_corrected_ik_walk_plays_closer_to_the_reference():
     """The played trajectory (marcha.optimize.played, the firmware's timing) of the IK walk at the hip
-    corrected twice has a third of the plain IK's mean ZMP error (12.4 -> 3.5 mm); its maximum is
-    the window hold's spike at the window boundaries (docs/optimizer.md)."""
+    corrected twice has well under half the plain IK's mean ZMP error (the consistent-report table of
+    docs/optimizer.md: 11.2 -> 1.6 mm)."""
     base = params.default_params()
     plain = played_figures(*walk_joints(base, "ik")).summary()
     ps = params.ParamSet(base.gait, base.ga.replace(correct=2))
