@@ -17,9 +17,10 @@ static uint32_t fake_now(void *c) { (void)c; return clock_us; }
 
 /* the host-to-board byte ring and the decoded replies: natively large; on the Teensy 3.1 (64 KB
  * RAM, MARCHA_TEST_TARGET: the M4 build of the suites, docs/testing.md) target-sized, a ring of
- * 4 KB and the last 48 replies kept (issue 16) */
+ * 2 KB (the largest burst a test queues before polling is a few frames of at most HL_MAX_WIRE bytes)
+ * and the first 48 replies kept */
 #ifdef MARCHA_TEST_TARGET
-#define RX_MASK 0x0FFFu
+#define RX_MASK 0x07FFu
 #define MAX_MSGS 48
 #else
 #define RX_MASK 0xFFFFu
