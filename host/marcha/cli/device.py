@@ -253,10 +253,18 @@ def send_estop(ser, timeout_s: float) -> bool:
     estop_id, ack_id = link.PROTOCOL.by_name["ESTOP"].id, link.PROTOCOL.by_name["ACK"].id
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
-        data = ser.read(1)
+        try:
+            data = ser.read(1)
+            if data and ser.in_waiting:
+                data += ser.read(ser.in_waiting)
+        except (serial.SerialException, OSError):
+            # the frame is written; another reader of the port (a running `marcha walk`) took the
+            # bytes that woke us ("readiness to read but returned no data"): stop reading (the
+            # bytes are that reader's), the ESTOP is unconfirmed, not lost
+            return False
         if not data:
             continue
-        for item in dec.feed(data + ser.read(ser.in_waiting) if ser.in_waiting else data):
+        for item in dec.feed(data):
             if isinstance(item, link.Frame) and item.type == ack_id:
                 try:
                     _, f = link.unpack(item.type, item.payload)

@@ -370,6 +370,10 @@ def servo_entry(fields: dict, j: int) -> dict:
     return e
 
 
+# consecutive empty wake-ups (10 ms apart) after which the reader takes the port as gone: 0.5 s
+READER_EMPTY_WAKES = 50
+
+
 class Client:
     """Talks to the firmware (or the SITL) over a pyserial-like port object.
 
@@ -406,10 +410,19 @@ class Client:
 
     def _reader(self):
         dec = FrameDecoder()
+        empty_wakes = 0
         while not self._stop.is_set():
             try:
                 data = self.port.read(self.port.in_waiting or 1)
-            except Exception:        # port closed under us
+                empty_wakes = 0
+            except Exception as e:   # port closed under us, or another reader took the bytes
+                # pyserial's "readiness to read but returned no data": on a pty another process
+                # reading the same port (`marcha estop` during a walk) took them; a port that is
+                # really gone keeps saying so, and after READER_EMPTY_WAKES in a row it is closed
+                if "returned no data" in str(e) and empty_wakes < READER_EMPTY_WAKES:
+                    empty_wakes += 1
+                    time.sleep(0.01)
+                    continue
                 return
             for item in dec.feed(data):
                 if isinstance(item, ProtocolError):
@@ -474,7 +487,7 @@ class Client:
     def hello(self) -> dict:
         return self.request("HELLO", protocol_version=PROTOCOL.version)[1]
 
-    def status(self, retries: int = 1) -> dict:
+    def status(self, retries: int = 3) -> dict:
         """GET_STATUS; a lost reply is asked for again (GET_STATUS changes nothing), `retries` times:
         a second process on the same port (`marcha estop`) may have read it."""
         for attempt in range(retries + 1):
