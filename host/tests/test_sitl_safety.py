@@ -14,10 +14,10 @@ from marcha.cli import main
 from marcha.device import link
 from marcha.device.link import PROTOCOL, Nack, encode_frame
 from marcha.gait import params as P
+from test_sitl import connect
 
 S, E, N = PROTOCOL.state, PROTOCOL.event, PROTOCOL.nack
 GAIT, GA, APP = 0, 1, 2
-K_INDEX = [s.name for s in P.SPECS["gait"]].index("k")
 
 
 SITL_SPEED = 2.0      # the sitl fixture's default (conftest.py)
@@ -28,13 +28,7 @@ def run(*args):
 
 
 def walking(s, k=20, link_timeout_ms=1000):
-    c = s.client()
-    c.hello()
-    gait = c.get_params(GAIT)
-    gait[K_INDEX] = k
-    c.set_params(GAIT, gait)
-    c.set_params(APP, [link_timeout_ms, 300, 1, 1, 32, 32, 0])   # + servo margin, slope, punch, sag_ff
-    c.command("TORQUE", on=1)
+    c = connect(s, k=k, link_timeout_ms=link_timeout_ms)   # test_sitl's session set-up
     c.command("PLAN")
     c.wait_for(lambda st: st["state"] == S["READY"], timeout=30, poll=0.02)
     c.command("START")
