@@ -283,13 +283,21 @@ fuzz-link: $(FUZZ)/fuzz_host_link
 # fixes did both; FUZZ_APP_STRICT=0 leaves the two checks out)
 FUZZ_APP_FLAGS := -DFUZZ_APP_CHECK_LINK_TIMER=$(FUZZ_APP_STRICT) -DFUZZ_APP_CHECK_SESSION=$(FUZZ_APP_STRICT)
 # lib/app without the marcha planner (the target has its own), the bus stack, the link, the store;
-# -O2 with the sanitizers on (fewer traced compares; test/fuzz/fuzz_app.c's header: its speed)
+# -O2 with the sanitizers on (fewer traced compares; test/fuzz/fuzz_app.c's header: its speed).
+# Coverage and compare tracing on the firmware's code only: the simulated servos (lib/dxl_sim) and the
+# harness are built with the sanitizers but without fuzzer instrumentation (they are the test
+# plant, not the target; their traced compares were about a third of a run's time)
 FUZZ_APP_SRCS := $(filter-out lib/app/src/app_planner_marcha.c,$(wildcard lib/app/src/*.c)) \
-                 $(wildcard lib/dynamixel/src/*.c lib/dxl_sim/src/*.c lib/host_link/src/*.c lib/param_store/src/*.c)
-$(FUZZ_APP_BIN): test/fuzz/fuzz_app.c $(FUZZ_APP_SRCS) $(LIB_HDRS) $(BUILD)/.deb-fuzz
-	@mkdir -p $(FUZZ)
-	clang -g -O2 -std=c11 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined $(FUZZ_APP_FLAGS) \
-	  $(LIB_INCS) -o $@ $< $(FUZZ_APP_SRCS)
+                 $(wildcard lib/dynamixel/src/*.c lib/host_link/src/*.c lib/param_store/src/*.c)
+FUZZ_APP_PLANT := test/fuzz/fuzz_app.c $(wildcard lib/dxl_sim/src/*.c)
+FUZZ_SAN := -g -O2 -std=c11 -fsanitize=address,undefined -fno-sanitize-recover=undefined
+$(FUZZ_APP_BIN): $(FUZZ_APP_PLANT) $(FUZZ_APP_SRCS) $(LIB_HDRS) $(BUILD)/.deb-fuzz
+	@rm -rf $@.o && mkdir -p $@.o
+	cd $@.o && clang $(FUZZ_SAN) -fsanitize=fuzzer-no-link $(FUZZ_APP_FLAGS) $(addprefix -I$(CURDIR)/,$(LIB_INCS:-I%=%)) \
+	  -c $(addprefix $(CURDIR)/,$(FUZZ_APP_SRCS))
+	cd $@.o && clang $(FUZZ_SAN) $(FUZZ_APP_FLAGS) $(addprefix -I$(CURDIR)/,$(LIB_INCS:-I%=%)) \
+	  -c $(addprefix $(CURDIR)/,$(FUZZ_APP_PLANT))
+	clang $(FUZZ_SAN) -fsanitize=fuzzer -o $@ $@.o/*.o
 
 fuzz-app: $(FUZZ_APP_BIN)
 	@mkdir -p $(FUZZ)/corpus_app

@@ -39,6 +39,18 @@
 #include "host_link.h"
 #include "robot_model_constants.h"
 
+/* The harness's own decoders (the mirror of the input stream, the firmware's answers) run on a copy
+ * of lib/host_link's codec compiled into this file, which the Makefile builds without fuzzer
+ * instrumentation: the firmware's decoder keeps its coverage and compare tracing, the harness's
+ * second decoding of every byte does not pay for them */
+#define hl_crc16 harness_hl_crc16
+#define hl_frame_encode harness_hl_frame_encode
+#define hl_decoder_init harness_hl_decoder_init
+#define hl_decoder_push harness_hl_decoder_push
+#include "../../lib/host_link/src/host_link.c"
+#undef hl_crc16
+#undef hl_frame_encode
+
 #ifndef FUZZ_APP_CHECK_LINK_TIMER
 #define FUZZ_APP_CHECK_LINK_TIMER 0
 #endif

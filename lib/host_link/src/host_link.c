@@ -1,12 +1,18 @@
 /* Host link framing: CRC-16/CCITT-FALSE, COBS encoder and streaming decoder (see host_link.h). */
 #include "host_link.h"
 
+/* CRC-16/CCITT (polynomial 0x1021, MSB first) a nibble at a time: the remainders of the 16 nibble
+ * values (32 B of flash; two lookups a byte, no data-dependent branches) */
+static const uint16_t crc16_nibble[16] = {
+    0x0000u, 0x1021u, 0x2042u, 0x3063u, 0x4084u, 0x50A5u, 0x60C6u, 0x70E7u,
+    0x8108u, 0x9129u, 0xA14Au, 0xB16Bu, 0xC18Cu, 0xD1ADu, 0xE1CEu, 0xF1EFu,
+};
+
 uint16_t hl_crc16(const uint8_t *p, size_t n, uint16_t crc)
 {
     for (size_t i = 0; i < n; i++) {
-        crc ^= (uint16_t)((uint16_t)p[i] << 8);
-        for (uint8_t b = 0; b < 8u; b++)
-            crc = (crc & 0x8000u) ? (uint16_t)((crc << 1) ^ 0x1021u) : (uint16_t)(crc << 1);
+        crc = (uint16_t)((uint16_t)(crc << 4) ^ crc16_nibble[((crc >> 12) ^ (p[i] >> 4)) & 0x0Fu]);
+        crc = (uint16_t)((uint16_t)(crc << 4) ^ crc16_nibble[((crc >> 12) ^ p[i]) & 0x0Fu]);
     }
     return crc;
 }
