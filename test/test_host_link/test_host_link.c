@@ -14,20 +14,21 @@ static void test_crc16_check_value(void)
     TEST_ASSERT_EQUAL_HEX16(0x29B1u, hl_crc16(check, 9, 0xFFFFu));
 }
 
-/* the nibble-table CRC equals the bit-at-a-time definition for every byte value from a spread of
- * running remainders */
+/* the nibble-table CRC equals the bit-at-a-time definition for every running remainder and every
+ * byte value (all 65,536 x 256 one-byte updates, so every input) */
 static void test_crc16_equals_the_bitwise_definition(void)
 {
-    for (uint32_t start = 0; start <= 0xFFFFu; start += 0x0F0Fu) {
+    uint32_t mismatches = 0;
+    for (uint32_t start = 0; start <= 0xFFFFu; start++) {
         for (uint16_t v = 0; v < 256u; v++) {
-            uint16_t crc = (uint16_t)start;
-            crc ^= (uint16_t)(v << 8);
+            uint16_t crc = (uint16_t)((uint16_t)start ^ (uint16_t)(v << 8));
             for (uint8_t b = 0; b < 8u; b++)
                 crc = (crc & 0x8000u) ? (uint16_t)((crc << 1) ^ 0x1021u) : (uint16_t)(crc << 1);
             const uint8_t byte = (uint8_t)v;
-            TEST_ASSERT_EQUAL_HEX16(crc, hl_crc16(&byte, 1, (uint16_t)start));
+            if (hl_crc16(&byte, 1, (uint16_t)start) != crc) mismatches++;
         }
     }
+    TEST_ASSERT_EQUAL_UINT32(0u, mismatches);
 }
 
 static void test_encode_matches_python_bytes(void)
