@@ -9,6 +9,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from click.testing import CliRunner
 
@@ -16,7 +17,10 @@ from marcha.gait import params as P
 from marcha.gait import paramfile
 from marcha.cli import main
 from marcha.device.link import PROTOCOL
-from marcha.device.logs import read_log
+from marcha.cli.plot import polygons_for_log
+from marcha.device.logs import played_zmp, read_log, summary
+from marcha.gait import playback
+from marcha.optimize.played import multibody_zmp
 from marcha.device.sitl import Sitl, build
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -168,10 +172,28 @@ def test_walk_logs_every_record_and_plots(sitl, tmp_path):
     assert wl.end == f"walk done: {3 * N} records, {late} plan(s) late"
     late_steps = {int(s) for s, f in zip(wl.columns["step"], wl.columns["flags"]) if f & 4}
     assert len(late_steps) == late                           # each late step's instants carry the late flag
+    # the summary: the played trajectory's ZMP first, the firmware's planned-acceleration figures
+    # beside it, labelled; the played ZMP is the playback model's at the firmware's ticks
+    s = summary(wl, polygons_for_log(wl))
+    lines = r.output.splitlines()
+    head = next(i for i, l in enumerate(lines) if l.startswith("played ZMP (the trajectory sent to the servos)"))
+    assert lines[head] == (f"played ZMP (the trajectory sent to the servos): error mean {s['played_mean_mm']:.2f} mm, "
+                           f"max {s['played_max_mm']:.2f} mm over {s['played_ticks']} servo ticks")
+    assert lines[head + 1].startswith("played ZMP inside the support polygon: ")
+    assert lines[head + 3] == (f"planned acceleration (the optimizer's criterion), ZMP error before optimization: "
+                               f"mean {s['err_before_mean_mm']:.2f} mm, max {s['err_before_max_mm']:.2f} mm")
+    assert lines[head + 4].startswith("planned acceleration (the optimizer's criterion), ZMP error after optimization:")
+    pz = played_zmp(wl)
+    com = np.stack([wl.mm("com_x_um"), wl.mm("com_y_um"), wl.mm("com_z_um")], 1)
+    tk = playback.ticks(len(wl), N, int(np.diff(wl.columns["time_us"])[0]))
+    assert s["played_ticks"] == len(tk.t) == len(pz.t_s)
+    np.testing.assert_allclose(pz.zmp, multibody_zmp(tk.at(com)[:, None, :], np.array([1.0]), playback.TICK_S),
+                               rtol=0, atol=1e-9)
     r = run("plot", log, "--out", tmp_path / "png")
     assert r.exit_code == 0, r.output
     assert len(list((tmp_path / "png").glob("*.png"))) == 4
-    assert "ZMP inside the support polygon:" in r.output
+    assert "planned acceleration (the optimizer's criterion), ZMP inside the support polygon:" in r.output
+    assert "played ZMP inside the support polygon:" in r.output
 
 
 def test_dropped_link_mid_walk_keeps_the_records(sitl, tmp_path):

@@ -310,8 +310,9 @@ def _report_walk(r: dict) -> None:
     lost = f", {r['lost']} lost" if r.get("lost") else ""
     click.echo(f"log: {r['path']} ({r['records']} of {r['expected']} records{lost})")
     if r["records"]:
-        for line in logs.format_summary(logs.summary(logs.read_log(r["path"]),
-                                                           budget_cycles=r["budget_cycles"])):
+        from marcha.cli.plot import polygons_for_log
+        log = logs.read_log(r["path"])
+        for line in logs.format_summary(logs.summary(log, polygons_for_log(log), budget_cycles=r["budget_cycles"])):
             click.echo(line)
     if r["code"]:
         raise CliError(r["end"], r["code"])

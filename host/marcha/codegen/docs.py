@@ -430,7 +430,8 @@ def firmware_m4() -> dict:
 
 
 SITL_WALK = """walk: {steps} steps, final state {state}, {records} LOG records, {late} late plans, {ticks} servo ticks, {sim_s} s simulated
-ZMP error vs reference (mean): {before} mm before optimization, {after} mm after
+played ZMP error vs reference (the servo goals at the ticks, from the logged CoMs): mean {played} mm, max {played_max} mm
+ZMP error vs reference (mean), planned acceleration (the optimizer's criterion): {before} mm before optimization, {after} mm after
 """
 
 
@@ -442,7 +443,7 @@ def sitl_walk() -> dict:
     lines: list[str] = []
     with tempfile.TemporaryDirectory() as tmp:
         sitl.walk(eeprom=Path(tmp) / "eeprom.bin", echo=lines.append)
-    text = "\n".join(l for l in lines if l.startswith(("walk:", "ZMP error"))) + "\n"
+    text = "\n".join(l for l in lines if l.startswith(("walk:", "played ZMP error", "ZMP error"))) + "\n"
     return parse(SITL_WALK, text)
 
 
@@ -450,9 +451,12 @@ DEMO = """
 ```
 summary:
   records {records} over {steps} steps ({windows} planning windows); {optimized} instants optimized, {late} played late (reference pose)
-  ZMP error before optimization: mean {b_mean} mm, max {b_max} mm
-  ZMP error after optimization:  mean {a_mean} mm, max {a_max} mm
-  ZMP inside the support polygon: {in_b} % before, {in_a} % after
+  played ZMP (the trajectory sent to the servos): error mean {p_mean} mm, max {p_max} mm over {p_ticks} servo ticks
+  played ZMP inside the support polygon: {p_in} % of the ticks, smallest margin {p_margin} mm
+    (from the logged CoMs at the 10 ms servo ticks, interpolated as the firmware plays its goals; second differences, none across a record gap; point mass at the CoM)
+  planned acceleration (the optimizer's criterion), ZMP error before optimization: mean {b_mean} mm, max {b_max} mm
+  planned acceleration (the optimizer's criterion), ZMP error after optimization:  mean {a_mean} mm, max {a_max} mm
+  planned acceleration (the optimizer's criterion), ZMP inside the support polygon: {in_b} % before, {in_a} % after
   worst replanning work per instant: {work} of a budget of {budget} simulated CPU cycles (72 MHz, SITL --clock model) ({share} %)
 ```
 """

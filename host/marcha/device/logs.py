@@ -196,6 +196,121 @@ def inside_convex(points: np.ndarray, polygons: list[np.ndarray], tol_mm: float 
     return out
 
 
+# ---------------------------------------------------------------- the played trajectory's ZMP
+PLAYED_FROM = ("the logged instants' CoMs interpolated to the servo ticks as the firmware plays its goals "
+               "(marcha.gait.playback), second differences at the ticks (none across a gap in the record "
+               "index), point mass at the CoM: ZMP = CoM - z CoM'' / (g + z'')")
+PLANNED_LABEL = "planned acceleration (the optimizer's criterion)"
+
+
+@dataclass
+class PlayedZmp:
+    """The ZMP of the trajectory the servos were sent, at every servo tick the log covers."""
+    t_s: np.ndarray          # (K,) device time of the tick, s
+    com: np.ndarray          # (K, 3) played CoM at the tick, mm
+    zmp: np.ndarray          # (K, 2) mm; NaN where a second difference would span a gap
+    zmp_ref: np.ndarray      # (K, 2) the ZMP reference at the tick (the records' interpolated), mm
+    row: np.ndarray          # (K,) the log row of the instant being played at the tick
+    margin: np.ndarray | None  # (K,) signed distance to the support polygon's edges, > 0 inside, mm
+    runs: int                # runs of consecutive records (1 + the gaps)
+    tick_us: int
+
+    @property
+    def valid(self) -> np.ndarray:
+        return np.isfinite(self.zmp[:, 0])
+
+    @property
+    def error(self) -> np.ndarray:
+        return np.linalg.norm(self.zmp - self.zmp_ref, axis=1)
+
+
+def polygon_margin(poly: np.ndarray, pt) -> float:
+    """Signed distance (mm) from pt to the edges of a convex polygon (vertices in any order): > 0 inside."""
+    c = poly.mean(axis=0)
+    v = poly[np.argsort(np.arctan2(poly[:, 1] - c[1], poly[:, 0] - c[0]))]      # counter-clockwise
+    e = np.roll(v, -1, axis=0) - v
+    r = np.asarray(pt, dtype=float) - v
+    return float(((e[:, 0] * r[:, 1] - e[:, 1] * r[:, 0]) / np.hypot(e[:, 0], e[:, 1])).min())
+
+
+def tick_us_of(log: WalkLog) -> int:
+    """The servo tick of the log's device (its `tick_hz` metadata), else lib/app's 10 ms."""
+    from marcha.gait import playback
+    try:
+        hz = float(log.meta.get("tick_hz", "") or 0)
+    except ValueError:
+        hz = 0.0
+    return int(round(1e6 / hz)) if hz > 0 else playback.TICK_US
+
+
+def played_zmp(log: WalkLog, polygons: list[np.ndarray] | None = None, tick_us: int | None = None,
+               g_mm_s2: float | None = None) -> PlayedZmp | None:
+    """The ZMP of the played trajectory from the log's CoMs (None: fewer than 2 records).
+
+    The firmware sends the servos, every tick, the linear interpolation between the two planned
+    instants around it (marcha.gait.playback); each LOG record carries its instant's time and the
+    CoM of its pose. The played CoM at the ticks is so the records' CoMs interpolated at the tick
+    times (ticks from the first record's time on, every tick_us), and its accelerations are the
+    central second differences at the tick. A run of records that starts at index 0 has the robot
+    standing at the first pose before it, a log that ends 'walk done' holds the last pose after
+    the last instant's period (as marcha.optimize.played does); at a gap in the record index (lost
+    or dropped records) the played trajectory is unknown: no tick inside the gap, and no second
+    difference across it (the ticks next to it get NaN). With log_every > 1 the CoM between the
+    logged instants is interpolated over the logged ones."""
+    from marcha.model.robot import ROBOT
+    n = len(log)
+    if n < 2:
+        return None
+    g = ROBOT.g_mm_s2 if g_mm_s2 is None else float(g_mm_s2)
+    h_us = int(tick_us or tick_us_of(log))
+    h = h_us / 1e6
+    t = log.columns["time_us"].astype(np.int64)
+    idx = log.columns["index"].astype(np.int64)
+    com = np.stack([log.mm("com_x_um"), log.mm("com_y_um"), log.mm("com_z_um")], axis=1)
+    zr = np.stack([log.mm("zmp_ref_x_um"), log.mm("zmp_ref_y_um")], axis=1)
+    cut = np.flatnonzero((np.diff(idx) != 1) | (np.diff(t) <= 0)) + 1
+    bounds = list(zip(np.r_[0, cut], np.r_[cut, n]))
+    spacing = np.diff(t)
+    spacing = spacing[np.diff(idx) == 1]
+    period = int(np.median(spacing[spacing > 0])) if np.any(spacing > 0) else h_us
+    internal_missing = int(np.sum(np.maximum(np.diff(idx) - 1, 0)))
+    complete = bool(log.end and log.end.startswith("walk done")) and log.records()["lost"] <= internal_missing
+    parts = []
+    for k, (a, b) in enumerate(bounds):
+        tt, cc = t[a:b], com[a:b]
+        last = k == len(bounds) - 1
+        m0 = -(-(int(tt[0]) - int(t[0])) // h_us)
+        end_us = int(tt[-1]) + period if last and complete else int(tt[-1]) + 1     # ticks before end_us
+        m1 = -(-(end_us - int(t[0])) // h_us)
+        tk = int(t[0]) + np.arange(m0, m1, dtype=np.int64) * h_us
+        if len(tk) == 0:
+            continue
+        c = np.stack([np.interp(tk, tt, cc[:, j]) for j in range(3)], axis=1)
+        before = c[:1] if (k == 0 and idx[0] == 0) else np.full((1, 3), np.nan)
+        after = c[-1:] if (last and complete) else np.full((1, 3), np.nan)
+        x = np.concatenate([before, c, after], axis=0)
+        acc = (x[2:] - 2.0 * x[1:-1] + x[:-2]) / (h * h)
+        den = acc[:, 2] + g
+        z = np.stack([c[:, 0] - c[:, 2] * acc[:, 0] / den, c[:, 1] - c[:, 2] * acc[:, 1] / den], axis=1)
+        ref = np.stack([np.interp(tk, tt, zr[a:b, j]) for j in range(2)], axis=1)
+        row = a + np.searchsorted(tt, tk, side="right") - 1
+        parts.append((tk, c, z, ref, row))
+    tk, c, z, ref, row = (np.concatenate([p[i] for p in parts]) for i in range(5))
+    margin = None
+    if polygons is not None:
+        margin = np.array([polygon_margin(polygons[r], p) if polygons[r] is not None and len(polygons[r]) >= 3
+                           and np.isfinite(p[0]) else np.nan for r, p in zip(row, z)])
+    return PlayedZmp(tk / 1e6, c, z, ref, row, margin, len(bounds), h_us)
+
+
+def from_records(records: list[dict], meta: dict[str, str] | None = None, end: str | None = None,
+                 path: str = "(records)") -> WalkLog:
+    """A WalkLog of LOG records in memory (the dicts marcha.device.link.Client collects)."""
+    names = log_fields()
+    arr = np.array([[int(r[k]) for k in names] for r in records], dtype=np.int64).reshape(len(records), len(names))
+    return WalkLog(path, dict(meta or {}), {k: arr[:, i] for i, k in enumerate(names)}, end)
+
+
 def summary(log: WalkLog, polygons: list[np.ndarray] | None = None, budget_cycles: float | None = None) -> dict:
     """The figures `marcha walk` and `make demo` print."""
     s: dict = {"records": len(log)}
@@ -224,6 +339,16 @@ def summary(log: WalkLog, polygons: list[np.ndarray] | None = None, budget_cycle
         for which in ("before", "after"):
             pts = np.stack([log.mm(f"zmp_{which}_x_um"), log.mm(f"zmp_{which}_y_um")], axis=1)
             s[f"inside_{which}"] = float(inside_convex(pts, polygons).mean())
+    pz = played_zmp(log, polygons)
+    if pz is not None and pz.valid.any():
+        ok = pz.valid
+        e = pz.error[ok]
+        s.update(played_ticks=int(ok.sum()), played_ticks_all=len(ok), played_gaps=pz.runs - 1,
+                 played_tick_ms=pz.tick_us / 1000.0, played_mean_mm=float(e.mean()), played_max_mm=float(e.max()))
+        if pz.margin is not None and np.isfinite(pz.margin[ok]).any():
+            m = pz.margin[ok][np.isfinite(pz.margin[ok])]
+            s["played_inside"] = float((m > 0).mean())
+            s["played_margin_min_mm"] = float(m.min())
     return s
 
 
@@ -237,11 +362,25 @@ def format_summary(s: dict) -> list[str]:
         return ["no log record received"] + lost_line
     lines = lost_line + [f"records {s['records']} over {s['steps']} step{'s' if s['steps'] != 1 else ''} "
              f"({s['windows']} planning windows); {s['optimized']} instants optimized, "
-             f"{s['plans_late']} played late (reference pose)",
-             f"ZMP error before optimization: mean {s['err_before_mean_mm']:.2f} mm, max {s['err_before_max_mm']:.2f} mm",
-             f"ZMP error after optimization:  mean {s['err_after_mean_mm']:.2f} mm, max {s['err_after_max_mm']:.2f} mm"]
+             f"{s['plans_late']} played late (reference pose)"]
+    if "played_mean_mm" in s:
+        skipped = s["played_ticks_all"] - s["played_ticks"]
+        lines.append(f"played ZMP (the trajectory sent to the servos): error mean {s['played_mean_mm']:.2f} mm, "
+                     f"max {s['played_max_mm']:.2f} mm over {s['played_ticks']} servo ticks"
+                     + (f" ({skipped} next to {s['played_gaps']} record gap(s) left out)" if skipped else ""))
+        if "played_inside" in s:
+            lines.append(f"played ZMP inside the support polygon: {100 * s['played_inside']:.1f} % of the ticks, "
+                         f"smallest margin {s['played_margin_min_mm']:.2f} mm")
+        lines.append(f"  (from the logged CoMs at the {s['played_tick_ms']:g} ms servo ticks, interpolated as the "
+                     f"firmware plays its goals; second differences, none across a record gap; point mass at the CoM)")
+    else:
+        lines.append("played ZMP: not computed (fewer than 3 consecutive records)")
+    lines += [f"{PLANNED_LABEL}, ZMP error before optimization: mean {s['err_before_mean_mm']:.2f} mm, "
+              f"max {s['err_before_max_mm']:.2f} mm",
+              f"{PLANNED_LABEL}, ZMP error after optimization:  mean {s['err_after_mean_mm']:.2f} mm, "
+              f"max {s['err_after_max_mm']:.2f} mm"]
     if "inside_after" in s:
-        lines.append(f"ZMP inside the support polygon: {100 * s['inside_before']:.1f} % before, "
+        lines.append(f"{PLANNED_LABEL}, ZMP inside the support polygon: {100 * s['inside_before']:.1f} % before, "
                      f"{100 * s['inside_after']:.1f} % after")
     unit = s.get("cycles_unit", "cycles")
     if "budget_cycles" in s:
@@ -266,6 +405,7 @@ def plot_log(log: WalkLog, out_dir: str | Path, polygons: list[np.ndarray] | Non
     if not len(log):
         raise LogError(f"{log.path}: no record to plot")
     t = log.t_s
+    pz = played_zmp(log)
     written = []
     title = Path(log.path).name + ("" if not log.end else f" ({log.end})")
 
@@ -283,10 +423,13 @@ def plot_log(log: WalkLog, out_dir: str | Path, polygons: list[np.ndarray] | Non
             ax.add_patch(MplPolygon(poly[np.argsort(np.arctan2(*(poly - poly.mean(0)).T[::-1]))],
                                     closed=True, fill=True, alpha=0.06, ec="0.5", lw=0.5))
     ax.plot(log.mm("zmp_ref_x_um"), log.mm("zmp_ref_y_um"), "k-", lw=1.5, label="ZMP reference")
+    if pz is not None:
+        ax.plot(pz.zmp[:, 0], pz.zmp[:, 1], "-", lw=0.8, color="tab:orange",
+                label="played ZMP (the servo goals at the ticks)")
     ax.plot(log.mm("zmp_before_x_um"), log.mm("zmp_before_y_um"), ".", ms=3, color="tab:red",
-            label="ZMP before optimization")
+            label=f"ZMP before optimization, {PLANNED_LABEL}")
     ax.plot(log.mm("zmp_after_x_um"), log.mm("zmp_after_y_um"), ".", ms=3, color="tab:blue",
-            label="ZMP after optimization")
+            label=f"ZMP after optimization, {PLANNED_LABEL}")
     if "com_x_um" in log.columns:
         ax.plot(log.mm("com_x_um"), log.mm("com_y_um"), "-", lw=0.8, color="tab:green", label="CoM")
     ax.set_aspect("equal", adjustable="datalim")
@@ -299,8 +442,11 @@ def plot_log(log: WalkLog, out_dir: str | Path, polygons: list[np.ndarray] | Non
 
     # 2. ZMP error over time
     fig, ax = plt.subplots(figsize=(9, 4))
-    ax.plot(t, log.zmp_error_mm("before"), color="tab:red", lw=1, label="before optimization")
-    ax.plot(t, log.zmp_error_mm("after"), color="tab:blue", lw=1, label="after optimization")
+    if pz is not None:
+        ax.plot(pz.t_s, pz.error, color="tab:orange", lw=1,
+                label="played (the servo goals at the ticks; CoM second differences)")
+    ax.plot(t, log.zmp_error_mm("before"), color="tab:red", lw=1, label=f"before optimization, {PLANNED_LABEL}")
+    ax.plot(t, log.zmp_error_mm("after"), color="tab:blue", lw=1, label=f"after optimization, {PLANNED_LABEL}")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("|ZMP - ZMP reference| (mm)")
     ax.set_title(f"ZMP error per instant: {title}")

@@ -232,22 +232,26 @@ def walk(speed: float = 20.0, eeprom: Path | None = None, echo=print) -> dict:
         c.command("START")
         st = c.wait_for(lambda st: st["state"] in (st_["IDLE"], st_["FAULT"], st_["ESTOP"]), timeout=120, poll=0.1)
         time.sleep(0.1)
-        logs = list(c.logs)
-        err = [((l["zmp_after_x_um"] - l["zmp_ref_x_um"]) ** 2 + (l["zmp_after_y_um"] - l["zmp_ref_y_um"]) ** 2) ** 0.5
-               / 1000.0 for l in logs]
-        before = [((l["zmp_before_x_um"] - l["zmp_ref_x_um"]) ** 2 + (l["zmp_before_y_um"] - l["zmp_ref_y_um"]) ** 2)
-                  ** 0.5 / 1000.0 for l in logs]
-        summary = {"state": PROTOCOL.state_name(st["state"]), "steps": gait[2], "records": len(logs),
+        records = list(c.logs)
+        from marcha.device import logs
+        end = "walk done" if any(PROTOCOL.event_name(e["code"]) == "WALK_DONE" for e in c.events) else None
+        wl = logs.from_records(records, {"tick_hz": str(hello["tick_hz"])}, end)
+        s_ = logs.summary(wl) if records else {}
+        summary = {"state": PROTOCOL.state_name(st["state"]), "steps": gait[2], "records": len(records),
                    "records_produced": st["log_seq"], "records_dropped": st["log_dropped"],
                    "plans_late": st["plans_late"], "ticks": st["ticks"], "sim_time_s": st["time_us"] / 1e6,
-                   "zmp_err_before_mm": sum(before) / max(1, len(before)),
-                   "zmp_err_after_mm": sum(err) / max(1, len(err)),
+                   "zmp_err_played_mm": s_.get("played_mean_mm", float("nan")),
+                   "zmp_err_played_max_mm": s_.get("played_max_mm", float("nan")),
+                   "zmp_err_before_mm": s_.get("err_before_mean_mm", float("nan")),
+                   "zmp_err_after_mm": s_.get("err_after_mean_mm", float("nan")),
                    "events": [PROTOCOL.event_name(e["code"]) for e in c.events]}
         echo(f"walk: {summary['steps']} steps, final state {summary['state']}, {summary['records']} LOG records, "
              f"{summary['plans_late']} late plans, {summary['ticks']} servo ticks, "
              f"{summary['sim_time_s']:.2f} s simulated")
-        echo(f"ZMP error vs reference (mean): {summary['zmp_err_before_mm']:.2f} mm before optimization, "
-             f"{summary['zmp_err_after_mm']:.2f} mm after")
+        echo(f"played ZMP error vs reference (the servo goals at the ticks, from the logged CoMs): "
+             f"mean {summary['zmp_err_played_mm']:.2f} mm, max {summary['zmp_err_played_max_mm']:.2f} mm")
+        echo(f"ZMP error vs reference (mean), {logs.PLANNED_LABEL}: {summary['zmp_err_before_mm']:.2f} mm "
+             f"before optimization, {summary['zmp_err_after_mm']:.2f} mm after")
         echo(f"events: {', '.join(summary['events'])}")
         return summary
 

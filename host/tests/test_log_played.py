@@ -1,0 +1,157 @@
+"""The played ZMP of a walk log (marcha.device.logs.played_zmp): the ZMP of the trajectory the
+servos were sent, from the logged CoMs at the servo ticks, against the host's independent model of
+the firmware's playback (marcha.gait.playback + marcha.optimize.played.multibody_zmp), the
+analytic ZMP of a sinusoidal CoM, and gaps in the record index."""
+import numpy as np
+import pytest
+
+from marcha.device import logs
+from marcha.gait import playback
+from marcha.model.robot import ROBOT
+from marcha.optimize.played import multibody_zmp
+
+G = ROBOT.g_mm_s2
+N = 80                       # instants per window (the default samples_per_step)
+T0_US = 10_280               # the first record's device time (a tick: START plays from the next tick)
+
+
+def write_log(path, com_mm, inst_us, keep=None, end="walk done: test", tick_hz=100, zmp_ref_mm=None):
+    """A walk log CSV (marcha.device.logs.CsvLog, as `marcha walk` writes it) of instants inst_us
+    apart whose records carry com_mm (n, 3); keep: the record numbers received (the others lost)."""
+    n = len(com_mm)
+    keep = range(n) if keep is None else keep
+    zr = np.zeros((n, 2)) if zmp_ref_mm is None else zmp_ref_mm
+    log = logs.CsvLog(path, {"tick_hz": str(tick_hz), "steps": str(n // N - 1), "samples_per_step": str(N)})
+    for i in keep:
+        um = np.rint(np.asarray(com_mm[i]) * 1000).astype(int)
+        rz = np.rint(zr[i] * 1000).astype(int)
+        log.add({"index": i, "time_us": T0_US + i * inst_us, "step": i // N, "instant": i % N, "flags": 1,
+                 "zmp_ref_x_um": rz[0], "zmp_ref_y_um": rz[1], "zmp_before_x_um": 0, "zmp_before_y_um": 0,
+                 "zmp_after_x_um": rz[0], "zmp_after_y_um": rz[1], "com_x_um": um[0], "com_y_um": um[1],
+                 "com_z_um": um[2], "fitness": 0, "generations": 0, "cycles": 1, "servo_errors": 0})
+    rec = {"received": len(list(keep)), "produced": n, "produced_known": True, "lost": n - len(list(keep)),
+           "dropped": 0}
+    log.close(end, rec)
+    return logs.read_log(path)
+
+
+def sinusoid(t_s, period_s=1.2, ax=20.0, ay=15.0, z0=165.0, az=0.0):
+    """A CoM at rest at t = 0 and at whole periods: x = ax (1 - cos wt), y = ay sin^2(wt/2) ..., and
+    its analytic ZMP (point mass: zmp = com - z com'' / (g + z''))."""
+    w = 2 * np.pi / period_s
+    x, xa = ax * (1 - np.cos(w * t_s)), ax * w * w * np.cos(w * t_s)
+    y, ya = -ay * (1 - np.cos(w * t_s)), -ay * w * w * np.cos(w * t_s)
+    z, za = z0 - az * (1 - np.cos(w * t_s)), -az * w * w * np.cos(w * t_s)
+    com = np.stack([x, y, z], 1)
+    zmp = np.stack([x - z * xa / (G + za), y - z * ya / (G + za)], 1)
+    return com, zmp
+
+
+def test_instants_at_the_tick_give_the_analytic_zmp_of_a_sinusoidal_com(tmp_path):
+    """Instants 10 ms apart (one per tick): the played ZMP is the central second difference at the
+    instants, the analytic ZMP within (wh)^2/12 of its dynamic term (+ the um rounding of the log)."""
+    n, inst = 3 * N, 10_000
+    t = np.arange(n) * inst / 1e6
+    com, zmp = sinusoid(t, period_s=1.2)
+    log = write_log(tmp_path / "w.csv", com, inst)
+    pz = logs.played_zmp(log)
+    assert len(pz.t_s) == n and pz.valid.all()
+    np.testing.assert_array_equal(pz.t_s, (T0_US + np.arange(n) * inst) / 1e6)
+    dyn = np.abs(zmp - com[:, :2]).max()                      # the dynamic term: 20 * w^2 * 165 / g mm
+    w, h = 2 * np.pi / 1.2, inst / 1e6
+    bound = dyn * (w * h) ** 2 / 12 + 165 / G * 2e-3 / h ** 2 + 1e-6     # + the um rounding through 1/h^2
+    inner = slice(1, -1)                                      # the ends: the robot standing before / after
+    err = np.abs(pz.zmp[inner] - zmp[inner]).max()
+    assert dyn > 5.0 and err < bound, (dyn, err, bound)
+    assert err > 0.0
+
+
+def test_played_zmp_is_the_playback_models_at_the_firmware_timing(tmp_path):
+    """Instants 12.5 ms apart (T 1 s / 80), ticks every 10 ms: the played ZMP of the log equals the
+    multi-body ZMP (one point mass) of marcha.gait.playback's goals at its ticks, the CoM height
+    moving too, tick for tick; the ZMP reference is compared at the same ticks."""
+    n, inst = 3 * N, 12_500
+    t = np.arange(n) * inst / 1e6
+    com, zmp = sinusoid(t, period_s=1.0, az=4.0)
+    com = np.rint(com * 1000) / 1000                           # the log's um
+    log = write_log(tmp_path / "w.csv", com, inst, zmp_ref_mm=zmp)
+    pz = logs.played_zmp(log)
+    tk = playback.ticks(n, N, inst)
+    want = multibody_zmp(tk.at(com)[:, None, :], np.array([1.0]), playback.TICK_S)
+    assert len(pz.t_s) == len(tk.t) == 300 and pz.valid.all()
+    np.testing.assert_allclose(pz.t_s, (T0_US + tk.t_us) / 1e6, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(pz.zmp, want, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(pz.zmp_ref, tk.at(np.rint(zmp * 1000) / 1000), rtol=0, atol=1e-9)
+    s = logs.summary(log)
+    assert s["played_ticks"] == 300 and s["played_gaps"] == 0
+    assert s["played_mean_mm"] == pytest.approx(float(np.linalg.norm(want - pz.zmp_ref, axis=1).mean()), abs=1e-9)
+    # the firmware's zmp_after of this log is the reference itself: 0 mm; the played one is not
+    assert s["err_after_mean_mm"] == 0.0 and s["played_mean_mm"] > 0.2
+
+
+def test_a_gap_is_not_differenced_across(tmp_path):
+    """Records 100..104 lost and the CoM 50 mm further in x after them (as a lost stretch may
+    leave it): no tick inside the gap, the tick on each side of it left out (NaN), and every other
+    tick's ZMP is the gap-free log's (shifted by the 50 mm after the gap): no spike from the jump."""
+    n, inst = 3 * N, 12_500
+    t = np.arange(n) * inst / 1e6
+    com, _ = sinusoid(t, period_s=1.0)
+    com = np.rint(com * 1000) / 1000
+    full = logs.played_zmp(write_log(tmp_path / "full.csv", com, inst))
+    shifted = com.copy()
+    shifted[105:, 0] += 50.0
+    keep = [i for i in range(n) if not 100 <= i <= 104]
+    log = write_log(tmp_path / "gap.csv", shifted, inst, keep=keep)
+    assert log.notes == ["1 gap(s) in the record index (5 record(s) missing between them)"]
+    pz = logs.played_zmp(log)
+    t_gap0, t_gap1 = (T0_US + 99 * inst) / 1e6, (T0_US + 105 * inst) / 1e6
+    assert not np.any((pz.t_s > t_gap0) & (pz.t_s < t_gap1))
+    assert pz.runs == 2
+    bad = np.flatnonzero(~pz.valid)
+    assert len(bad) == 2 and pz.t_s[bad[0]] <= t_gap0 < t_gap1 <= pz.t_s[bad[1]] and bad[1] == bad[0] + 1
+    ok = pz.valid
+    on_full = np.searchsorted(np.round(full.t_s, 9), np.round(pz.t_s[ok], 9))
+    np.testing.assert_allclose(full.t_s[on_full], pz.t_s[ok], atol=1e-12)
+    expect = full.zmp[on_full] + np.where(pz.t_s[ok] >= t_gap1, 50.0, 0.0)[:, None] * [1.0, 0.0]
+    np.testing.assert_allclose(pz.zmp[ok], expect, rtol=0, atol=1e-9)
+    s = logs.summary(log)
+    assert s["played_gaps"] == 1 and s["played_ticks"] == s["played_ticks_all"] - 2
+    assert s["played_max_mm"] <= full.error.max() + 50.0 + 1e-9     # the 50 mm shift; no 50 mm / h^2 spike
+    text = "\n".join(logs.format_summary(s))
+    assert "over %d servo ticks (2 next to 1 record gap(s) left out)" % s["played_ticks"] in text
+
+
+def test_polygon_margin_and_the_summary_lines(tmp_path):
+    """A square support polygon of half-side 30 mm around the origin at every instant: the played
+    ZMP's margin is 30 - max(|x|, |y|) tick for tick; the summary's headline is the played ZMP
+    and the firmware's zmp_before / zmp_after are labelled as the planned acceleration's."""
+    n, inst = 3 * N, 12_500
+    com, zmp = sinusoid(np.arange(n) * inst / 1e6, period_s=1.0, ax=12.0, ay=10.0)
+    log = write_log(tmp_path / "w.csv", com, inst)
+    sq = np.array([[30.0, 30.0], [-30.0, 30.0], [-30.0, -30.0], [30.0, -30.0]])
+    polys = [sq[[2, 0, 3, 1]]] * n                            # any vertex order
+    pz = logs.played_zmp(log, polys)
+    np.testing.assert_allclose(pz.margin, 30.0 - np.abs(pz.zmp).max(axis=1), atol=1e-9)
+    s = logs.summary(log, polys)
+    assert s["played_inside"] == pytest.approx(float((pz.margin > 0).mean()))
+    assert s["played_margin_min_mm"] == pytest.approx(float(pz.margin.min()))
+    assert 0.5 < s["played_inside"] < 1.0 and s["played_margin_min_mm"] < 0  # x to 24 + 12 w^2 165 / g = 32 mm
+    lines = logs.format_summary(s)
+    assert lines[1].startswith("played ZMP (the trajectory sent to the servos): error mean ")
+    assert lines[2] == (f"played ZMP inside the support polygon: {100 * s['played_inside']:.1f} % of the ticks, "
+                        f"smallest margin {s['played_margin_min_mm']:.2f} mm")
+    assert "10 ms servo ticks" in lines[3]
+    assert lines[4].startswith("planned acceleration (the optimizer's criterion), ZMP error before optimization:")
+    assert lines[5].startswith("planned acceleration (the optimizer's criterion), ZMP error after optimization:")
+
+
+def test_a_log_too_short_or_cut_short(tmp_path):
+    """One record: no played ZMP (the summary says so); a log cut short (no 'walk done') does not
+    hold the last pose: its last tick is left out."""
+    com, _ = sinusoid(np.arange(2 * N) * 0.0125)
+    one = write_log(tmp_path / "one.csv", com[:1], 12_500, end="link lost")
+    assert logs.played_zmp(one) is None
+    assert "played ZMP: not computed (fewer than 3 consecutive records)" in logs.format_summary(logs.summary(one))
+    cut = logs.played_zmp(write_log(tmp_path / "cut.csv", com, 12_500, keep=range(50), end="link lost after record 49"))
+    assert not cut.valid[-1] and cut.valid[:-1].all()
+    assert cut.t_s[-1] <= (T0_US + 49 * 12_500) / 1e6
