@@ -155,6 +155,18 @@ def test_sweep_command_prints_the_source_grid_and_the_anchor(tmp_path):
     # every anchor row reports its evaluations within the budget
     rows = [l for l in out.splitlines() if l.startswith(("GA ", "CMA-ES"))]
     assert len(rows) == 5 and all(float(l.split()[-1]) <= 25.0 for l in rows)
+    # the main ZMP column is the played trajectory's (marcha.optimize.played on the walk), the
+    # fitness term beside it, labelled; the per-instant searches are no walk: '-'
+    assert out.count("played ZMP err mm planned acc. mm  evals") == 3           # both grids and the anchor
+    assert [l.split()[-3] for l in rows[:4]] == ["-"] * 4
+    from marcha.optimize import played
+    ps, g, refs = op.load_gait_refs(str(f))
+    ga = ps.ga.replace(pop=12, gens=2, threshold=0.0, conv=0.0)
+    run = op.GaitRun(refs, op.replan(refs, op.ga_fixed(ga), ga.seed), op.ga_fixed(ga), ga)
+    qr, ql = run.joints_rad()
+    want = played.played_figures(g, np.concatenate([qr, ql], 1), run.hip).summary()["zmp_mean_mm"]
+    whole = rows[4].split()
+    assert whole[-3] == f"{want:.2f}" and float(whole[-3]) != float(whole[-2])
 
 
 def _gait_refs(**gait_kw):

@@ -31,15 +31,26 @@ def fitness_after(results, g: int) -> float:
     return float(np.mean(v)) / 1000.0 if v else math.nan
 
 
-def run_grid(refs, base: dict, conv: float) -> list[tuple]:
+def played_error(g, refs, results, fp, ga) -> float:
+    """Mean played-trajectory ZMP error (mm) of a whole-gait run: marcha.optimize.played on the
+    servo goals at the 10 ms tick, the body at the planned hip (what `marcha optimize` prints)."""
+    from marcha.optimize import played
+    run = op.GaitRun(refs, results, fp, ga)
+    qr, ql = run.joints_rad()
+    return played.played_figures(g, np.concatenate([qr, ql], 1), run.hip).summary()["zmp_mean_mm"]
+
+
+def run_grid(g, refs, base: dict, conv: float) -> list[tuple]:
     rows = []
     for run, pop, w, depth, points, _seeded in SOURCE_GRID:
-        gmax = max(g for g, _ in points)
+        gmax = max(gg for gg, _ in points)
         ga = params.make("ga", {**base, "pop": pop, "W": w, "depth": float(depth), "gens": gmax, "conv": conv})
-        res = op.replan(refs, op.ga_fixed(ga), ga.seed)
+        fp = op.ga_fixed(ga)
+        res = op.replan(refs, fp, ga.seed)
         zerr = np.mean([r.terms.zmp_err for r in res])
         evals = np.mean([r.evals for r in res])
-        rows.append((run, pop, w, depth, [(g, src, fitness_after(res, g)) for g, src in points], zerr, evals))
+        rows.append((run, pop, w, depth, [(gg, src, fitness_after(res, gg)) for gg, src in points],
+                     played_error(g, refs, res, fp, ga), zerr, evals))
     return rows
 
 
@@ -87,15 +98,23 @@ def run_cma(refs, ga, budget: int, stride: int) -> dict:
     return {"fitness_mm": float(np.mean(fits)), "zmp_mm": float(np.mean(zerr)), "evals": float(np.mean(used))}
 
 
-def ga_on_subset(refs, ga, stride: int, independent: bool) -> dict:
+def ga_on_subset(refs, ga, stride: int, independent: bool, g=None) -> dict:
     """Our GA on the same instants (independent: no warm start, so it compares with CMA-ES's
-    per-instant search on equal terms)."""
+    per-instant search on equal terms). The whole-gait run (not independent) is a walk: with the
+    gait reference g, its played-trajectory ZMP error too."""
     if independent:
         ga = ga.replace(warm_start=0, predict=0, track=0.0, w_smooth=0.0)
-    fp = op.ga_fixed(ga.replace(threshold=0.0, conv=0.0))   # the whole budget, like CMA-ES
-    res = [op.run_instant(refs[i], fp, instant_seed(ga.seed, i)) for i in range(0, len(refs), stride)] \
-        if independent else op.replan(refs, fp, ga.seed)[::stride]
-    return {"fitness_mm": float(np.mean([r.fitness_um for r in res])) / 1000.0,
+    ga = ga.replace(threshold=0.0, conv=0.0)                 # the whole budget, like CMA-ES
+    fp = op.ga_fixed(ga)
+    out = {}
+    if independent:
+        res = [op.run_instant(refs[i], fp, instant_seed(ga.seed, i)) for i in range(0, len(refs), stride)]
+    else:
+        walk = op.replan(refs, fp, ga.seed)
+        res = walk[::stride]
+        if g is not None:
+            out["played_mm"] = played_error(g, refs, walk, fp, ga)
+    return {**out, "fitness_mm": float(np.mean([r.fitness_um for r in res])) / 1000.0,
             "zmp_mm": float(np.mean([r.terms.zmp_err for r in res])), "evals": float(np.mean([r.evals for r in res]))}
 
 
@@ -114,6 +133,10 @@ def sweep(params_file, with_cma, budget, stride) -> None:
     click.echo(f"default gait: {len(refs)} instants. Fitness F = |ZMP_ref - ZMP| + W (d_R + d_L)/2 in mm "
                "(the source's units are not stated); 'after g' = mean over the optimized instants of the best F "
                "after g generations; seeded runs use seed " f"{ps.ga.seed}.")
+    click.echo("played ZMP err: mean error of the walk's played trajectory (the servo goals at the 10 ms tick, "
+               "multi-body ZMP by finite differences, marcha.optimize.played, as `marcha optimize` prints it); "
+               "planned acc.: mean of the fitness's ZMP term (the candidate's CoM with the reference hip's "
+               "planned acceleration, the optimizer's criterion).")
     for title, base, conv in (("faithful GA (spec 3; 5 % convergence rule)", dict(op.FAITHFUL), 0.05),
                               ("ours (data/params.toml [ga] defaults with the run's pop, W, depth, generations)",
                                {k: getattr(ps.ga, k) for k in ("ik", "elitism", "warm_start", "predict", "track",
@@ -121,25 +144,27 @@ def sweep(params_file, with_cma, budget, stride) -> None:
                                                                "w_tilt", "flat_ankle")}, ps.ga.conv)):
         click.echo(f"\n{title}")
         click.echo(f"{'run':>4} {'pop':>4} {'W':>5} {'depth':>5} | {'g':>3} {'source':>9} {'ours F mm':>10} | "
-                   f"{'ZMP err mm':>10} {'evals':>6}")
-        for run, pop, w, depth, pts, zerr, evals in run_grid(refs, base, conv):
+                   f"{'played ZMP err mm':>17} {'planned acc. mm':>15} {'evals':>6}")
+        for run, pop, w, depth, pts, perr, zerr, evals in run_grid(g, refs, base, conv):
             for k, (gg, src, ours) in enumerate(pts):
                 head = f"{run:>4} {pop:>4} {w:>5g} {depth:>5}" if k == 0 else " " * 21
-                tail = f"{zerr:>10.2f} {evals:>6.1f}" if k == 0 else ""
-                click.echo(f"{head} | {gg:>3} {src:>9.6f} {ours:>10.3f} | {tail}")
+                tail = f"{perr:>17.2f} {zerr:>15.2f} {evals:>6.1f}" if k == 0 else ""
+                click.echo(f"{head} | {gg:>3} {src:>9.6f} {ours:>10.3f} | {tail}".rstrip())
     if not with_cma:
         return
     pop = 12
     gens = max(1, (budget - 1) // pop)
     click.echo(f"\nanchor: the same per-instant fitness, budget {budget} evaluations, every {stride} instants (stride), "
-               "no stability gate (mean best F and its ZMP error, mm)")
-    click.echo(f"{'search':<44} {'F mm':>8} {'ZMP err mm':>10} {'evals':>6}")
+               "no stability gate (mean best F and its planned-acceleration ZMP error, mm; the played ZMP error of "
+               "the one row that is a walk, '-' for the per-instant searches)")
+    click.echo(f"{'search':<44} {'F mm':>8} {'played ZMP err mm':>17} {'planned acc. mm':>15} {'evals':>6}")
     faithful = op.faithful_params(pop=pop, gens=gens, conv=0.0)
     ours = ps.ga.replace(pop=pop, gens=gens)
     rows = [("GA faithful, 11 genes", ga_on_subset(refs, faithful, stride, True)),
             ("CMA-ES, 11 genes (faithful bands)", run_cma(refs, faithful, budget, stride)),
             ("GA ours, per instant (no warm start)", ga_on_subset(refs, ours, stride, True)),
             ("CMA-ES, ours' genes (IK: hip x, y, z)", run_cma(refs, ours, budget, stride)),
-            ("GA ours, whole gait (warm start, prediction)", ga_on_subset(refs, ours, stride, False))]
+            ("GA ours, whole gait (warm start, prediction)", ga_on_subset(refs, ours, stride, False, g))]
     for name, r in rows:
-        click.echo(f"{name:<44} {r['fitness_mm']:>8.3f} {r['zmp_mm']:>10.2f} {r['evals']:>6.1f}")
+        played_col = f"{r['played_mm']:>17.2f}" if "played_mm" in r else f"{'-':>17}"
+        click.echo(f"{name:<44} {r['fitness_mm']:>8.3f} {played_col} {r['zmp_mm']:>15.2f} {r['evals']:>6.1f}")
