@@ -52,9 +52,10 @@ ROBOT_TEXT = robot_toml_text()
 
 
 @pytest.mark.parametrize("module", ["marcha.codegen.physics_doc", "marcha.codegen.optimizer_doc",
-                                    "marcha.codegen.consistent_doc", "marcha.codegen.sag_doc"])
+                                    "marcha.codegen.consistent_doc", "marcha.codegen.sag_doc",
+                                    "marcha.codegen.sweep_doc"])
 def test_slow_generated_doc_tables_are_current(module):
-    """docs/physics.md's robustness tables and docs/optimizer.md's played-trajectory table are written by
+    """docs/physics.md's robustness tables and docs/optimizer.md's played-trajectory table and sweep section are written by
     `make gen` from physics walks and optimizer runs (too slow for stale_files): their --check fails on drift."""
     r = subprocess.run([sys.executable, "-m", module, "--check"], capture_output=True, text=True, cwd=codegen.REPO)
     assert r.returncode == 0, r.stdout + r.stderr

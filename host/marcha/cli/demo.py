@@ -1,9 +1,11 @@
 """`marcha demo`: the main job on the SITL firmware (what `make demo` runs).
 
 Starts a SITL firmware, uploads the default parameters (host/examples/default.toml is the same
-file), walks a few steps, saves the log and the plots under one folder and prints a summary: ZMP
-error before and after optimization, the share of instants inside the support polygon, and the
-worst replanning work per instant against the budget.
+file), walks a few steps, saves the log and the plots under one folder and prints a summary: the
+played trajectory's ZMP error and its share of servo ticks inside the support polygon
+(marcha.device.logs.played_zmp), beside them the firmware's planned-acceleration ZMP error before
+and after optimization (the optimizer's criterion) and its share inside, and the worst replanning
+work per instant against the budget.
 """
 from __future__ import annotations
 
