@@ -155,3 +155,30 @@ def test_a_log_too_short_or_cut_short(tmp_path):
     cut = logs.played_zmp(write_log(tmp_path / "cut.csv", com, 12_500, keep=range(50), end="link lost after record 49"))
     assert not cut.valid[-1] and cut.valid[:-1].all()
     assert cut.t_s[-1] <= (T0_US + 49 * 12_500) / 1e6
+
+
+def test_the_logs_point_mass_zmp_is_near_the_multi_body_played_zmp_on_the_ik_walk(tmp_path):
+    """The default gait's plain-IK walk logged as the firmware logs it (the CoM of each instant's
+    pose, the final window filled with the final sample): the log's played ZMP (point mass at the
+    interpolated CoM) is within 2 mm mean, 5 mm max of marcha.optimize.played's multi-body ZMP of
+    the same walk's goals at the same ticks (the links' own accelerations, the CoM of the
+    interpolated joints), and its error against the ZMP reference within 1.5 mm of that one."""
+    from marcha.gait.params import default_params
+    from marcha.model import kinematics as kin
+    from marcha.optimize import played
+    from marcha.optimize.walks import walk_joints
+    ps = default_params()
+    ref, q, hip = walk_joints(ps, "ik")
+    mb = played.played_figures(ref, q, hip)
+    n = len(q)
+    w = -(-n // N) * N
+    com = np.array([kin.com(q[i, :5], q[i, 5:], hip[i]) for i in range(n)])
+    com = np.concatenate([com, np.repeat(com[-1:], w - n, axis=0)])
+    zr = np.concatenate([ref.zmp[:n], np.repeat(ref.zmp[n - 1:n], w - n, axis=0)])
+    log = write_log(tmp_path / "ik.csv", com, playback.sample_period_us(ps.gait), zmp_ref_mm=zr)
+    pz = logs.played_zmp(log)
+    assert len(pz.t_s) == len(mb.t) and pz.valid.all()
+    d = np.linalg.norm(pz.zmp - mb.zmp, axis=1)
+    assert d.mean() < 2.0 and d.max() < 5.0, (d.mean(), d.max())
+    s = logs.summary(log)
+    assert abs(s["played_mean_mm"] - float(mb.error.mean())) < 1.5
