@@ -151,7 +151,17 @@ def test_a_log_too_short_or_cut_short(tmp_path):
     com, _ = sinusoid(np.arange(2 * N) * 0.0125)
     one = write_log(tmp_path / "one.csv", com[:1], 12_500, end="link lost")
     assert logs.played_zmp(one) is None
-    assert "played ZMP: not computed (fewer than 3 consecutive records)" in logs.format_summary(logs.summary(one))
+    assert "played ZMP: not computed (too few consecutive records)" in logs.format_summary(logs.summary(one))
+    old = tmp_path / "old.csv"                   # a log of a firmware without the CoM fields
+    write_log(old, com, 12_500)
+    lines = old.read_text().splitlines()
+    cols = lines[[l[:1].isalpha() for l in lines].index(True)].split(",")
+    drop = [cols.index(c) for c in ("com_x_um", "com_y_um", "com_z_um")]
+    old.write_text("\n".join(l if l.startswith("#") else ",".join(v for k, v in enumerate(l.split(",")) if k not in drop)
+                             for l in lines) + "\n")
+    legacy = logs.read_log(old)
+    assert "com_x_um" not in legacy.columns and logs.played_zmp(legacy) is None
+    assert "played ZMP: not computed (the log has no CoM columns)" in logs.format_summary(logs.summary(legacy))
     cut = logs.played_zmp(write_log(tmp_path / "cut.csv", com, 12_500, keep=range(50), end="link lost after record 49"))
     assert not cut.valid[-1] and cut.valid[:-1].all()
     assert cut.t_s[-1] <= (T0_US + 49 * 12_500) / 1e6

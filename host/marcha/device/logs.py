@@ -259,7 +259,7 @@ def played_zmp(log: WalkLog, polygons: list[np.ndarray] | None = None, tick_us: 
     logged instants is interpolated over the logged ones."""
     from marcha.model.robot import ROBOT
     n = len(log)
-    if n < 2:
+    if n < 2 or not all(f"com_{a}_um" in log.columns for a in "xyz"):
         return None
     g = ROBOT.g_mm_s2 if g_mm_s2 is None else float(g_mm_s2)
     h_us = int(tick_us or tick_us_of(log))
@@ -340,7 +340,11 @@ def summary(log: WalkLog, polygons: list[np.ndarray] | None = None, budget_cycle
             pts = np.stack([log.mm(f"zmp_{which}_x_um"), log.mm(f"zmp_{which}_y_um")], axis=1)
             s[f"inside_{which}"] = float(inside_convex(pts, polygons).mean())
     pz = played_zmp(log, polygons)
-    if pz is not None and pz.valid.any():
+    if not all(f"com_{a}_um" in log.columns for a in "xyz"):
+        s["played_none"] = "the log has no CoM columns"
+    elif pz is None or not pz.valid.any():
+        s["played_none"] = "too few consecutive records"
+    else:
         ok = pz.valid
         e = pz.error[ok]
         s.update(played_ticks=int(ok.sum()), played_ticks_all=len(ok), played_gaps=pz.runs - 1,
@@ -374,7 +378,7 @@ def format_summary(s: dict) -> list[str]:
         lines.append(f"  (from the logged CoMs at the {s['played_tick_ms']:g} ms servo ticks, interpolated as the "
                      f"firmware plays its goals; second differences, none across a record gap; point mass at the CoM)")
     else:
-        lines.append("played ZMP: not computed (fewer than 3 consecutive records)")
+        lines.append(f"played ZMP: not computed ({s.get('played_none', 'too few consecutive records')})")
     lines += [f"{PLANNED_LABEL}, ZMP error before optimization: mean {s['err_before_mean_mm']:.2f} mm, "
               f"max {s['err_before_max_mm']:.2f} mm",
               f"{PLANNED_LABEL}, ZMP error after optimization:  mean {s['err_after_mean_mm']:.2f} mm, "
