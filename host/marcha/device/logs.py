@@ -453,7 +453,7 @@ def plot_log(log: WalkLog, out_dir: str | Path, polygons: list[np.ndarray] | Non
     ax.plot(t, log.zmp_error_mm("after"), color="tab:blue", lw=1, label=f"after optimization, {PLANNED_LABEL}")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("|ZMP - ZMP reference| (mm)")
-    ax.set_title(f"ZMP error per instant: {title}")
+    ax.set_title(f"ZMP error (played: per servo tick; planned acceleration: per instant): {title}", fontsize=10)
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     written.append(_save(fig, out / "zmp_error.png"))
