@@ -467,15 +467,6 @@ static int32_t ct_kernel(const gait_params_t *p, uint16_t *k_out, int64_t *wsum_
     return r;
 }
 
-int32_t gait_ct_kernel(const gait_params_t *p, uint16_t *k_out)
-{
-    uint16_t k;
-    int64_t wsum;
-    const int32_t r = ct_kernel(p, &k, &wsum);
-    if (k_out) *k_out = k;
-    return r;
-}
-
 /* r^e in Q30 (square and multiply; 0 once below the cutoff's square, where no caller looks) */
 static int32_t ct_pow_q30(int32_t r_q30, uint32_t e)
 {
@@ -553,6 +544,37 @@ __attribute__((noinline)) static void ct_rest_end(const gait_params_t *p, int fo
         const int64_t x = -sum[c];
         const int64_t q = x / b, rem = x - q * b;          /* |rem| < B < 2^46 */
         a_q16[c] = q * 65536 + div_round(rem * 65536, b);
+    }
+}
+
+/* hip x, y, vel, acc of sample n from the three sums conv[lo|n|hi] - zmp[n] (Q30 um) and the
+ * boundary terms (a0, al: conv - zmp at the walk's ends, ra, rb: their powers of r) */
+static void ct_finish(const gait_params_t *p, uint32_t n, uint32_t lo, uint32_t hi, const int32_t zn[2],
+                      const int64_t s_c[2], const int64_t s_p[2], const int64_t s_m[2], const int64_t a0[2],
+                      const int64_t al[2], const int32_t ra[3], const int32_t rb[3], gait_sample_t *o)
+{
+    const int32_t dt = gait_sample_period_us(p);
+    for (int c = 0; c < 2; c++) {
+        /* e_m = c[m] - zmp[n], Q30 um (a0, al hold conv - zmp at the ends: the terms subtract) */
+        const int64_t s_lo = lo < n ? s_m[c] : s_c[c], s_hi = hi > n ? s_p[c] : s_c[c];
+        const int64_t e_lo = s_lo - mul_q30_wide(a0[c], ra[0]) - mul_q30_wide(al[c], rb[hi - lo]);
+        const int64_t e_n = s_c[c] - mul_q30_wide(a0[c], ra[n - lo]) - mul_q30_wide(al[c], rb[hi - n]);
+        const int64_t e_hi = s_hi - mul_q30_wide(a0[c], ra[hi - lo]) - mul_q30_wide(al[c], rb[0]);
+        const int32_t pos = (int32_t)(zn[c] + div_round(e_n, Q30));
+        /* acc = (c - zmp) g / Zc: e in Q16 um (|e| < 2^22 um) times g < 2^23.3 stays below 2^62 */
+        const int32_t acc = (int32_t)div_round(div_round(e_n, (int64_t)1 << 14) * MODEL_G_UM_S2, (int64_t)p->zc_um << 16);
+        /* vel: the difference in Q14 um (< 2^37) times 10^6 < 2^57 */
+        const int64_t de_q14 = div_round(e_hi - e_lo, (int64_t)1 << 16);
+        const int32_t vel = (int32_t)div_round(de_q14 * US_PER_S, ((int64_t)(hi - lo) * dt) << 14);
+        if (c == 0) {
+            o->hip.x = pos + p->dcp_um;
+            o->hip_vel.x = vel;
+            o->hip_acc.x = acc;
+        } else {
+            o->hip.y = pos;
+            o->hip_vel.y = vel;
+            o->hip_acc.y = acc;
+        }
     }
 }
 
@@ -643,29 +665,154 @@ __attribute__((noinline)) static void cart_table_hip(const gait_params_t *p, uin
         rb[0] = pow_b;
         for (int q = 1; q < 3; q++) rb[q] = (int32_t)mulq30(rb[q - 1], r);
     }
-    const int32_t dt = gait_sample_period_us(p);
-    for (int c = 0; c < 2; c++) {
-        /* e_m = c[m] - zmp[n], Q30 um (a0, al hold conv - zmp at the ends: the terms subtract) */
-        const int64_t s_lo = lo < n ? s_m[c] : s_c[c], s_hi = hi > n ? s_p[c] : s_c[c];
-        const int64_t e_lo = s_lo - mul_q30_wide(a0[c], ra[0]) - mul_q30_wide(al[c], rb[hi - lo]);
-        const int64_t e_n = s_c[c] - mul_q30_wide(a0[c], ra[n - lo]) - mul_q30_wide(al[c], rb[hi - n]);
-        const int64_t e_hi = s_hi - mul_q30_wide(a0[c], ra[hi - lo]) - mul_q30_wide(al[c], rb[0]);
-        const int32_t pos = (int32_t)(zn[c] + div_round(e_n, Q30));
-        /* acc = (c - zmp) g / Zc: e in Q16 um (|e| < 2^22 um) times g < 2^23.3 stays below 2^62 */
-        const int32_t acc = (int32_t)div_round(div_round(e_n, (int64_t)1 << 14) * MODEL_G_UM_S2, (int64_t)p->zc_um << 16);
-        /* vel: the difference in Q14 um (< 2^37) times 10^6 < 2^57 */
-        const int64_t de_q14 = div_round(e_hi - e_lo, (int64_t)1 << 16);
-        const int32_t vel = (int32_t)div_round(de_q14 * US_PER_S, ((int64_t)(hi - lo) * dt) << 14);
-        if (c == 0) {
-            o->hip.x = pos + p->dcp_um;
-            o->hip_vel.x = vel;
-            o->hip_acc.x = acc;
-        } else {
-            o->hip.y = pos;
-            o->hip_vel.y = vel;
-            o->hip_acc.y = acc;
+    ct_finish(p, n, lo, hi, zn, s_c, s_p, s_m, a0, al, ra, rb, o);
+}
+
+/* The per-walk constants of the cart-table hip, computed once per parameter set (issue 14: the
+ * firmware planner's windowed correction samples ~500 instants a window): the kernel (r, K, 1/W),
+ * both rest shifts, the two end sums conv - zmp at the walk's ends (with the rest shifts) and the
+ * prefix sums P(d) = w'(0) + ... + w'(d - 1) of the normalized weights (w' = 0 beyond K) when
+ * K + 4 <= GAIT_CT_MEMO_W. A fixed-size static table; its key is every parameter these depend on
+ * (the ZMP reference's and the kernel's). */
+#define GAIT_CT_MEMO_W 128
+typedef struct {
+    uint8_t valid;
+    int32_t key[7];                                        /* t, N, Tsd, k, Lp, Lcp, Zc */
+    int32_t r;
+    uint16_t K;
+    uint32_t inv;
+    ct_rest_t rest;
+    int64_t a0[2], al[2];                                  /* conv - zmp at 0 and at last, Q30 um */
+    uint8_t tabled;                                        /* psum holds P(0..GAIT_CT_MEMO_W - 1) */
+    int32_t psum[GAIT_CT_MEMO_W];                          /* Q30, P(K + 1) = sum_{0..K} w' < 2^30 */
+} ct_memo_t;
+
+static ct_memo_t ct_memo;
+
+static const ct_memo_t *ct_constants(const gait_params_t *p, uint32_t s0, uint32_t last)
+{
+    const int32_t key[7] = { p->t_us, (int32_t)p->samples_per_step, p->tsd_us, (int32_t)p->k, p->lp_um,
+                             p->lcp_um, p->zc_um };
+    ct_memo_t *m = &ct_memo;
+    if (m->valid) {
+        int same = 1;
+        for (int i = 0; i < 7; i++) same &= m->key[i] == key[i];
+        if (same) return m;
+    }
+    int64_t wsum;
+    m->r = ct_kernel(p, &m->K, &wsum);
+    /* 1/W as a 32-bit factor: W >= 2^30 (1 + 2^-15) when K >= 1, so 2^62 / W < 2^32 */
+    const uint64_t inv64 = ((uint64_t)1 << 62) / (uint64_t)wsum;
+    m->inv = inv64 > 0xFFFFFFFFull ? 0xFFFFFFFFu : (uint32_t)inv64;
+    ct_rest_end(p, 1, m->r, m->K, m->inv, s0, last, m->rest.a_q16[0]);
+    ct_rest_end(p, 0, m->r, m->K, m->inv, s0, last, m->rest.a_q16[1]);
+    m->rest.on[0] = m->rest.on[1] = 1u;
+    ct_end_sum(p, 0u, 1, m->r, m->K, m->inv, s0, last, &m->rest, m->a0);
+    ct_end_sum(p, last, 0, m->r, m->K, m->inv, s0, last, &m->rest, m->al);
+    m->tabled = (uint32_t)m->K + 4u <= GAIT_CT_MEMO_W;
+    if (m->tabled) {
+        int32_t w = (int32_t)Q30, acc = 0;
+        for (uint32_t d = 0; d < GAIT_CT_MEMO_W; d++) {
+            m->psum[d] = acc;
+            if (d <= m->K) acc += ct_norm(w, m->inv);
+            w = (int32_t)mulq30(w, m->r);
         }
     }
+    for (int i = 0; i < 7; i++) m->key[i] = key[i];
+    m->valid = 1u;
+    return m;
+}
+
+/* One side of the window around n (forward: n + d, else n - d, d = 1..K+1, held at the walk's
+ * ends): acc[k][c] = sum_d w'(d + k - 1) (z[n +- d] - z[n]), k = 0..2. Where the ZMP reference
+ * stays (the rest of a single support, beyond the walk's end) a run of samples d1..d2 adds
+ * (z - z[n]) (P(d2 + k) - P(d1 + k - 1)) at once: the same integer sum. */
+static void ct_side(const gait_params_t *p, const ct_cursor_t *from, int forward, uint32_t s0, uint32_t last,
+                    const ct_memo_t *m, const int32_t zn[2], int64_t acc[3][2])
+{
+    ct_cursor_t c = *from;
+    int32_t z[2] = { zn[0], zn[1] };
+    int64_t x0 = 0, x1 = 0, x2 = 0, y0 = 0, y1 = 0, y2 = 0;
+    const int32_t *ps = m->psum;
+    const uint32_t dmax = (uint32_t)m->K + 1u, nss = p->samples_per_step - s0;
+    for (uint32_t d = 1; d <= dmax;) {
+        if (forward ? cur_next(p, s0, last, &c) : cur_prev(p, s0, &c)) zmp_plan(p, c.j, c.i, s0, &m->rest, z);
+        /* samples after this one (outwards) with the same reference */
+        uint32_t run = 0;
+        if (forward ? c.m >= last : c.m == 0u)
+            run = dmax;
+        else if (c.j >= 0 && c.i < nss)
+            run = forward ? nss - 1u - c.i : c.i;
+        const uint32_t e = d + run < dmax ? d + run : dmax;
+        const int32_t dx = z[0] - zn[0], dy = z[1] - zn[1];
+        const int64_t wa = ps[e] - ps[d - 1u], wb = ps[e + 1u] - ps[d], wc = ps[e + 2u] - ps[d + 1u];
+        x0 += wa * dx;
+        x1 += wb * dx;
+        x2 += wc * dx;
+        y0 += wa * dy;
+        y1 += wb * dy;
+        y2 += wc * dy;
+        if (e > d) {   /* the cursor jumps over the run (inside one single support, or held) */
+            const uint32_t jump = e - d;
+            if (!(forward ? c.m >= last : c.m == 0u)) {
+                c.m = forward ? c.m + jump : c.m - jump;
+                c.i = forward ? c.i + jump : c.i - jump;
+            }
+        }
+        d = e + 1u;
+    }
+    acc[0][0] = x0; acc[1][0] = x1; acc[2][0] = x2;
+    acc[0][1] = y0; acc[1][1] = y1; acc[2][1] = y2;
+}
+
+/* the tabled path of cart_table_hip: the same sums (exact integers, any order) over the memo */
+static void cart_table_hip_tabled(const gait_params_t *p, uint32_t n, uint32_t s0, uint32_t last,
+                                  const ct_memo_t *m, gait_sample_t *o)
+{
+    const uint32_t lo = n > 0u ? n - 1u : 0u, hi = n < last ? n + 1u : last;
+    const int32_t r = m->r;
+    const int32_t pow_a = ct_pow_q30(r, lo), pow_b = ct_pow_q30(r, last - hi);
+    int32_t zn[2];
+    ct_cursor_t cur;
+    cur_init(p, n, s0, &cur);
+    zmp_plan(p, cur.j, cur.i, s0, &m->rest, zn);
+    o->zmp_um[0] = zn[0];
+    o->zmp_um[1] = zn[1];
+    int64_t fa[3][2], ba[3][2];   /* [w'(d-1) | w'(d) | w'(d+1)] x [x | y], forward (a) and backward (b) */
+    ct_side(p, &cur, 1, s0, last, m, zn, fa);
+    ct_side(p, &cur, 0, s0, last, m, zn, ba);
+    /* centre n: w'(d) (a + b); n + 1: w'(d-1) a + w'(d+1) b; n - 1: w'(d+1) a + w'(d-1) b */
+    const int64_t s_c[2] = { fa[1][0] + ba[1][0], fa[1][1] + ba[1][1] };
+    const int64_t s_p[2] = { fa[0][0] + ba[2][0], fa[0][1] + ba[2][1] };
+    const int64_t s_m[2] = { fa[2][0] + ba[0][0], fa[2][1] + ba[0][1] };
+    const int64_t zero[2] = { 0, 0 };
+    const int64_t *a0 = zero, *al = zero;
+    int32_t ra[3] = { 0, 0, 0 }, rb[3] = { 0, 0, 0 };                  /* r^(lo+i), r^(last-hi+i) */
+    if (pow_a >= GAIT_CT_W_MIN_Q30) {
+        a0 = m->a0;
+        ra[0] = pow_a;
+        for (int q = 1; q < 3; q++) ra[q] = (int32_t)mulq30(ra[q - 1], r);
+    }
+    if (pow_b >= GAIT_CT_W_MIN_Q30) {
+        al = m->al;
+        rb[0] = pow_b;
+        for (int q = 1; q < 3; q++) rb[q] = (int32_t)mulq30(rb[q - 1], r);
+    }
+    ct_finish(p, n, lo, hi, zn, s_c, s_p, s_m, a0, al, ra, rb, o);
+}
+
+int32_t gait_ct_kernel(const gait_params_t *p, uint16_t *k_out)
+{
+    if (usable(p) && gait_sample_count(p) >= 2u) {   /* the walk's memo (ct_constants) */
+        const ct_memo_t *m = ct_constants(p, gait_start_samples(p), gait_sample_count(p) - 1u);
+        if (k_out) *k_out = m->K;
+        return m->r;
+    }
+    uint16_t k;
+    int64_t wsum;
+    const int32_t r = ct_kernel(p, &k, &wsum);
+    if (k_out) *k_out = k;
+    return r;
 }
 
 int gait_sample_at(const gait_params_t *p, uint32_t n, gait_sample_t *out)
@@ -682,7 +829,13 @@ int gait_sample_at(const gait_params_t *p, uint32_t n, gait_sample_t *out)
     out->step = (int16_t)j;
     out->i = (uint16_t)i;
     fill(p, j, i, s0, (int32_t)i * dt, single, out);
-    if (p->hip_mode == 1u) cart_table_hip(p, n, s0, count - 1u, out);
+    if (p->hip_mode == 1u) {
+        const ct_memo_t *m = ct_constants(p, s0, count - 1u);
+        if (m->tabled)
+            cart_table_hip_tabled(p, n, s0, count - 1u, m, out);
+        else
+            cart_table_hip(p, n, s0, count - 1u, out);
+    }
     if (n == count - 1u) out->phase = GAIT_PHASE_END;
     support_polygon(out);
     gait_joint_refs(p, out->t_us, out->phase_human, out->q_bam);
