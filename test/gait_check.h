@@ -13,10 +13,10 @@
 #define TOL_VEL_UM_S 50         /* 0.05 mm/s */
 #define TOL_ACC_UM_S2 500       /* 0.5 mm/s^2 */
 
-static void check_vec(const gait_params_t *p, const gait_vector_t *v, uint32_t count)
+/* sample n of a walk against its vector */
+static void check_sample(const gait_params_t *p, const gait_vector_t *v, uint32_t n)
 {
-    TEST_ASSERT_EQUAL_UINT32(count, gait_sample_count(p));
-    for (uint32_t n = 0; n < count; n++) {
+    {
         gait_sample_t s;
         TEST_ASSERT_EQUAL_INT(0, gait_sample_at(p, n, &s));
         const gait_vector_t *e = &v[n];
@@ -46,6 +46,12 @@ static void check_vec(const gait_params_t *p, const gait_vector_t *v, uint32_t c
             TEST_ASSERT_INT32_WITHIN(TOL_BAM, (int32_t)e->q_left[j], (int32_t)s.q_bam[MODEL_LEFT][j]);
         }
     }
+}
+
+static void check_vec(const gait_params_t *p, const gait_vector_t *v, uint32_t count)
+{
+    TEST_ASSERT_EQUAL_UINT32(count, gait_sample_count(p));
+    for (uint32_t n = 0; n < count; n++) check_sample(p, v, n);
 }
 
 

@@ -88,6 +88,13 @@ int32_t gait_sample_period_us(const gait_params_t *p);
  * in both modes. */
 int gait_sample_at(const gait_params_t *p, uint32_t n, gait_sample_t *out);
 
+/* The part of gait_sample_at that does not depend on the hip's x, y: n, t_us, step, i, phase,
+ * support, the feet, hip z and the ZMP reference (with hip_mode 1's rest shifts), each the value
+ * gait_sample_at gives. Not set: hip x, y and their velocity and acceleration (hip_mode 1: not the
+ * cart-table hip's), poly_n = 0 (no polygon), phase_human and q_bam. For a caller that places the
+ * hip itself (the windowed hip correction's later iterations). Returns as gait_sample_at. */
+int gait_sample_base_at(const gait_params_t *p, uint32_t n, gait_sample_t *out);
+
 /* The same addressed by step (0..k-1) and sample in the step (0..N-1; N only for the last step,
  * the final standing instant). The start phase is reached through gait_sample_at. */
 int gait_sample(const gait_params_t *p, uint16_t step_index, uint16_t sample_index, gait_sample_t *out);

@@ -815,12 +815,12 @@ int32_t gait_ct_kernel(const gait_params_t *p, uint16_t *k_out)
     return r;
 }
 
-int gait_sample_at(const gait_params_t *p, uint32_t n, gait_sample_t *out)
+/* the samples' common part: everything but the cart-table hip, the polygon and the joint references */
+static int sample_base(const gait_params_t *p, uint32_t n, uint32_t count, uint32_t s0, gait_sample_t *out)
 {
-    const uint32_t count = gait_sample_count(p);
     if (count == 0u || n >= count || out == NULL) return -1;
     const int32_t dt = gait_sample_period_us(p);
-    const uint32_t s0 = gait_start_samples(p), N = p->samples_per_step;
+    const uint32_t N = p->samples_per_step;
     uint32_t i;
     const int32_t j = locate(p, n, s0, &i);
     const int single = j >= 0 && i < N - s0;
@@ -829,6 +829,14 @@ int gait_sample_at(const gait_params_t *p, uint32_t n, gait_sample_t *out)
     out->step = (int16_t)j;
     out->i = (uint16_t)i;
     fill(p, j, i, s0, (int32_t)i * dt, single, out);
+    return 0;
+}
+
+int gait_sample_at(const gait_params_t *p, uint32_t n, gait_sample_t *out)
+{
+    const uint32_t count = gait_sample_count(p);
+    const uint32_t s0 = count ? gait_start_samples(p) : 0u;
+    if (sample_base(p, n, count, s0, out) != 0) return -1;
     if (p->hip_mode == 1u) {
         const ct_memo_t *m = ct_constants(p, s0, count - 1u);
         if (m->tabled)
@@ -839,6 +847,22 @@ int gait_sample_at(const gait_params_t *p, uint32_t n, gait_sample_t *out)
     if (n == count - 1u) out->phase = GAIT_PHASE_END;
     support_polygon(out);
     gait_joint_refs(p, out->t_us, out->phase_human, out->q_bam);
+    return 0;
+}
+
+int gait_sample_base_at(const gait_params_t *p, uint32_t n, gait_sample_t *out)
+{
+    const uint32_t count = gait_sample_count(p);
+    const uint32_t s0 = count ? gait_start_samples(p) : 0u;
+    if (sample_base(p, n, count, s0, out) != 0) return -1;
+    if (p->hip_mode == 1u) {   /* the ZMP reference with the rest shifts, as cart_table_hip sets it */
+        const ct_memo_t *m = ct_constants(p, s0, count - 1u);
+        ct_cursor_t c;
+        cur_init(p, n, s0, &c);
+        zmp_plan(p, c.j, c.i, s0, &m->rest, out->zmp_um);
+    }
+    if (n == count - 1u) out->phase = GAIT_PHASE_END;
+    out->poly_n = 0u;
     return 0;
 }
 

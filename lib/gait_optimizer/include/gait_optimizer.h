@@ -313,7 +313,7 @@ int ga_hip_correction(const gait_params_t *p, uint8_t iterations, uint16_t n, in
  * x, then the pose ring). */
 typedef struct {
     const gait_params_t *p;
-    int32_t (*dc)[2];              /* work: dc_{j-1} then dc_j over [base, base + len) */
+    int32_t (*dc)[2];              /* work: the hip H_{j-1} = hip + dc_{j-1}, then H_j, over [base, base + len) */
     int32_t (*x)[2];               /* work: -e then the rest-shifted -e over the same rows */
     int32_t (*out)[2];
     int64_t w_q14, gq8, b[2][2], pw;

@@ -232,14 +232,33 @@ static int64_t cw_pow(int32_t r_q30, uint32_t e)
     return pl;
 }
 
-/* pose c into the ring (hip + dc_{j-1}) */
+/* pose c into the ring at its hip H_{j-1} = hip + dc_{j-1}, which the work rows hold (issue 14:
+ * the cart-table hip of a sample is computed once a window, by the first iteration, which writes
+ * H_0 = hip; the later iterations take the feet and the ZMP reference from gait_sample_base_at).
+ * The last iteration puts the gait hip of its output samples into the output rows (from its first
+ * iteration's sample, else by sampling it again), so that dc_I = H_{I-1} + d - hip. */
 static void cw_pose(ga_correct_state_t *st, uint32_t c)
 {
     gait_sample_t s;
     const uint32_t k = c % 3u;
-    (void)gait_sample_at(st->p, c, &s);
-    const int32_t *dc = st->dc[c - st->base];
-    const vec3_um_t hip = { s.hip.x + dc[0], s.hip.y + dc[1], s.hip.z };
+    int32_t *h = st->dc[c - st->base];
+    const int last = st->it + 1u >= st->iterations;
+    const uint32_t f0 = st->s0 ? st->s0 - 1u : 0u, f1 = st->s1 < st->n ? st->s1 + 1u : st->n;
+    const int output = last && c >= f0 && c < f1;
+    if (st->it == 0u || output) {
+        (void)gait_sample_at(st->p, c, &s);
+        if (st->it == 0u) {
+            h[0] = s.hip.x;
+            h[1] = s.hip.y;
+        }
+        if (output) {
+            st->out[c - f0][0] = s.hip.x;
+            st->out[c - f0][1] = s.hip.y;
+        }
+    } else {
+        (void)gait_sample_base_at(st->p, c, &s);
+    }
+    const vec3_um_t hip = { h[0], h[1], s.hip.z };
     uint32_t qr[MODEL_JOINTS], ql[MODEL_JOINTS];
     model_pose_t pose;
     ga_leg_ik(MODEL_RIGHT, &hip, &s.foot[MODEL_RIGHT], qr);
@@ -363,8 +382,7 @@ int ga_correct_begin(ga_correct_state_t *st, const gait_params_t *p, uint8_t ite
     st->x = work_um + st->len;
     st->ring = (vec3_um_t(*)[MODEL_CENTRES])(void *)(work_um + 2u * st->len);
     st->zref = (int32_t(*)[2])(void *)(st->ring + 3);
-    st->out = dc_um;
-    for (uint32_t i = 0; i < st->len; ++i) st->dc[i][0] = st->dc[i][1] = 0;
+    st->out = dc_um;   /* the work rows' H_0 = hip: written by the first iteration's poses */
     cw_iteration_start(st);
     return 0;
 }
@@ -395,7 +413,7 @@ int ga_correct_step(ga_correct_state_t *st, uint32_t units)
             for (uint32_t c = 0; c < 2u; ++c) {
                 const int64_t v = cv[c] + ((st->b[0][c] * st->pw) >> 30) + ((st->b[1][c] * pl) >> 30);
                 const int32_t d = (int32_t)((v + 32768) >> 16);
-                if (last) st->out[m - st->o0][c] = st->dc[m - st->base][c] + d;
+                if (last) st->out[m - st->o0][c] = st->dc[m - st->base][c] + d - st->out[m - st->o0][c];
                 else st->dc[m - st->base][c] += d;
             }
             st->pw = (st->pw * st->r_q30 + (1 << 29)) >> 30;
