@@ -17,8 +17,11 @@ uint32_t ga_penalty_sqrt(uint64_t x)
     if (hi == 0u) {
         return fx_isqrt32((uint32_t)x);
     }
-    const uint32_t k = (33u - (uint32_t)__builtin_clz(hi)) & ~1u;   /* 2..32: x >> k < 2^32 */
-    return fx_isqrt32((uint32_t)(x >> k)) << (k >> 1);
+    /* k = 32 - s, s = clz(hi) rounded down to even (0..30): x >> k = hi << s | lo >> (32 - s), the
+     * low word's shift split in two so that none reaches 32 (no 64-bit shift: issue 14) */
+    const uint32_t s = (uint32_t)__builtin_clz(hi) & ~1u;
+    const uint32_t top = (hi << s) | (((uint32_t)x >> 1) >> (31u - s));
+    return fx_isqrt32(top) << (16u - (s >> 1));
 }
 
 uint32_t ga_penalty_norm3(int32_t x, int32_t y, int32_t z)
@@ -140,7 +143,7 @@ static inline __attribute__((always_inline)) int32_t fitness_body(const ga_insta
     }
     int64_t f = (int64_t)zerr + (int64_t)(((uint64_t)p->w_foot_q16 * ((uint64_t)d[0] + d[1])) >> 17) +
                 (int64_t)(((uint64_t)p->w_tilt_um * ((uint64_t)tilt[0] + tilt[1])) >> 31);
-    if (ref->has_prev && p->w_smooth_q16 != 0u) {
+    if (p->w_smooth_q16 != 0u && ref->has_prev) {   /* the weight first: 0 by default */
         int64_t dx = (int64_t)hip.x - ref->prev_hip_um.x, dy = (int64_t)hip.y - ref->prev_hip_um.y;
         int64_t dz = (int64_t)hip.z - ref->prev_hip_um.z;
         uint64_t d2_mum = (uint64_t)(dx * dx + dy * dy + dz * dz) / 1000u;   /* um^2 / 1000 = um per mm */
