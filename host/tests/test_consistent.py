@@ -71,8 +71,8 @@ def test_corrected_ik_walk_plays_closer_to_the_reference():
     """The played trajectory (marcha.optimize.played, the firmware's timing) of the IK walk at the hip
     corrected twice has well under half the plain IK's mean ZMP error (the consistent-report table of
     docs/optimizer.md: 11.2 -> 1.6 mm)."""
-    base = params.default_params()
-    plain = played_figures(*walk_joints(base, "ik")).summary()
+    base = params.default_params()       # the defaults correct the hip twice (correct = 2)
+    plain = played_figures(*walk_joints(params.ParamSet(base.gait, base.ga.replace(correct=0)), "ik")).summary()
     ps = params.ParamSet(base.gait, base.ga.replace(correct=2))
     corr = played_figures(*walk_joints(ps, "ik")).summary()
     assert plain["zmp_mean_mm"] > 11.0

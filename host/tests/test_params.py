@@ -15,11 +15,20 @@ def test_defaults_are_valid_and_match_the_issue():
     assert (g.Lp, g.Ep, g.T, g.Tss, g.Tsd, g.samples_per_step, g.hip_mode) == (60.0, 10.0, 1.0, 0.7, 0.3, 80, 1)
     assert 205.0 <= g.Hc <= 215.0 < 222.76
     ga = P.GaParams()
-    # the source's pop, gens, Pc, Pm, lambda; W 4 with the IK mode and the rate limit (the source's
-    # W 0.5 stays in the faithful GA, marcha.optimize.ga.FAITHFUL)
-    assert (ga.pop, ga.gens, ga.W, ga.Pc, ga.Pm, ga.lam, ga.max_step) == (12, 12, 4.0, 0.8, 0.1, 0.4, 1.0)
+    # the source's pop, gens, Pc, Pm, lambda; W 4 with the IK mode; the played-consistent set: the
+    # hip corrected twice, the CoM-tracking fitness from the reference pose, a 2 deg rate limit
+    # (docs/optimizer/played.toml; the source's W 0.5, fitness 0, no correction stay in the faithful
+    # GA, marcha.optimize.ga.FAITHFUL)
+    assert (ga.pop, ga.gens, ga.W, ga.Pc, ga.Pm, ga.lam) == (12, 12, 4.0, 0.8, 0.1, 0.4)
+    assert (ga.correct, ga.fitness, ga.warm_start, ga.max_step) == (2, 1, 0, 2.0)
+    import tomllib
+    from pathlib import Path
+    played = tomllib.loads((Path(__file__).resolve().parents[2] / "docs/optimizer/played.toml")
+                           .read_text(encoding="utf-8"))["ga"]
+    assert all(getattr(ga, k) == v for k, v in played.items())
     from marcha.optimize.ga import FAITHFUL
     assert FAITHFUL["W"] == 0.5 and FAITHFUL["max_step"] == 0.0
+    assert FAITHFUL["fitness"] == 0 and FAITHFUL["correct"] == 0
 
 
 def test_every_field_has_a_description_unit_and_c_form():

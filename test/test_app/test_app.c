@@ -1192,6 +1192,11 @@ static void test_real_planner_with_the_com_tracking_fitness_links_targets_and_de
     m.set_params.values[GAIT_GA_P_FITNESS] = 1;
     m.set_params.values[GAIT_GA_P_W_ACC] = 5 << 16;   /* w_acc 5 */
     m.set_params.values[GAIT_GA_P_HARMONICS] = 0;     /* the GA's joints, unsmoothed */
+    /* the uncorrected reference hip, a warm start and the 1 deg rate limit (the defaults correct
+     * the hip: test_sitl's correct = 2 walk checks that planner against the Python twin) */
+    m.set_params.values[GAIT_GA_P_CORRECT] = 0;
+    m.set_params.values[GAIT_GA_P_WARM_START] = 1;
+    m.set_params.values[GAIT_GA_P_MAX_STEP] = 1000;   /* mdeg */
     int acks = count_type(HL_MSG_ACK, 0);
     host_send(HL_MSG_SET_PARAMS, &m);
     app_poll(&app);

@@ -919,11 +919,11 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
                 p(f"  {clp:<52} {figures['fitness_ik_clamped_mean']:>10,.0f} "
                   f"{figures['fitness_ik_clamped']:>12,}   {fmt_t(figures['fitness_ik_clamped'])}")
         if "fitness_default" in figures:
-            lbl = f"  IK, default config. ({figures['n_default']} inputs, rate limit on)"
+            lbl = f"  IK, default config. ({figures['n_default']} inputs, rate limit on)"   # [ga] fitness = 1, w_acc 0
             p(f"  {lbl:<52} {figures['fitness_default_mean']:>10,.0f} {figures['fitness_default']:>12,}   "
               f"{fmt_t(figures['fitness_default'], figures['fitness_default_cycles'], figures['fitness_default_pess'])}")
         if "fitness_com" in figures:
-            lbl = f"  IK, [ga] fitness = 1 (CoM tracking, w_acc on)"
+            lbl = f"  IK, [ga] fitness = 1 (CoM tracking, w_acc 5)"
             p(f"  {lbl:<52} {figures['fitness_com_mean']:>10,.0f} {figures['fitness_com']:>12,}   "
               f"{fmt_t(figures['fitness_com'], figures['fitness_com_cycles'], figures['fitness_com_pess'])}")
     else:
@@ -1109,12 +1109,17 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
                               f"clamped legs {figures['fitness_ik_clamped']:,}", "fitness_ik"))
         else:
             fit_lines.append(("analytic-IK GA", "fitness_ik"))
+    from marcha.gait.params import GaParams
+    dga = GaParams()
     if "fitness_default" in figures:
-        fit_lines.append((f"the default configuration: IK, joint-rate limit on with a previous instant, "
+        mode = (f"the CoM-tracking fitness ([ga] fitness = 1, w_acc {dga.w_acc:g})" if dga.fitness == 1
+                else "the planned-acceleration fitness ([ga] fitness = 0)")
+        fit_lines.append((f"the default configuration: IK, {mode}, "
+                          f"joint-rate limit on with a previous instant, "
                           f"{figures['n_default']} inputs, {figures['n_default_tilted']} of them with a tilted sole, "
                           f"{figures['n_default_clamped']} with a leg at a joint limit", "fitness_default"))
     if "fitness_com" in figures:
-        fit_lines.append((f"the CoM-tracking fitness, [ga] fitness = 1 with w_acc on, the default configuration's "
+        fit_lines.append((f"the CoM-tracking fitness with w_acc 5 (the defaults: {dga.w_acc:g}), the default configuration's "
                           f"{figures['n_default']} inputs", "fitness_com"))
     for mode, key in fit_lines:
         label = f" ({mode})" if mode else ""
@@ -1135,7 +1140,7 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
               f"{verdict(_step_ok(figures, key))}")
     if "window" in figures:
         w = figures["window"]
-        p(f"    firmware planner window of the default gait (gait sampling, GA, smoothing, CoM/ZMP; worst of "
+        p(f"    firmware planner window of the default gait (hip correction, gait sampling, GA, smoothing, CoM/ZMP; worst of "
           f"{w['n']} windows, window {w['worst']}) <= {BUDGET_STEP_S:.2f} s (50 % of the {w['step_s']:.2f} s step): "
           f"{w['instr']:,} instr = {fmt_budget_s(w['instr'], w['cycles'], w['pess'])}  "
           f"{verdict(w['cycles'] / F_CPU_HZ <= BUDGET_WINDOW_SHARE * w['step_s'])}")

@@ -28,22 +28,25 @@ END = "<!-- consistent-report:end -->"
 SEEDS = (1, 2, 3, 4, 5)
 STEP1 = {"W": 20.0, "w_tilt": 30.0}     # the CoM-tracking GA held to the 1 deg joint-rate limit
 
-# (title, [ga] overrides, source, seeds: the GA rows run every seed, the others are deterministic)
+# (title, [ga] overrides of the planned-acceleration set (marcha.optimize.ga.PLANNED, the previous
+# defaults) or of docs/optimizer/played.toml ("played"), source, seeds: the GA rows run every seed,
+# the others are deterministic)
 ROWS = (
     ("unoptimized reference", {}, "reference", False),
     ("plain leg IK at the cart-table hip", {}, "ik", False),
     ("leg IK at the hip corrected once (`correct = 1`)", {"correct": 1}, "ik", False),
     ("leg IK at the hip corrected twice (`correct = 2`)", {"correct": 2}, "ik", False),
     ("leg IK at the hip corrected 3 times (`correct = 3`)", {"correct": 3}, "ik", False),
-    ("GA, planned-acceleration fitness (the defaults)", {}, "optimized", True),
+    ("GA, planned-acceleration fitness (the previous defaults)", {}, "optimized", True),
     ("GA, planned-acceleration fitness, hip corrected twice", {"correct": 2}, "optimized", True),
-    ("GA, CoM-tracking fitness (`docs/optimizer/played.toml`: max_step 2)", "played", "optimized", True),
+    ("GA, CoM-tracking fitness (the defaults = `docs/optimizer/played.toml`: max_step 2)", "played", "optimized", True),
     ("GA, CoM-tracking fitness, max_step 1 (W 20, w_tilt 30)", ("played", {"max_step": 1.0, **STEP1}), "optimized", True),
 )
 
 
 def _ps(over) -> params.ParamSet:
-    base, extra = params.default_params(), {}
+    d = params.default_params()
+    base, extra = params.ParamSet(d.gait, d.ga.replace(**op.PLANNED)), {}
     if over == "played" or isinstance(over, tuple):
         base = load_params(REPO / "docs" / "optimizer" / "played.toml")
         extra = over[1] if isinstance(over, tuple) else {}

@@ -102,9 +102,10 @@ index,time_us,step,instant,flags,zmp_ref_x_um,zmp_ref_y_um,zmp_before_x_um,...
     Region("docs/optimizer.md", "test-counts", "`test/test_gait_optimizer` ({c} C tests), `host/tests/test_optimizer.py`\n"
            "({py}) and `host/tests/test_optimizer_newton.py` ({newton}, the Newton hip measurement tool)", _test_counts),
     Region("docs/optimizer.md", "current-defaults", """**Current defaults** (`data/params.toml`: cart-table hip,
-{sps} samples per step, Ep 10 mm, `[ga]` W 4, w_tilt 10, track 1, max_step 1; {n} instants),
-`marcha optimize`: ZMP error {def_zmp_mean_mm:.2f} / {def_zmp_max_mm:.2f} mm, {def_inside_pct:.0f} % inside (min margin {def_margin_min_mm:+.2f} mm), foot error
-{def_foot_mean_mm:.2f} / {def_foot_max_mm:.2f} mm, tilt {def_tilt_mean_deg:.2f} / {def_tilt_max_deg:.2f}°, **joint step {def_jump_max_deg:.2f}°**, {def_evals_mean:.1f} / {def_evals_max} evaluations per instant.""",
+{sps} samples per step, Ep 10 mm, `[ga]` W 4, w_tilt 10, track 1 and the played-consistent set: correct 2,
+fitness 1, warm_start 0, max_step 2; {n} instants), `marcha optimize`: ZMP error {cur_zmp_mean_mm:.2f} / {cur_zmp_max_mm:.2f} mm,
+{cur_inside_pct:.0f} % inside (min margin {cur_margin_min_mm:+.2f} mm), foot error {cur_foot_mean_mm:.2f} / {cur_foot_max_mm:.2f} mm, tilt
+{cur_tilt_mean_deg:.2f} / {cur_tilt_max_deg:.2f}°, **joint step {cur_jump_max_deg:.2f}°**, {cur_evals_mean:.1f} / {cur_evals_max} evaluations per instant.""",
            _opt),
     Region("docs/optimizer.md", "defaults-table", """
 | variant | ZMP err mean / max mm | inside, min margin | foot err mean / max mm | tilt mean / max deg | max joint step deg | evals mean / max |
@@ -113,25 +114,29 @@ index,time_us,step,instant,flags,zmp_ref_x_um,zmp_ref_y_um,zmp_before_x_um,...
 | previous `[ga]` defaults, cart-table hip (no limit) | {prev_zmp_mean_mm:.2f} / {prev_zmp_max_mm:.2f} | {prev_inside_pct:.0f} %, {prev_margin_min_mm:+.2f} | {prev_foot_mean_mm:.2f} / {prev_foot_max_mm:.2f} | {prev_tilt_mean_deg:.2f} / {prev_tilt_max_deg:.2f} | {prev_jump_max_deg:.2f} | {prev_evals_mean:.1f} / {prev_evals_max} |
 | + W 4, w_tilt 10, track 1 (`max_step = 0`) | {nolim_zmp_mean_mm:.2f} / {nolim_zmp_max_mm:.2f} | {nolim_inside_pct:.0f} %, {nolim_margin_min_mm:+.2f} | {nolim_foot_mean_mm:.2f} / {nolim_foot_max_mm:.2f} | {nolim_tilt_mean_deg:.2f} / {nolim_tilt_max_deg:.2f} | {nolim_jump_max_deg:.2f} | {nolim_evals_mean:.1f} / {nolim_evals_max} |
 | spec hip + limit 1° (`hip_mode = 0`) | {spec_zmp_mean_mm:.2f} / {spec_zmp_max_mm:.2f} | **{spec_inside_pct:.1f} %**, {spec_margin_min_mm:+.2f} | {spec_foot_mean_mm:.2f} / {spec_foot_max_mm:.2f} | {spec_tilt_mean_deg:.2f} / {spec_tilt_max_deg:.2f} | {spec_jump_max_deg:.2f} | {spec_evals_mean:.1f} / {spec_evals_max} |
-| **defaults**: cart-table hip + limit 1° | **{def_zmp_mean_mm:.2f} / {def_zmp_max_mm:.2f}** | **{def_inside_pct:.0f} %, {def_margin_min_mm:+.2f}** | **{def_foot_mean_mm:.2f} / {def_foot_max_mm:.2f}** | **{def_tilt_mean_deg:.2f} / {def_tilt_max_deg:.2f}** | **{def_jump_max_deg:.2f}** | **{def_evals_mean:.1f} / {def_evals_max}** |
-| defaults, smoothed ({harmonics} harmonics/cycle) | {sm_zmp_mean_mm:.2f} / {sm_zmp_max_mm:.2f} | {sm_inside_pct:.0f} %, {sm_margin_min_mm:+.2f} | {sm_foot_mean_mm:.2f} / {sm_foot_max_mm:.2f} | {sm_tilt_mean_deg:.2f} / {sm_tilt_max_deg:.2f} | {sm_jump_max_deg:.2f} | – |
+| **planned-acceleration set**: cart-table hip + limit 1° | **{def_zmp_mean_mm:.2f} / {def_zmp_max_mm:.2f}** | **{def_inside_pct:.0f} %, {def_margin_min_mm:+.2f}** | **{def_foot_mean_mm:.2f} / {def_foot_max_mm:.2f}** | **{def_tilt_mean_deg:.2f} / {def_tilt_max_deg:.2f}** | **{def_jump_max_deg:.2f}** | **{def_evals_mean:.1f} / {def_evals_max}** |
+| planned-acceleration set, smoothed ({harmonics} harmonics/cycle) | {sm_zmp_mean_mm:.2f} / {sm_zmp_max_mm:.2f} | {sm_inside_pct:.0f} %, {sm_margin_min_mm:+.2f} | {sm_foot_mean_mm:.2f} / {sm_foot_max_mm:.2f} | {sm_tilt_mean_deg:.2f} / {sm_tilt_max_deg:.2f} | {sm_jump_max_deg:.2f} | – |
 
 Neither part alone meets the targets: without the limit the GA's hip still jumps ({nolim_jump_max_deg:.2f}°), with the
 limit on the spec's hip the ZMP cannot follow ({spec_inside_pct:.1f} % inside). Together: ZMP {def_zmp_mean_mm:.2f} mm mean (≤ 10),
 {def_inside_pct:.0f} % inside (margin {def_margin_min_mm:+.2f} mm), foot {def_foot_mean_mm:.2f} mm mean (≤ 3), tilt ≤ {def_tilt_max_deg:.2f}° (≤ 2), joint step {def_jump_max_deg:.2f}° (≤ 1),
-≤ {def_evals_max} evaluations (≤ 156), and {evals_ratio:.1f}× fewer evaluations than the previous defaults ({def_evals_mean:.1f} vs {prev_evals_mean:.1f}).
+≤ {def_evals_max} evaluations (≤ 156), and {evals_ratio:.1f}× fewer evaluations than the previous `[ga]` row ({def_evals_mean:.1f} vs {prev_evals_mean:.1f}).
 The "before" pose of this reference (human joints at the cart-table hip) has a ZMP error
 of {before_zmp_mean_mm:.2f} mm mean and {before_inside_pct:.0f} % inside.
 
 **Seeds.** The maximum tilt is the figure that depends most on the seed (instants where the limit
 clamps a leg): seeds {seed} (default) / 1 / 2 / 3 give tilt max {def_tilt_max_deg:.2f} / {seed0_tilt:.2f} / {seed1_tilt:.2f} / {seed2_tilt:.2f}°, ZMP
 mean {def_zmp_mean_mm:.2f} / {seed0_zmp:.2f} / {seed1_zmp:.2f} / {seed2_zmp:.2f} mm, at least {seed_inside_min:.1f} % inside, foot mean ≤ {seed_foot_max:.2f} mm, joint step ≤ {seed_step_max:.2f}°.
-Command: `marcha optimize --params F` with F holding `[ga] seed = N`.
+Command: `marcha optimize --params F` with F holding the planned-acceleration set and `[ga] seed = N`.
 """, _opt),
     Region("docs/firmware.md", "sag-slice", "{sag_instr:,} instructions, {sag_ms:.2f} ms on the flash model "
            "(`make bench-m4`, the 2 ms budget of a slice)",
            lambda: {"sag_instr": D.bench()["sag_slice"], "sag_ms": D.bench()["sag_slice_cycles"] / 72e6 * 1e3},
            measured=True, source="make bench-m4"),
+    Region("docs/optimizer.md", "correct-cost", "worst of {win_n} windows {win_cm_s:.3f} s of 0.5 s by the flash model "
+           "({win_s:.3f} s at CPI 1.25, {win_pess_s:.3f} s at the pessimistic end), longest slice {slice_cm_ms:.2f} ms\n"
+           "of 2 ms, static RAM + worst stack {fw_total:,} B of 32 KB, the default configuration's fitness\n"
+           "{fitness_default:,} instructions of 3,000 (`make bench-m4`)", _bench, measured=True, source="make bench-m4"),
     Region("docs/optimizer.md", "atan2-cost", "{atan2_fx} by `make bench-m4`", _bench, measured=True,
            source="make bench-m4"),
     Region("docs/optimizer.md", "defaults-cost", "(static RAM + worst stack {fw_total:,} B of 32 KB, `make bench-m4`); "
@@ -179,10 +184,10 @@ Command: `marcha optimize --params F` with F holding `[ga] seed = N`.
     Region("docs/performance.md", "budgets", """
 | budget | measured | verdict |
 |---|---|---|
-| <= 3,000 instructions per fitness evaluation | joint genes {fitness:,}; IK mode, rate limit off {fitness_ik:,} (level legs {fitness_ik_level:,}, clamped legs {fitness_ik_clamped:,}); the default configuration (IK, joint-rate limit on with a previous instant; {n_default} inputs, {n_default_tilted} with a tilted sole, {n_default_clamped} with a leg at a joint limit) {fitness_default:,} | {v_fit} |
-| <= 3,000 instructions per fitness evaluation, the CoM-tracking fitness (`[ga] fitness = 1`, `w_acc` on, the default configuration's {n_default} inputs) | {fitness_com:,} (mean {fitness_com_mean:,.0f}) | {v_fit_com} |
+| <= 3,000 instructions per fitness evaluation | joint genes {fitness:,}; IK mode, rate limit off {fitness_ik:,} (level legs {fitness_ik_level:,}, clamped legs {fitness_ik_clamped:,}); the default configuration (IK, the CoM-tracking fitness with `w_acc` 0, joint-rate limit on with a previous instant; {n_default} inputs, {n_default_tilted} with a tilted sole, {n_default_clamped} with a leg at a joint limit) {fitness_default:,} | {v_fit} |
+| <= 3,000 instructions per fitness evaluation, the CoM-tracking fitness with `w_acc` 5 (not the defaults: `w_acc` 0; the default configuration's {n_default} inputs) | {fitness_com:,} (mean {fitness_com_mean:,.0f}) | {v_fit_com} |
 | replanning of one step within 50 % of a 1 s step at 72 MHz | joint genes {replan_step_s:.3f} s at CPI 1.25, {replan_step_cm_s:.3f} s by the flash model, {replan_step_pess_s:.3f} s at the pessimistic end; IK mode {replan_step_ik_s:.3f} / {replan_step_ik_cm_s:.3f} / {replan_step_ik_pess_s:.3f} s | {v_step} on the flash model |
-| the firmware planner window of the default gait (gait sampling, GA, smoothing, CoM/ZMP) within 50 % of its step | worst of {win_n} windows: {win_s:.3f} s at CPI 1.25, {win_cm_s:.3f} s by the flash model, {win_pess_s:.3f} s at the pessimistic end | {v_win} on the flash model |
+| the firmware planner window of the default gait (the hip correction `correct = 2`, gait sampling, GA, smoothing, CoM/ZMP) within 50 % of its step | worst of {win_n} windows: {win_s:.3f} s at CPI 1.25, {win_cm_s:.3f} s by the flash model, {win_pess_s:.3f} s at the pessimistic end | {v_win} on the flash model |
 | every planner slice <= 2 ms | worst slice ({win_slice_kind}): {slice_ms:.2f} ms at CPI 1.25, {slice_cm_ms:.2f} ms by the flash model, {slice_pess_ms:.2f} ms at the pessimistic end | {v_slice} on the flash model |
 | static RAM + worst-case stack <= 32 KB | the firmware's portable core linked in (`firmware/marcha_fw.c` + lib/) {fw_ram:,} B + {fw_stack_bound:,} B stack bound = {fw_total:,} B | {v_ram} (the Teensy core's own RAM, about 1-2 KB, not included) |
 | accuracy vs the double model <= 0.1 mm on soles, CoM, ZMP | default gait ({n_gait} samples) and {n_pose} model poses: worst {acc_sole:.1f} um sole, {acc_com:.1f} um CoM, {acc_zmp:.1f} um ZMP | {v_acc} |

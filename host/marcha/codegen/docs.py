@@ -260,13 +260,18 @@ def optimize_run(overrides: tuple = ()) -> dict:
 
 
 def optimizer_figures() -> dict:
-    base = optimize_run()
-    v = {"n": base["after"]["instants"], "k": base["params"].gait.k, "sps": base["params"].gait.samples_per_step}
+    from marcha.optimize.ga import PLANNED as planned   # docs/optimizer.md's defaults table overrides it
+    PLANNED = tuple(("ga", k, v) for k, v in planned.items())
+    cur = optimize_run()
+    base = optimize_run(PLANNED)
+    v = {"n": cur["after"]["instants"], "k": cur["params"].gait.k, "sps": cur["params"].gait.samples_per_step}
     for key, ov in (("faith", (("file", "docs/optimizer/faithful.toml"),)),
-                    ("prev", (("ga", "W", 0.5), ("ga", "w_tilt", 0.0), ("ga", "track", 0.0), ("ga", "max_step", 0.0))),
-                    ("nolim", (("ga", "max_step", 0.0),)),
-                    ("spec", (("gait", "hip_mode", 0),)),
-                    ("def", ())):
+                    ("prev", PLANNED + (("ga", "W", 0.5), ("ga", "w_tilt", 0.0), ("ga", "track", 0.0),
+                                        ("ga", "max_step", 0.0))),
+                    ("nolim", PLANNED + (("ga", "max_step", 0.0),)),
+                    ("spec", PLANNED + (("gait", "hip_mode", 0),)),
+                    ("def", PLANNED),
+                    ("cur", ())):
         s = optimize_run(ov)["after"]
         for f in ("zmp_mean_mm", "zmp_max_mm", "inside_pct", "margin_min_mm", "foot_mean_mm", "foot_max_mm",
                   "tilt_mean_deg", "tilt_max_deg", "jump_max_deg", "evals_mean", "evals_max"):
@@ -279,7 +284,7 @@ def optimizer_figures() -> dict:
     v.update(before_zmp_mean_mm=b["zmp_mean_mm"], before_inside_pct=b["inside_pct"],
              harmonics=base["params"].ga.harmonics, evals_ratio=v["prev_evals_mean"] / v["def_evals_mean"])
     for i, seed in enumerate((1, 2, 3)):
-        s = optimize_run((("ga", "seed", seed),))["after"]
+        s = optimize_run(PLANNED + (("ga", "seed", seed),))["after"]
         v[f"seed{i}_tilt"], v[f"seed{i}_zmp"] = s["tilt_max_deg"], s["zmp_mean_mm"]
         v[f"seed{i}_inside"], v[f"seed{i}_foot"] = s["inside_pct"], s["foot_mean_mm"]
         v[f"seed{i}_step"] = s["jump_max_deg"]
