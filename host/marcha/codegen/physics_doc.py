@@ -24,14 +24,18 @@ END = "<!-- physics-report:end -->"
 WALKS = (
     ("(a) unoptimized reference", None, "reference"),
     ("(b) the source's GA (`docs/optimizer/faithful.toml`)", "docs/optimizer/faithful.toml", "optimized"),
-    ("(c) plain leg IK at the cart-table hip, no GA", None, "ik"),
+    ("(c) plain leg IK at the cart-table hip, no GA", "plain", "ik"),
     ("(d) the defaults (`host/examples/default.toml`)", None, "optimized"),
 )
 
 
 def _params(rel: str | None):
-    from marcha.gait.params import default_params
+    """The defaults (None), "plain": the defaults without the hip correction (correct = 0), or a file."""
+    from marcha.gait.params import ParamSet, default_params
     from marcha.gait.paramfile import load_params
+    if rel == "plain":
+        d = default_params()
+        return ParamSet(d.gait, d.ga.replace(correct=0))
     return default_params() if rel is None else load_params(REPO / rel)
 
 

@@ -14,6 +14,7 @@ from dataclasses import replace
 
 from marcha.codegen.physics_doc import DOC, write_or_check
 from marcha.gait.paramfile import check_app_table
+from marcha.gait import params
 from marcha.gait.params import default_params
 from marcha.optimize.walks import walk_joints
 from marcha.physics.walk import metrics, play, trajectory
@@ -32,7 +33,8 @@ def rows() -> list[dict]:
     out = []
     for source, over in ROWS:
         app = check_app_table(over)
-        traj = trajectory(*walk_joints(ps, source, app=app), label=source)
+        pw = params.ParamSet(ps.gait, ps.ga.replace(correct=0)) if source == "ik" else ps   # plain IK
+        traj = trajectory(*walk_joints(pw, source, app=app), label=source)
         v = replace(Variant("nominal"), compliance=(app["servo_margin"], app["servo_slope"], app["servo_punch"]))
         m = metrics(play(traj, v, stop_on_fall=False))
         out.append(dict(m, source=source, slope=app["servo_slope"], sag_ff=app["sag_ff"]))
