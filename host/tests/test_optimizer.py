@@ -168,8 +168,9 @@ def test_joint_rate_limit_bounds_every_step_and_binds(mode):
     neighbouring instants (20 samples per step: the unlimited runs step by several degrees), and
     the limit is reached (it binds)."""
     refs = _gait_refs(k=2, samples_per_step=20)
-    free = op.optimize_gait(refs, op.ga_params(pop=8, gens=6, max_step=0.0, **mode))
-    lim = op.optimize_gait(refs, op.ga_params(pop=8, gens=6, max_step=1.5, **mode))
+    planned = {"fitness": 0, "warm_start": 1}   # the planned-acceleration GA (these refs carry no CoM target)
+    free = op.optimize_gait(refs, op.ga_params(pop=8, gens=6, max_step=0.0, **planned, **mode))
+    lim = op.optimize_gait(refs, op.ga_params(pop=8, gens=6, max_step=1.5, **planned, **mode))
     step = lambda run: np.degrees(np.abs(np.diff(np.concatenate([q[:, :4] for q in run.joints_rad()], 1), axis=0))).max()
     assert step(free) > 3.0
     assert step(lim) <= 1.5 + 1e-6

@@ -10,7 +10,9 @@ from marcha.gait import params
 
 
 def _refs(n: int = 60):
-    ps = params.default_params()
+    """The previous [ga] defaults (op.PLANNED): the Newton hip zeroes the planned-acceleration ZMP error."""
+    d = params.default_params()
+    ps = params.ParamSet(d.gait, d.ga.replace(**op.PLANNED))
     return ps, op.refs_from_gait(gait.reference(ps.gait))[:n]
 
 
