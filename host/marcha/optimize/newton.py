@@ -66,7 +66,7 @@ def main(argv=None) -> int:
     ap.add_argument("--max-step", type=float, default=0.0)
     a = ap.parse_args(argv)
     ps, g, refs = op.load_gait_refs(a.params)
-    fp = op.ga_fixed(ps.ga)
+    fp = op.ga_fixed(ps.ga.replace(fitness=0))   # it zeroes the planned-acceleration ZMP (fitness 0)
     hips, qr, ql, evals = newton_hips(refs, fp, a.iters, a.max_step)
     s = op.summary(refs, qr, ql, hips, evals)
     dt = refs[1].t - refs[0].t
