@@ -68,10 +68,10 @@ def _params(values: dict):
 def planned_walk(ps, source: str):
     """(gait reference, joints (n, 10) rad, hips (n, 3) mm, GA evaluations per instant) of the
     optimizer's walk (source "optimized" or "smoothed", as marcha.optimize.walks.walk_joints)."""
-    from marcha.gait import reference as gait
+    from marcha.optimize import consistent
     from marcha.optimize import ga as op
-    ref = gait.reference(ps.gait)
-    run = op.optimize_gait(op.refs_from_gait(ref), ps.ga)
+    ref, refs = consistent.gait_refs(ps)   # the corrected hip and the CoM targets when [ga] asks for them
+    run = op.optimize_gait(refs, ps.ga)
     qr, ql = run.joints_rad()
     q, hip = np.concatenate([qr, ql], 1), np.asarray(run.hip, dtype=float)
     if source == "smoothed":
