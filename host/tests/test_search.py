@@ -199,3 +199,117 @@ def test_search_bench_checks_the_firmware_limits_first(tmp_path):
     p.write_text("[gait]\nLp = 80.0\n")
     r = CliRunner().invoke(main, ["search", "bench", str(p), "--elf", str(tmp_path / "none.elf")])
     assert r.exit_code == 1 and "within the firmware's limits" in r.output and "none.elf: no such file" in r.output
+
+
+# ---------------------------------------------------------------- the plan, its goals, the [app] group
+SAG = """
+[search]
+seed = 5
+popsize = 2
+steps = 2
+cases = ["nominal"]
+[fixed.gait]
+samples_per_step = 40
+[fixed.ga]
+pop = 6
+gens = 4
+correct = 1
+fitness = 1
+warm_start = 0
+max_step = 0.0
+[fixed.app]
+sag_ff = 100
+servo_punch = 40
+[space.gait]
+Lp = { min = 40.0, max = 100.0, start = 60.0 }
+[space.app]
+servo_slope = { min = 16, max = 64, start = 32 }
+"""
+
+
+def test_the_app_group_is_fixed_or_searched_and_reaches_the_tasks():
+    """[fixed.app] and [space.app]: the firmware application group (servo compliance, sag feed-forward)
+    is part of every candidate; servo_slope is searched over its allowed values 16, 32, 64."""
+    sp = loads_space(SAG, "sag.toml")
+    assert [d.key for d in sp.dims] == ["gait.Lp", "app.servo_slope"]
+    assert sp.dims[1].choices == (16, 32, 64) and sp.dims[1].unit_of(32) == 0.5
+    t = R.task_of(sp, 0, [0.5, 0.0])
+    assert t["rejected"] is None
+    assert t["values"]["app"]["sag_ff"] == 100 and t["values"]["app"]["servo_punch"] == 40
+    assert t["values"]["app"]["servo_slope"] == 16 and t["values"]["app"]["servo_margin"] == 1   # the default
+    assert [R.task_of(sp, 0, [0.5, u])["values"]["app"]["servo_slope"] for u in (0.26, 0.74, 1.0)] == [32, 32, 64]
+    assert t["values"]["ga"]["correct"] == 1 and t["values"]["gait"]["Lp"] == 70.0
+
+
+@pytest.mark.parametrize("text, where", [
+    ("[fixed.app]\nsag_ff = 300\n", r"fixed\.app\.sag_ff: 300 % is outside the allowed range 0\.\.200"),
+    ("[fixed.app]\nservo_slope = 33\n", r"fixed\.app\.servo_slope: 33 is not allowed; allowed: one of 2, 4, 8"),
+    ("[fixed.app]\nsag = 1\n", r"fixed\.app\.sag: unknown field of \[app\]"),
+    ("[space.app]\nservo_slope = { min = 17, max = 31 }\n", r"space\.app\.servo_slope: 17\.\.31 holds fewer than two"),
+    ("[space.app]\nsag_ff = { min = 0, max = 100, step = 5 }\n", r"space\.app\.sag_ff\.step: an \[app\] field is a whole number"),
+    ("[space.app]\nsag_ff = { min = 0, max = 250 }\n", r"space\.app\.sag_ff\.max: 250 % is outside the allowed range 0\.\.200"),
+])
+def test_a_bad_app_entry_names_the_field_and_the_range(text, where):
+    base = "[space.gait]\nLp = { min = 40.0, max = 80.0 }\nT = { min = 0.5, max = 1.0 }\n"
+    with pytest.raises(SpaceError, match=where):
+        loads_space(base + text, "s.toml")
+
+
+def test_the_search_plans_with_the_correction_and_plays_the_sag_goals():
+    """A candidate's walk is the plan of marcha.optimize.walks (the [ga] correct hip, the fitness 1
+    targets); its played figures are of that plan, whatever sag_ff; the physics walk plays the sag
+    feed-forward's goals on servos with the [app] compliance."""
+    from marcha.optimize.played import played_figures
+    from marcha.optimize.walks import walk_joints
+    from marcha.search.evaluate import _params, evaluate, servo_goals
+    sp = loads_space(SAG, "sag.toml")
+    t = R.task_of(sp, 0, sp.u0())
+    ps, app = _params(t["values"])
+    ref, q, hip, _ = planned_walk(ps, "optimized")
+    ref2, q2, hip2 = walk_joints(ps, "optimized")
+    assert np.array_equal(q, q2) and np.array_equal(hip, hip2) and np.array_equal(ref.hip, ref2.hip)
+    ps0, _ = _params({"gait": t["values"]["gait"], "ga": dict(t["values"]["ga"], correct=0)})
+    assert np.abs(planned_walk(ps0, "optimized")[0].hip - ref.hip).max() > 1.0      # the correction moved it
+    goals = servo_goals(ref, q, hip, app)
+    assert np.abs(np.degrees(goals - q)).max() > 1.0                               # sag offsets of degrees
+    plan_pf = played_figures(ref, q, hip).summary()
+    goal_pf = played_figures(ref, goals, hip).summary()
+    # on the goals the sag offsets would count as pose errors (a ZMP outside the polygon at the switches)
+    assert plan_pf["inside_pct"] == 100.0 and plan_pf["margin_min_mm"] > 5.0
+    assert goal_pf["zmp_max_mm"] > plan_pf["zmp_max_mm"] + 10.0 and goal_pf["margin_min_mm"] < 0.0
+    r100 = evaluate(t)
+    r0 = evaluate(dict(t, values=dict(t["values"], app=dict(t["values"]["app"], sag_ff=0))))
+    assert r100["played"] == plan_pf and r0["played"] == plan_pf
+    assert r100["cases"][0]["forward_mm"] != r0["cases"][0]["forward_mm"]          # physics walks the goals
+    # another compliance, another walk
+    rs = evaluate(R.task_of(sp, 0, [sp.u0()[0], 1.0]))
+    assert rs["values"]["app"]["servo_slope"] == 64 and rs["cases"][0]["forward_mm"] != r100["cases"][0]["forward_mm"]
+
+
+def test_the_best_file_keeps_the_app_group(tmp_path):
+    from marcha.gait.paramfile import load_param_file
+    sp = loads_space(SAG, "sag.toml")
+    t = R.task_of(sp, 0, [0.5, 1.0])
+    r = dict(t, feasible=False, fail="test", f=1.0)
+    p = tmp_path / "best.toml"
+    p.write_text(R.best_param_text(sp, r))
+    pf = load_param_file(p)
+    assert pf.app["sag_ff"] == 100 and pf.app["servo_slope"] == 64 and pf.app["servo_punch"] == 40
+    assert pf.params.ga.correct == 1 and pf.params.gait.Lp == 70.0
+
+
+def test_physics_play_reports_the_played_figures_of_the_plan(tmp_path):
+    """marcha physics play / robustness: the played figures are of the plan, so sag_ff (which only
+    offsets the goals) leaves them as they are."""
+    import json
+    out = {}
+    for ff in (0, 100):
+        p = tmp_path / f"p{ff}.toml"
+        p.write_text(f"[gait]\nk = 2\nsamples_per_step = 20\n[ga]\npop = 6\ngens = 4\ncorrect = 1\nfitness = 1\n"
+                     f"warm_start = 0\n[app]\nsag_ff = {ff}\n")
+        r = CliRunner().invoke(main, ["physics", "play", str(p), "--source", "ik", "--out", str(tmp_path / f"o{ff}"),
+                                      "--no-gif", "--no-plots"])
+        assert r.exit_code == 0, r.output
+        out[ff] = json.loads((tmp_path / f"o{ff}" / "metrics.json").read_text())
+    assert out[100]["played"] == out[0]["played"] and out[0]["played"]["inside_pct"] > 90.0
+    assert out[100]["forward_mm"] != out[0]["forward_mm"]

@@ -18,20 +18,22 @@ def _gait_params(params_file):
 
 
 def _trajectory(source_path: str, params_file: str | None, source: str):
-    """A CSV (the gait reference from --params or the defaults) or a parameter file (planned and
-    optimized here)."""
+    """(walk played, its plan) of a CSV (the gait reference from --params or the defaults; the plan
+    is the CSV itself) or a parameter file (planned and optimized here; the walk played is the plan
+    turned into the servo goals by the [app] sag feed-forward)."""
     from marcha.physics import walk
     p = Path(source_path)
     if not p.is_file():
         raise CliError(f"{source_path}: no such file")
     try:
         if p.suffix.lower() == ".csv":
-            return walk.read_csv(p, _gait_params(params_file).gait)
+            traj = walk.read_csv(p, _gait_params(params_file).gait)
+            return traj, traj
         if params_file:
             raise CliError("--params is for a CSV; a parameter file already holds the parameters")
         from marcha.gait.paramfile import load_param_file
         pf = load_param_file(p)
-        return _from_params(pf.params, source, f"{p.name} ({source})", pf.app)
+        return _walks(pf.params, source, f"{p.name} ({source})", pf.app)
     except walk.WalkError as e:
         raise CliError(str(e)) from None
 
@@ -55,16 +57,27 @@ def compliance_of(pf) -> tuple[int, int, int]:
 def _from_params(ps, source: str, label: str, app: dict | None = None):
     """The walk of a parameter set; app: its [app] table (the sag feed-forward sag_ff turns the joints
     into the goals the firmware sends)."""
+    return _walks(ps, source, label, app)[0]
+
+
+def _walks(ps, source: str, label: str, app: dict | None = None):
+    """(goals, plan) of a parameter set: the plan is the joints the robot is meant to take (the played
+    trajectory's figures are of it), the goals what the firmware sends the servos (the plan with the
+    [app] sag feed-forward's offsets; sag_ff 0 or no app: the plan itself)."""
     from tqdm import tqdm
     from marcha.gait.reference import sample_times
     from marcha.optimize.walks import walk_joints
     from marcha.physics import walk
-    if app and app.get("sag_ff", 0):
-        label += f" sag_ff {app['sag_ff']} %"
     if source in ("optimized", "smoothed"):
         with tqdm(total=len(sample_times(ps.gait)), desc="optimizing", unit="instant", leave=False) as bar:
-            return walk.trajectory(*walk_joints(ps, source, bar.update, app=app), label)
-    return walk.trajectory(*walk_joints(ps, source, app=app), label)
+            ref, q, hip = walk_joints(ps, source, bar.update)
+    else:
+        ref, q, hip = walk_joints(ps, source)
+    plan = walk.trajectory(ref, q, hip, label)
+    if not (app and app.get("sag_ff", 0)):
+        return plan, plan
+    from marcha.optimize import sag
+    return walk.trajectory(ref, sag.compensate(ref, q, hip, app), hip, label + f" sag_ff {app['sag_ff']} %"), plan
 
 
 def _case(name: str):
@@ -101,13 +114,13 @@ def play_cmd(source_path, params_file, source, case_name, out_dir, gif, fps, plo
     report the walking figures."""
     from marcha.physics import walk
     from dataclasses import replace
-    traj = _trajectory(source_path, params_file, source)
+    traj, plan = _trajectory(source_path, params_file, source)
     # the servos' compliance of the parameter file, as the firmware writes it at torque-on
     variant = replace(_case(case_name), compliance=compliance_of(_param_file(source_path, params_file)))
     pb = walk.play(traj, variant, frames_every_s=1.0 / fps if gif else None, stop_on_fall=False)
     m = walk.metrics(pb)
     from marcha.optimize.played import format_played, played_figures
-    pf = played_figures(traj.ref, traj.q, traj.hip).summary()
+    pf = played_figures(plan.ref, plan.q, plan.hip).summary()   # of the plan, not the sag offsets
     m["played"] = pf
     out = Path(out_dir)
     try:
@@ -143,7 +156,7 @@ def robustness_cmd(params_file, source, out_dir, jobs) -> None:
     torso +10 %, 10 ms latency, all combined; one table, one row a case."""
     from marcha.physics import robustness, walk
     from dataclasses import replace
-    traj = _trajectory(params_file, None, source)
+    traj, plan = _trajectory(params_file, None, source)
     comp = compliance_of(_param_file(params_file, None))
     rows = robustness.run_cases(traj, cases=[replace(v, compliance=comp) for v in robustness.CASES], jobs=jobs)
     table = walk.markdown_table(rows)
@@ -157,8 +170,9 @@ def robustness_cmd(params_file, source, out_dir, jobs) -> None:
     from marcha.optimize.played import format_played, played_figures
     click.echo(f"{traj.label}: {traj.duration_s:.2f} s walk, {len(rows)} cases")
     click.echo(table, nl=False)
-    click.echo("played trajectory (the same goals in every case; multi-body ZMP of the link centres, no physics):")
-    click.echo(format_played(played_figures(traj.ref, traj.q, traj.hip).summary()))
+    click.echo("played trajectory (the plan the goals of every case are made from; multi-body ZMP of the link "
+               "centres, no physics):")
+    click.echo(format_played(played_figures(plan.ref, plan.q, plan.hip).summary()))
     click.echo(f"wrote {out / 'robustness.csv'}, {out / 'robustness.md'}")
 
 

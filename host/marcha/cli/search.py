@@ -37,8 +37,11 @@ def _describe(space) -> list[str]:
     lines.append("constraints: no fall in any case; on-chip planner window (proxy) <= "
                  f"{t['window_share']:g} T; played ZMP error mean "
                  + (f"<= {t['played_zmp_mean_mm']:g} mm" if t["played_zmp_mean_mm"] is not None else "(off)")
+                 + "; max " + (f"<= {t['played_zmp_max_mm']:g} mm" if t["played_zmp_max_mm"] is not None else "(off)")
                  + "; played ZMP inside the support polygon "
-                 + (f">= {t['played_inside_pct']:g} %" if t["played_inside_pct"] is not None else "(off)"))
+                 + (f">= {t['played_inside_pct']:g} %" if t["played_inside_pct"] is not None else "(off)")
+                 + ", smallest margin "
+                 + (f">= {t['played_margin_min_mm']:g} mm" if t["played_margin_min_mm"] is not None else "(off)"))
     for d in space.dims:
         unit = "" if d.unit == "1" else f" {d.unit}"
         lines.append(f"  {d.key:<22} {d.lo:g}..{d.hi:g}{unit}, start {d.start:g}" + (f", step {d.step:g}" if d.step else ""))

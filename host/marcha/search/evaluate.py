@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -61,17 +62,23 @@ def support_margin(rec: dict, walk_mask: np.ndarray) -> np.ndarray:
 
 
 def _params(values: dict):
+    """(ParamSet, validated [app] table: missing fields take their defaults) of a candidate's values."""
     from marcha.gait import params as P
-    return P.ParamSet(gait=P.make("gait", values["gait"]), ga=P.make("ga", values["ga"]))
+    from marcha.gait.paramfile import check_app_table
+    ps = P.ParamSet(gait=P.make("gait", values["gait"]), ga=P.make("ga", values["ga"]))
+    return ps, check_app_table(values.get("app", {}))
 
 
 def planned_walk(ps, source: str):
     """(gait reference, joints (n, 10) rad, hips (n, 3) mm, GA evaluations per instant) of the
-    optimizer's walk (source "optimized" or "smoothed", as marcha.optimize.walks.walk_joints)."""
+    optimizer's walk (source "optimized" or "smoothed", as marcha.optimize.walks.walk_joints): the
+    plan, on the hip corrected ``[ga] correct`` times and with the ``[ga] fitness`` targets
+    (marcha.optimize.consistent.gait_refs); the reference returned is the corrected one."""
     from marcha.gait import reference as gait
+    from marcha.optimize import consistent
     from marcha.optimize import ga as op
-    ref = gait.reference(ps.gait)
-    run = op.optimize_gait(op.refs_from_gait(ref), ps.ga)
+    ref, refs = consistent.gait_refs(ps, gait.reference(ps.gait))
+    run = op.optimize_gait(refs, ps.ga)
     qr, ql = run.joints_rad()
     q, hip = np.concatenate([qr, ql], 1), np.asarray(run.hip, dtype=float)
     if source == "smoothed":
@@ -79,6 +86,15 @@ def planned_walk(ps, source: str):
         q = op.smooth_joints(q, ps.ga.harmonics, n)
         hip = op.smooth_joints(hip, ps.ga.harmonics, n)
     return ref, q, hip, np.array([r.evals for r in run.results])
+
+
+def servo_goals(ref, q, hip, app: dict) -> np.ndarray:
+    """The goals (n, 10) rad the firmware sends for planned joints q: the [app] table's sag
+    feed-forward (marcha.optimize.sag; sag_ff 0: the plan itself)."""
+    if not app.get("sag_ff", 0):
+        return q
+    from marcha.optimize import sag
+    return sag.compensate(ref, q, hip, app)
 
 
 def evaluate(task: dict) -> dict:
@@ -101,7 +117,7 @@ def evaluate(task: dict) -> dict:
 
     if task.get("rejected"):
         return done(stages, task["rejected"])
-    ps = _params(task["values"])
+    ps, app = _params(task["values"])
     ref, q, hip, evals = planned_walk(ps, task["source"])
     n = ps.gait.samples_per_step
     win = window_times_s(np.asarray(evals), n, ps.ga.harmonics)
@@ -111,22 +127,34 @@ def evaluate(task: dict) -> dict:
     if win.max() > budget:
         return done(stages - 1 + min(1.0, win.max() / budget - 1.0) * 0.99,
                     f"on-chip planner window {win.max():.3f} s > {budget:.3f} s ({task['targets']['window_share']:g} T)")
+    # the played figures of the plan: the poses the robot is meant to take (the sag feed-forward's
+    # offsets make compliant servos reach them; on the goals they would be counted as pose errors)
     pf = played_figures(ref, q, hip).summary()
     res["played"] = pf
-    tz, ti = task["targets"].get("played_zmp_mean_mm"), task["targets"].get("played_inside_pct")
+    tg = task["targets"]
+    tz, ti = tg.get("played_zmp_mean_mm"), tg.get("played_inside_pct")
+    tx, tm = tg.get("played_zmp_max_mm"), tg.get("played_margin_min_mm")
     miss = []
     if tz is not None and pf["zmp_mean_mm"] > tz:
         miss.append(f"played ZMP error mean {pf['zmp_mean_mm']:.1f} mm > {tz:g} mm")
+    if tx is not None and pf["zmp_max_mm"] > tx:
+        miss.append(f"played ZMP error max {pf['zmp_max_mm']:.1f} mm > {tx:g} mm")
     if ti is not None and pf["inside_pct"] < ti:
         miss.append(f"played ZMP inside {pf['inside_pct']:.1f} % < {ti:g} %")
+    if tm is not None and pf["margin_min_mm"] < tm:
+        miss.append(f"played ZMP margin min {pf['margin_min_mm']:.1f} mm < {tm:g} mm")
     if miss:
         excess = (max(0.0, pf["zmp_mean_mm"] - tz) / tz if tz else 0.0) + \
-                 (max(0.0, ti - pf["inside_pct"]) / max(ti, 1e-9) if ti else 0.0)
+                 (max(0.0, pf["zmp_max_mm"] - tx) / tx if tx else 0.0) + \
+                 (max(0.0, ti - pf["inside_pct"]) / max(ti, 1e-9) if ti else 0.0) + \
+                 (max(0.0, tm - pf["margin_min_mm"]) / max(abs(tm), 1.0) if tm is not None else 0.0)
         return done(stages - 2 + min(1.0, excess) * 0.99, "; ".join(miss))
-    traj = walk.trajectory(ref, q, hip, f"candidate {task['index']}")
+    # physics plays the goals, on servos with the [app] group's compliance (as the firmware's torque-on)
+    traj = walk.trajectory(ref, servo_goals(ref, q, hip, app), hip, f"candidate {task['index']}")
+    comp = (app["servo_margin"], app["servo_slope"], app["servo_punch"])
     speeds, margins = [], []
     for i, v in enumerate(cases):
-        pb = walk.play(traj, v)
+        pb = walk.play(traj, replace(v, compliance=comp))
         m = walk.metrics(pb)
         r = pb.rec
         mask = r["t"] >= 0.0
@@ -135,7 +163,9 @@ def evaluate(task: dict) -> dict:
                "forward_mm": m["forward_mm"], "walk_s": m["walk_s"],
                "speed_mm_s": m["forward_mm"] / m["walk_s"] if m["walk_s"] > 0 else 0.0,
                "margin_mm": float(np.percentile(mg, 5)) if len(mg) else float("nan"),
-               "cop_err_mean_mm": m["cop_err_mean_mm"], "max_slip_mm": m["max_slip_mm"]}
+               "cop_err_mean_mm": m["cop_err_mean_mm"], "max_slip_mm": m["max_slip_mm"],
+               "heading_change_deg": m["heading_change_deg"], "lateral_drift_mm": m["lateral_drift_mm"],
+               "clearance_mm": m["swing_achieved_mean_mm"]}
         res["cases"].append(row)
         if m["fell"]:
             got = max(0.0, min(1.0, (m["fell_at_s"] or 0.0) / max(m["walk_s"], 1e-9)))

@@ -131,7 +131,7 @@ def task_of(space: Space, index: int, u) -> dict:
     ps, why, notes = decode(space, u)
     values = space.values(u)
     if ps is not None:
-        values = {"gait": ps.gait.as_dict(), "ga": ps.ga.as_dict()}
+        values = {"gait": ps.gait.as_dict(), "ga": ps.ga.as_dict(), "app": values["app"]}
     return {"index": index, "u": [float(x) for x in u], "values": values, "rejected": why, "repairs": notes,
             "cases": space.cases, "source": space.settings["source"], "targets": space.targets}
 
@@ -273,8 +273,10 @@ def front_plot(results: list[dict], fr: list[dict], path: Path) -> Path:
 
 def best_param_text(space: Space, r: dict) -> str:
     from marcha.gait import params as P
-    from marcha.gait.paramfile import ParamFile, defaults_param_file, to_toml
+    from marcha.gait.paramfile import ParamFile, to_toml
+    from marcha.gait.paramfile import check_app_table
     ps = P.ParamSet(gait=P.make("gait", r["values"]["gait"]), ga=P.make("ga", r["values"]["ga"]))
+    app = check_app_table(r["values"].get("app", {}))
     if r["feasible"]:
         status = (f"walks every case of the robustness set ({', '.join(v.name for v in space.cases)}) for "
                   f"{ps.gait.k} steps: worst-case speed {r['speed_mm_s']:.1f} mm/s, worst-case CoP margin "
@@ -283,7 +285,8 @@ def best_param_text(space: Space, r: dict) -> str:
     else:
         status = f"NO candidate met every constraint; this one got furthest: {r['fail']}"
     header = (f"marcha search: candidate {r['index']} of {space.source} (seed {space.settings['seed']})\n{status}")
-    return to_toml(ParamFile("search", ps, defaults_param_file().app), header, app_commented=True)
+    # the [app] group as walked (servo compliance, sag feed-forward): the physics commands read it too
+    return to_toml(ParamFile("search", ps, app), header)
 
 
 def write_outputs(space: Space, st: State, out_dir: Path) -> dict:

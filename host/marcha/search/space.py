@@ -22,10 +22,16 @@ the table and field, the value and the allowed range).
     T = { min = 0.4, max = 1.2, start = 1.0 }
     [space.ga]
     pop = { min = 4, max = 16 }
+    [fixed.app]              # the firmware application group (data/protocol.toml): servo compliance
+    sag_ff = 100             # and the sag feed-forward, which the physics walks play (fixed or searched;
+    [space.app]              # a field with a set of values, servo_slope, takes the one nearest u's
+    servo_slope = { min = 16, max = 64 }   # place among them)
 
     [targets]                # constraints besides "every case walks every step without a fall"
     played_zmp_mean_mm = 40.0     # the played trajectory's mean ZMP error at most this (omit: off)
+    played_zmp_max_mm = 25.0      # its largest ZMP error at most this (omit: off)
     played_inside_pct = 70.0      # its ZMP inside the support polygon at least this % of the ticks
+    played_margin_min_mm = 10.0   # its smallest margin inside that polygon at least this (omit: off)
     window_share = 0.5            # the on-chip planner window (proxy) within this share of T
 
 A candidate is a point u of the unit cube [0, 1]^d (one coordinate per searched field, in file
@@ -33,6 +39,8 @@ order); ``decode`` maps it to a parameter set: each field ``min + u (max - min)`
 integer field or to its step, then the cross-field rules the firmware checks are met where that
 is a rounding (T to a whole number of microseconds per sample, Tsd to the sample grid, Tss = T - Tsd,
 Fp at least Lcp); what then still fails validation is a rejected candidate (its ParamError).
+The [app] fields are whole numbers of their protocol.toml ranges; one with a set of values
+(servo_slope) is searched over the index of that set.
 """
 from __future__ import annotations
 
@@ -51,12 +59,15 @@ SEARCH_KEYS = {"seed": (0, 2 ** 32 - 1, int), "generations": (1, 10000, int), "p
                "sigma": (1e-3, 1.0, float), "steps": None, "cases": None, "source": None}
 SEARCH_DEFAULTS = {"seed": 17, "generations": 8, "popsize": 6, "sigma": 0.25, "steps": 20, "cases": "all",
                    "source": "optimized"}
-TARGET_KEYS = {"played_zmp_mean_mm": (0.0, 1e6), "played_inside_pct": (0.0, 100.0), "window_share": (0.01, 1.0)}
-TARGET_DEFAULTS = {"played_zmp_mean_mm": None, "played_inside_pct": None, "window_share": 0.5}
+TARGET_KEYS = {"played_zmp_mean_mm": (0.0, 1e6), "played_zmp_max_mm": (0.0, 1e6), "played_inside_pct": (0.0, 100.0),
+               "played_margin_min_mm": (-1e6, 1e6), "window_share": (0.01, 1.0)}
+TARGET_DEFAULTS = {"played_zmp_mean_mm": None, "played_zmp_max_mm": None, "played_inside_pct": None,
+                   "played_margin_min_mm": None, "window_share": 0.5}
 # fields a search does not move: Tss follows T - Tsd, k is [search] steps, seed derives from [search] seed
 NOT_SEARCHED = {("gait", "Tss"): "it follows T - Tsd", ("gait", "k"): "set [search] steps",
                 ("ga", "seed"): "the GA seed derives from [search] seed (or set it in [fixed.ga])"}
 SEARCH_SOURCES = ("optimized", "smoothed")
+SPACE_GROUPS = P.GROUPS + ("app",)      # [app]: the parameter file's firmware application group
 TABLES = ("search", "base", "fixed", "space", "targets")
 
 
@@ -74,12 +85,15 @@ class Dim:
     integer: bool
     step: float | None
     unit: str
+    choices: tuple | None = None      # a field of a set of values: u picks the index among them
 
     @property
     def key(self) -> str:
         return f"{self.group}.{self.name}"
 
     def value(self, u: float) -> float:
+        if self.choices:
+            return self.choices[int(round(float(np.clip(u, 0.0, 1.0)) * (len(self.choices) - 1)))]
         v = self.lo + float(np.clip(u, 0.0, 1.0)) * (self.hi - self.lo)
         if self.integer:
             return int(min(self.hi, max(self.lo, round(v))))
@@ -89,6 +103,9 @@ class Dim:
         return float(round(v, 9))
 
     def unit_of(self, v: float) -> float:
+        if self.choices:
+            i = min(range(len(self.choices)), key=lambda j: abs(self.choices[j] - v))
+            return i / (len(self.choices) - 1)
         return float(np.clip((v - self.lo) / (self.hi - self.lo), 0.0, 1.0))
 
 
@@ -96,7 +113,7 @@ class Dim:
 class Space:
     source: str
     dims: list[Dim]
-    base: dict[str, dict[str, Any]]        # group -> field -> value: base file + [fixed], the search's steps
+    base: dict[str, dict[str, Any]]        # gait, ga, app -> field -> value: base file + [fixed], the search's steps
     settings: dict[str, Any]
     targets: dict[str, float | None]
     cases: tuple = field(default_factory=tuple)   # marcha.physics.world.Variant, in evaluation order
@@ -156,11 +173,13 @@ def repair(values: dict[str, dict[str, Any]]) -> list[str]:
 def decode(space: Space, u) -> tuple[ParamSet | None, str | None, list[str]]:
     """(parameter set, None, repairs) of a candidate, or (None, why it is rejected, repairs): the
     definition's ranges and cross-field rules, then the firmware's limits."""
+    from marcha.gait.paramfile import check_app_table
     values = space.values(u)
     notes = repair(values)
     try:
         ps = ParamSet(gait=P.make("gait", values["gait"]), ga=P.make("ga", values["ga"]))
         P.check_firmware_limits(ps)
+        check_app_table(values["app"])
     except ParamError as e:
         return None, str(e), notes
     return ps, None, notes
@@ -219,7 +238,7 @@ def loads_space(text: str, source: str = "<string>", base_dir: Path | None = Non
     for k in b:
         if k != "params":
             raise _err(src, f"base.{k}", "unknown field; known: params")
-    from marcha.gait.paramfile import ParamFileRejected, defaults_param_file, load_param_file
+    from marcha.gait.paramfile import ParamFileRejected, app_param_specs, defaults_param_file, load_param_file
     if "params" in b:
         if not isinstance(b["params"], str):
             raise _err(src, "base.params", f"{b['params']!r} must be a file name")
@@ -232,17 +251,20 @@ def loads_space(text: str, source: str = "<string>", base_dir: Path | None = Non
             raise _err(src, "base.params", str(e)) from None
     else:
         pf = defaults_param_file()
-    base = {"gait": pf.params.gait.as_dict(), "ga": pf.params.ga.as_dict()}
+    base = {"gait": pf.params.gait.as_dict(), "ga": pf.params.ga.as_dict(), "app": dict(pf.app)}
+    app_specs = {a["name"]: a for a in app_param_specs()}
     # [fixed]
     fx = _table(src, d, "fixed")
     for g, vals in fx.items():
-        if g not in P.GROUPS or not isinstance(vals, dict):
-            raise _err(src, f"fixed.{g}", f"a table [fixed.gait] or [fixed.ga] of fields")
+        if g not in SPACE_GROUPS or not isinstance(vals, dict):
+            raise _err(src, f"fixed.{g}", "a table [fixed.gait], [fixed.ga] or [fixed.app] of fields")
         for k, v in vals.items():
             if k not in base[g]:
                 raise _err(src, f"fixed.{g}.{k}", f"unknown field of [{g}]")
             if (g, k) == ("gait", "k"):
                 raise _err(src, "fixed.gait.k", NOT_SEARCHED[("gait", "k")])
+            if g == "app":
+                v = _app_value(src, f"fixed.app.{k}", v, app_specs[k])
             base[g][k] = v
     settings["fixed_ga_seed"] = "seed" in fx.get("ga", {})
     base["gait"]["k"] = settings["steps"]
@@ -250,9 +272,9 @@ def loads_space(text: str, source: str = "<string>", base_dir: Path | None = Non
     sp = _table(src, d, "space")
     dims = []
     for g, fields in sp.items():
-        if g not in P.GROUPS or not isinstance(fields, dict):
-            raise _err(src, f"space.{g}", "a table [space.gait] or [space.ga] of fields")
-        specs = {x.name: x for x in P.SPECS[g]}
+        if g not in SPACE_GROUPS or not isinstance(fields, dict):
+            raise _err(src, f"space.{g}", "a table [space.gait], [space.ga] or [space.app] of fields")
+        specs = app_specs if g == "app" else {x.name: x for x in P.SPECS[g]}
         for k, r in fields.items():
             where = f"space.{g}.{k}"
             if k not in specs:
@@ -266,6 +288,9 @@ def loads_space(text: str, source: str = "<string>", base_dir: Path | None = Non
             for rk in r:
                 if rk not in ("min", "max", "start", "step"):
                     raise _err(src, f"{where}.{rk}", "unknown key; known: min, max, start, step")
+            if g == "app":
+                dims.append(_app_dim(src, where, r, specs[k], base["app"][k]))
+                continue
             spec = specs[k]
             hi_allowed = spec.firmware_max if spec.firmware_max is not None else spec.max
             kind = int if spec.integer else float
@@ -298,6 +323,36 @@ def loads_space(text: str, source: str = "<string>", base_dir: Path | None = Non
     if ps is None:
         raise _err(src, "[base]/[fixed]/start", f"the start point is not a valid parameter set: {why}")
     return space
+
+
+def _app_value(src: str, where: str, v, a: dict) -> int:
+    """An [app] value by the firmware's rule (marcha.gait.paramfile.app_param_ok)."""
+    from marcha.gait.paramfile import app_param_ok, app_param_range
+    v = _num(src, where, v, a["min"], a["max"] if "off" not in a else max(a["max"], a["off"]), int, a.get("unit", ""))
+    if not app_param_ok(a, v):
+        raise _err(src, where, f"{v} is not allowed; allowed: {app_param_range(a)}")
+    return v
+
+
+def _app_dim(src: str, where: str, r: dict, a: dict, base_value: int) -> Dim:
+    """A searched [app] field: whole numbers of its range, or the index of its set of values."""
+    unit = a.get("unit", "1") or "1"
+    if "min" not in r or "max" not in r:
+        raise _err(src, where, f"needs min and max (allowed: {a['min']}..{a['max']})")
+    if "step" in r:
+        raise _err(src, f"{where}.step", "an [app] field is a whole number: no step")
+    lo = _num(src, f"{where}.min", r["min"], a["min"], a["max"], int, unit)
+    hi = _num(src, f"{where}.max", r["max"], a["min"], a["max"], int, unit)
+    if not lo < hi:
+        raise _err(src, where, f"min {lo:g} must be below max {hi:g}")
+    choices = None
+    if "values" in a:
+        choices = tuple(v for v in a["values"] if lo <= v <= hi)
+        if len(choices) < 2:
+            raise _err(src, where, f"{lo}..{hi} holds fewer than two of the allowed values "
+                                   f"{', '.join(str(v) for v in a['values'])}")
+    start = _num(src, f"{where}.start", r.get("start", min(hi, max(lo, base_value))), lo, hi, int, unit)
+    return Dim("app", where.rsplit(".", 1)[1], float(lo), float(hi), float(start), True, None, unit, choices)
 
 
 def load_space(path: str | Path) -> Space:
