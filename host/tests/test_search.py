@@ -102,6 +102,25 @@ def test_the_planner_proxy_matches_bench_m4_on_the_default_gait():
     assert window_times_s(evals, 40, ps.ga.harmonics).max() < 0.6 * win.max()
 
 
+def test_the_planner_proxy_counts_the_correction_poses():
+    """[ga] correct: the windowed correction's IK poses per window (each iteration's range, a neighbour
+    each side) at CORRECT_POSE_S each; the default gait's middle windows: 200 poses for one iteration
+    (80 instants + 2 x 59 preview + 2), 518 for two; fewer samples a step, fewer poses."""
+    from marcha.gait import reference as gait
+    from marcha.gait.params import default_params, make
+    from marcha.search.evaluate import CORRECT_POSE_S, correction_poses
+    ps = default_params()
+    ref = gait.reference(ps.gait)
+    assert not correction_poses(ref, 0).any()
+    p1, p2 = correction_poses(ref, 1), correction_poses(ref, 2)
+    assert len(p1) == 7 and p1[3] == 200 and p2[3] == 518 and (p2 > p1).all()
+    ev = np.ones(len(ref.t))
+    base = window_times_s(ev, 80, ps.ga.harmonics)
+    assert np.allclose(window_times_s(ev, 80, ps.ga.harmonics, p2) - base, p2 * CORRECT_POSE_S)
+    g40 = make("gait", dict(ps.gait.as_dict(), samples_per_step=40))
+    assert correction_poses(gait.reference(g40), 2).max() < 0.6 * p2.max()
+
+
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory):
     """The tiny search in this process, uninterrupted."""

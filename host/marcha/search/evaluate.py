@@ -8,8 +8,9 @@ cheapest first; a candidate stops at the first constraint it fails:
 1. the parameter set is validated (definition ranges, cross-field rules, firmware limits);
 2. the optimizer plans the walk (marcha.optimize.walks.walk_joints: per-instant GA);
 3. the on-chip planner proxy: every planner window's time on the chip, from the GA twin's
-   evaluation count per instant (the C GA makes the same draws and decisions) and bench-m4's
-   flash-model figures, within ``window_share`` of the step T;
+   evaluation count per instant (the C GA makes the same draws and decisions), the poses of the
+   played-consistent correction ([ga] correct) and bench-m4's flash-model figures, within
+   ``window_share`` of the step T;
 4. the played trajectory's ZMP figures (marcha.optimize.played) against the targets;
 5. the physics walk in each robustness case, the hardest first ("all combined"), stopping at
    the first fall.
@@ -37,13 +38,36 @@ INSTANT_S = 1.26e-3
 SMOOTH_SLICE_S = 1.83e-3
 POSE_BATCH = 16            # lib/app APP_MARCHA_POSE_BATCH
 PENALTY = 1000.0
+# The played-consistent correction ([ga] correct, lib/gait_optimizer ga_correct.c) before a window's
+# GA: its cost is the IK poses and multi-body ZMPs it computes (consistent.correction_window: each
+# iteration's range and a neighbour each side; the convolutions are a few multiply-adds a tap). Per
+# pose, by the flash model: (0.759 s - 0.301 s) / 518 poses = 0.88 ms, from `marcha search bench` on
+# the default gait with [ga] correct 2 (518 poses in its worst window), C of 2026-12-17.
+CORRECT_POSE_S = 0.88e-3
 
 
-def window_times_s(evals: np.ndarray, n: int, harmonics: int) -> np.ndarray:
-    """The planner's time per window (windows of n instants) on the chip, by the proxy above."""
+def correction_poses(ref, iterations: int) -> np.ndarray:
+    """The poses (IK and multi-body ZMP) the windowed correction computes per planner window (one
+    window per step of samples_per_step instants; 0 iterations: none)."""
+    from marcha.gait import reference as gait
+    from marcha.optimize import consistent
+    n, w = len(ref.zmp), ref.params.samples_per_step
+    if not iterations:
+        return np.zeros(-(-n // w), dtype=int)
+    margin, start = consistent.window_margin(ref), gait.start_samples(ref.params)
+    return np.array([sum(min(hi + 1, n) - max(lo - 1, 0)
+                         for lo, hi in consistent.window_ranges(n, s0, min(s0 + w, n), iterations, margin, start))
+                     for s0 in range(0, n, w)])
+
+
+def window_times_s(evals: np.ndarray, n: int, harmonics: int, poses=None) -> np.ndarray:
+    """The planner's time per window (windows of n instants) on the chip, by the proxy above; poses:
+    the correction's poses per window (correction_poses; None: no correction)."""
     w = -(-len(evals) // n)
     smooth = (10 + -(-n // POSE_BATCH)) * SMOOTH_SLICE_S if harmonics > 0 else 0.0
-    return np.array([float(evals[i * n:(i + 1) * n].sum()) * EVAL_S + n * INSTANT_S + smooth for i in range(w)])
+    pz = np.zeros(w) if poses is None else np.asarray(poses, dtype=float)
+    return np.array([float(evals[i * n:(i + 1) * n].sum()) * EVAL_S + n * INSTANT_S + smooth + pz[i] * CORRECT_POSE_S
+                     for i in range(w)])
 
 
 def support_margin(rec: dict, walk_mask: np.ndarray) -> np.ndarray:
@@ -120,7 +144,7 @@ def evaluate(task: dict) -> dict:
     ps, app = _params(task["values"])
     ref, q, hip, evals = planned_walk(ps, task["source"])
     n = ps.gait.samples_per_step
-    win = window_times_s(np.asarray(evals), n, ps.ga.harmonics)
+    win = window_times_s(np.asarray(evals), n, ps.ga.harmonics, correction_poses(ref, ps.ga.correct))
     budget = task["targets"]["window_share"] * ps.gait.T
     res["window_s"] = float(win.max())
     res["window_budget_s"] = float(budget)
