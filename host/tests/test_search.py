@@ -46,6 +46,29 @@ def test_the_found_gait_is_a_valid_firmware_parameter_file():
     assert "walks every case of the robustness set" in (ROOT / "host/examples/search_best.toml").read_text()
 
 
+def test_the_fast_walk_meets_the_played_targets_and_the_window_proxy():
+    """host/examples/fast_walk.toml (marcha search run host/examples/search_fast.toml): a 20-step
+    firmware parameter file at >= 100 mm/s planned, its [app] group as the search walked it, its
+    played trajectory within issue 14's targets (mean <= 8 mm, max <= 25 mm, 100 % inside by >= 10 mm),
+    and its planner window (proxy) within 0.5 T."""
+    from marcha.gait.paramfile import load_param_file
+    from marcha.optimize.played import played_figures
+    from marcha.search.evaluate import correction_poses
+    from marcha.search.space import load_space
+    path = ROOT / "host/examples/fast_walk.toml"
+    pf = load_param_file(path).check_firmware()
+    g = pf.params.gait
+    assert g.k == 20 and g.Lp / 2 / g.T >= 100.0 and pf.params.ga.correct >= 1
+    assert pf.app["sag_ff"] > 0 and "walks every case of the robustness set" in path.read_text()
+    sp = load_space(ROOT / "host/examples/search_fast.toml")
+    assert sp.targets["played_zmp_mean_mm"] == 8.0 and sp.targets["played_inside_pct"] == 100.0
+    ref, q, hip, evals = planned_walk(pf.params, "optimized")
+    f = played_figures(ref, q, hip).summary()
+    assert f["zmp_mean_mm"] <= 8.0 and f["zmp_max_mm"] <= 25.0 and f["inside_pct"] == 100.0 and f["margin_min_mm"] >= 10.0
+    win = window_times_s(evals, g.samples_per_step, pf.params.ga.harmonics, correction_poses(ref, pf.params.ga.correct))
+    assert win.max() <= 0.5 * g.T
+
+
 def test_the_example_space_file_loads():
     from marcha.search.space import load_space
     sp = load_space(ROOT / "host/examples/search_space.toml")
