@@ -59,7 +59,7 @@ def test_the_fast_walk_meets_the_played_targets_and_the_window_proxy():
     pf = load_param_file(path).check_firmware()
     g = pf.params.gait
     assert g.k == 20 and g.Lp / 2 / g.T >= 100.0 and pf.params.ga.correct >= 1
-    assert pf.app["sag_ff"] > 0 and "walks every case of the robustness set" in path.read_text()
+    assert pf.app["sag_ff"] > 0 and "no fall in any case" in path.read_text()
     sp = load_space(ROOT / "host/examples/search_fast.toml")
     assert sp.targets["played_zmp_mean_mm"] == 8.0 and sp.targets["played_inside_pct"] == 100.0
     ref, q, hip, evals = planned_walk(pf.params, "optimized")

@@ -11,8 +11,10 @@ cheapest first; a candidate stops at the first constraint it fails:
    evaluation count per instant (the C GA makes the same draws and decisions), the poses of the
    played-consistent correction ([ga] correct) and bench-m4's flash-model figures, within
    ``window_share`` of the step T;
-4. the played trajectory's ZMP figures (marcha.optimize.played) against the targets;
-5. the physics walk in each robustness case, the hardest first ("all combined"), stopping at
+4. the played trajectory's ZMP figures (marcha.optimize.played) against the targets, of the plan
+   (the poses the robot is meant to take, not the sag feed-forward's goals);
+5. the physics walk of the goals (the plan with the [app] sag feed-forward) on servos with the
+   [app] compliance, in each robustness case, the hardest first ("all combined"), stopping at
    the first fall.
 
 Objective (CMA-ES minimizes it): a feasible candidate scores minus its worst-case forward speed
@@ -39,25 +41,29 @@ SMOOTH_SLICE_S = 1.83e-3
 POSE_BATCH = 16            # lib/app APP_MARCHA_POSE_BATCH
 PENALTY = 1000.0
 # The played-consistent correction ([ga] correct, lib/gait_optimizer ga_correct.c) before a window's
-# GA: its cost is the IK poses and multi-body ZMPs it computes (consistent.correction_window: each
-# iteration's range and a neighbour each side; the convolutions are a few multiply-adds a tap). Per
-# pose, by the flash model: (0.759 s - 0.301 s) / 518 poses = 0.88 ms, from `marcha search bench` on
-# the default gait with [ga] correct 2 (518 poses in its worst window), C of 2026-12-17.
-CORRECT_POSE_S = 0.88e-3
+# GA, and with [ga] fitness 1 each instant's CoM target (the IK pose at the corrected hip): their
+# cost is the IK poses and multi-body ZMPs they compute (consistent.correction_window: each
+# iteration's range and a neighbour each side; one pose an instant for the targets; the
+# convolutions are a few multiply-adds a tap). Per pose, by the flash model: 1.07 ms, from
+# `marcha search bench host/examples/fast_walk.toml` (C of 2026-12-17): worst window 0.266 s, of
+# which 0.073 s GA and instants by the figures above and 143 + 37 poses.
+CORRECT_POSE_S = 1.07e-3
 
 
-def correction_poses(ref, iterations: int) -> np.ndarray:
+def correction_poses(ref, iterations: int, fitness: int = 0) -> np.ndarray:
     """The poses (IK and multi-body ZMP) the windowed correction computes per planner window (one
-    window per step of samples_per_step instants; 0 iterations: none)."""
+    window per step of samples_per_step instants; 0 iterations: none), and with fitness 1 one more
+    an instant (its CoM target)."""
     from marcha.gait import reference as gait
     from marcha.optimize import consistent
     n, w = len(ref.zmp), ref.params.samples_per_step
+    targets = np.array([min(s0 + w, n) - s0 for s0 in range(0, n, w)]) if fitness == 1 else 0
     if not iterations:
-        return np.zeros(-(-n // w), dtype=int)
+        return np.zeros(-(-n // w), dtype=int) + targets
     margin, start = consistent.window_margin(ref), gait.start_samples(ref.params)
     return np.array([sum(min(hi + 1, n) - max(lo - 1, 0)
                          for lo, hi in consistent.window_ranges(n, s0, min(s0 + w, n), iterations, margin, start))
-                     for s0 in range(0, n, w)])
+                     for s0 in range(0, n, w)]) + targets
 
 
 def window_times_s(evals: np.ndarray, n: int, harmonics: int, poses=None) -> np.ndarray:
@@ -144,7 +150,7 @@ def evaluate(task: dict) -> dict:
     ps, app = _params(task["values"])
     ref, q, hip, evals = planned_walk(ps, task["source"])
     n = ps.gait.samples_per_step
-    win = window_times_s(np.asarray(evals), n, ps.ga.harmonics, correction_poses(ref, ps.ga.correct))
+    win = window_times_s(np.asarray(evals), n, ps.ga.harmonics, correction_poses(ref, ps.ga.correct, ps.ga.fitness))
     budget = task["targets"]["window_share"] * ps.gait.T
     res["window_s"] = float(win.max())
     res["window_budget_s"] = float(budget)
