@@ -8,10 +8,13 @@ cheapest first; a candidate stops at the first constraint it fails:
 1. the parameter set is validated (definition ranges, cross-field rules, firmware limits);
 2. the optimizer plans the walk (marcha.optimize.walks.walk_joints: per-instant GA);
 3. the on-chip planner proxy: every planner window's time on the chip, from the GA twin's
-   evaluation count per instant (the C GA makes the same draws and decisions) and bench-m4's
-   flash-model figures, within ``window_share`` of the step T;
-4. the played trajectory's ZMP figures (marcha.optimize.played) against the targets;
-5. the physics walk in each robustness case, the hardest first ("all combined"), stopping at
+   evaluation count per instant (the C GA makes the same draws and decisions), the poses of the
+   played-consistent correction ([ga] correct) and bench-m4's flash-model figures, within
+   ``window_share`` of the step T;
+4. the played trajectory's ZMP figures (marcha.optimize.played) against the targets, of the plan
+   (the poses the robot is meant to take, not the sag feed-forward's goals);
+5. the physics walk of the goals (the plan with the [app] sag feed-forward) on servos with the
+   [app] compliance, in each robustness case, the hardest first ("all combined"), stopping at
    the first fall.
 
 Objective (CMA-ES minimizes it): a feasible candidate scores minus its worst-case forward speed
@@ -22,6 +25,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -36,13 +40,40 @@ INSTANT_S = 1.26e-3
 SMOOTH_SLICE_S = 1.83e-3
 POSE_BATCH = 16            # lib/app APP_MARCHA_POSE_BATCH
 PENALTY = 1000.0
+# The played-consistent correction ([ga] correct, lib/gait_optimizer ga_correct.c) before a window's
+# GA, and with [ga] fitness 1 each instant's CoM target (the IK pose at the corrected hip): their
+# cost is the IK poses and multi-body ZMPs they compute (consistent.correction_window: each
+# iteration's range and a neighbour each side; one pose an instant for the targets; the
+# convolutions are a few multiply-adds a tap). Per pose, by the flash model: 1.07 ms, from
+# `marcha search bench host/examples/fast_walk.toml` (C of 2026-12-17): worst window 0.266 s, of
+# which 0.073 s GA and instants by the figures above and 143 + 37 poses.
+CORRECT_POSE_S = 1.07e-3
 
 
-def window_times_s(evals: np.ndarray, n: int, harmonics: int) -> np.ndarray:
-    """The planner's time per window (windows of n instants) on the chip, by the proxy above."""
+def correction_poses(ref, iterations: int, fitness: int = 0) -> np.ndarray:
+    """The poses (IK and multi-body ZMP) the windowed correction computes per planner window (one
+    window per step of samples_per_step instants; 0 iterations: none), and with fitness 1 one more
+    an instant (its CoM target)."""
+    from marcha.gait import reference as gait
+    from marcha.optimize import consistent
+    n, w = len(ref.zmp), ref.params.samples_per_step
+    targets = np.array([min(s0 + w, n) - s0 for s0 in range(0, n, w)]) if fitness == 1 else 0
+    if not iterations:
+        return np.zeros(-(-n // w), dtype=int) + targets
+    margin, start = consistent.window_margin(ref), gait.start_samples(ref.params)
+    return np.array([sum(min(hi + 1, n) - max(lo - 1, 0)
+                         for lo, hi in consistent.window_ranges(n, s0, min(s0 + w, n), iterations, margin, start))
+                     for s0 in range(0, n, w)]) + targets
+
+
+def window_times_s(evals: np.ndarray, n: int, harmonics: int, poses=None) -> np.ndarray:
+    """The planner's time per window (windows of n instants) on the chip, by the proxy above; poses:
+    the correction's poses per window (correction_poses; None: no correction)."""
     w = -(-len(evals) // n)
     smooth = (10 + -(-n // POSE_BATCH)) * SMOOTH_SLICE_S if harmonics > 0 else 0.0
-    return np.array([float(evals[i * n:(i + 1) * n].sum()) * EVAL_S + n * INSTANT_S + smooth for i in range(w)])
+    pz = np.zeros(w) if poses is None else np.asarray(poses, dtype=float)
+    return np.array([float(evals[i * n:(i + 1) * n].sum()) * EVAL_S + n * INSTANT_S + smooth + pz[i] * CORRECT_POSE_S
+                     for i in range(w)])
 
 
 def support_margin(rec: dict, walk_mask: np.ndarray) -> np.ndarray:
@@ -61,16 +92,21 @@ def support_margin(rec: dict, walk_mask: np.ndarray) -> np.ndarray:
 
 
 def _params(values: dict):
+    """(ParamSet, validated [app] table: missing fields take their defaults) of a candidate's values."""
     from marcha.gait import params as P
-    return P.ParamSet(gait=P.make("gait", values["gait"]), ga=P.make("ga", values["ga"]))
+    from marcha.gait.paramfile import check_app_table
+    ps = P.ParamSet(gait=P.make("gait", values["gait"]), ga=P.make("ga", values["ga"]))
+    return ps, check_app_table(values.get("app", {}))
 
 
 def planned_walk(ps, source: str):
     """(gait reference, joints (n, 10) rad, hips (n, 3) mm, GA evaluations per instant) of the
-    optimizer's walk (source "optimized" or "smoothed", as marcha.optimize.walks.walk_joints)."""
+    optimizer's walk (source "optimized" or "smoothed", as marcha.optimize.walks.walk_joints): the
+    plan, on the hip corrected ``[ga] correct`` times and with the ``[ga] fitness`` targets
+    (marcha.optimize.consistent.gait_refs); the reference returned is the corrected one."""
     from marcha.optimize import consistent
     from marcha.optimize import ga as op
-    ref, refs = consistent.gait_refs(ps)   # the corrected hip and the CoM targets when [ga] asks for them
+    ref, refs = consistent.gait_refs(ps)
     run = op.optimize_gait(refs, ps.ga)
     qr, ql = run.joints_rad()
     q, hip = np.concatenate([qr, ql], 1), np.asarray(run.hip, dtype=float)
@@ -79,6 +115,15 @@ def planned_walk(ps, source: str):
         q = op.smooth_joints(q, ps.ga.harmonics, n)
         hip = op.smooth_joints(hip, ps.ga.harmonics, n)
     return ref, q, hip, np.array([r.evals for r in run.results])
+
+
+def servo_goals(ref, q, hip, app: dict) -> np.ndarray:
+    """The goals (n, 10) rad the firmware sends for planned joints q: the [app] table's sag
+    feed-forward (marcha.optimize.sag; sag_ff 0: the plan itself)."""
+    if not app.get("sag_ff", 0):
+        return q
+    from marcha.optimize import sag
+    return sag.compensate(ref, q, hip, app)
 
 
 def evaluate(task: dict) -> dict:
@@ -101,32 +146,44 @@ def evaluate(task: dict) -> dict:
 
     if task.get("rejected"):
         return done(stages, task["rejected"])
-    ps = _params(task["values"])
+    ps, app = _params(task["values"])
     ref, q, hip, evals = planned_walk(ps, task["source"])
     n = ps.gait.samples_per_step
-    win = window_times_s(np.asarray(evals), n, ps.ga.harmonics)
+    win = window_times_s(np.asarray(evals), n, ps.ga.harmonics, correction_poses(ref, ps.ga.correct, ps.ga.fitness))
     budget = task["targets"]["window_share"] * ps.gait.T
     res["window_s"] = float(win.max())
     res["window_budget_s"] = float(budget)
     if win.max() > budget:
         return done(stages - 1 + min(1.0, win.max() / budget - 1.0) * 0.99,
                     f"on-chip planner window {win.max():.3f} s > {budget:.3f} s ({task['targets']['window_share']:g} T)")
+    # the played figures of the plan: the poses the robot is meant to take (the sag feed-forward's
+    # offsets make compliant servos reach them; on the goals they would be counted as pose errors)
     pf = played_figures(ref, q, hip).summary()
     res["played"] = pf
-    tz, ti = task["targets"].get("played_zmp_mean_mm"), task["targets"].get("played_inside_pct")
+    tg = task["targets"]
+    tz, ti = tg.get("played_zmp_mean_mm"), tg.get("played_inside_pct")
+    tx, tm = tg.get("played_zmp_max_mm"), tg.get("played_margin_min_mm")
     miss = []
     if tz is not None and pf["zmp_mean_mm"] > tz:
         miss.append(f"played ZMP error mean {pf['zmp_mean_mm']:.1f} mm > {tz:g} mm")
+    if tx is not None and pf["zmp_max_mm"] > tx:
+        miss.append(f"played ZMP error max {pf['zmp_max_mm']:.1f} mm > {tx:g} mm")
     if ti is not None and pf["inside_pct"] < ti:
         miss.append(f"played ZMP inside {pf['inside_pct']:.1f} % < {ti:g} %")
+    if tm is not None and pf["margin_min_mm"] < tm:
+        miss.append(f"played ZMP margin min {pf['margin_min_mm']:.1f} mm < {tm:g} mm")
     if miss:
         excess = (max(0.0, pf["zmp_mean_mm"] - tz) / tz if tz else 0.0) + \
-                 (max(0.0, ti - pf["inside_pct"]) / max(ti, 1e-9) if ti else 0.0)
+                 (max(0.0, pf["zmp_max_mm"] - tx) / tx if tx else 0.0) + \
+                 (max(0.0, ti - pf["inside_pct"]) / max(ti, 1e-9) if ti else 0.0) + \
+                 (max(0.0, tm - pf["margin_min_mm"]) / max(abs(tm), 1.0) if tm is not None else 0.0)
         return done(stages - 2 + min(1.0, excess) * 0.99, "; ".join(miss))
-    traj = walk.trajectory(ref, q, hip, f"candidate {task['index']}")
+    # physics plays the goals, on servos with the [app] group's compliance (as the firmware's torque-on)
+    traj = walk.trajectory(ref, servo_goals(ref, q, hip, app), hip, f"candidate {task['index']}")
+    comp = (app["servo_margin"], app["servo_slope"], app["servo_punch"])
     speeds, margins = [], []
     for i, v in enumerate(cases):
-        pb = walk.play(traj, v)
+        pb = walk.play(traj, replace(v, compliance=comp))
         m = walk.metrics(pb)
         r = pb.rec
         mask = r["t"] >= 0.0
@@ -135,7 +192,9 @@ def evaluate(task: dict) -> dict:
                "forward_mm": m["forward_mm"], "walk_s": m["walk_s"],
                "speed_mm_s": m["forward_mm"] / m["walk_s"] if m["walk_s"] > 0 else 0.0,
                "margin_mm": float(np.percentile(mg, 5)) if len(mg) else float("nan"),
-               "cop_err_mean_mm": m["cop_err_mean_mm"], "max_slip_mm": m["max_slip_mm"]}
+               "cop_err_mean_mm": m["cop_err_mean_mm"], "max_slip_mm": m["max_slip_mm"],
+               "heading_change_deg": m["heading_change_deg"], "lateral_drift_mm": m["lateral_drift_mm"],
+               "clearance_mm": m["swing_achieved_mean_mm"]}
         res["cases"].append(row)
         if m["fell"]:
             got = max(0.0, min(1.0, (m["fell_at_s"] or 0.0) / max(m["walk_s"], 1e-9)))
