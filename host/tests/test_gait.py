@@ -354,3 +354,32 @@ def test_rest_shift_figures():
     assert ref.zmp[:s0 + 1, 1].max() == pytest.approx(10.44, abs=0.05)
     for i in list(range(s0 + 1)) + list(range(len(ref) - 1 - s0, len(ref))):
         assert gait.inside_polygon(ref.zmp[i], ref.poly[i], margin=20.0)
+
+
+@pytest.mark.parametrize("zy, zx", [(10.0, 20.0), (20.0, 40.0)])
+def test_zmp_under_the_sole(zy, zx):
+    # docs/gait.md "ZMP under the sole": in single support the ZMP reference lies Zy from the
+    # footprint towards the walking line and moves along x from Zx behind to Zx ahead of it, in a
+    # straight line; the double support joins the two points; the start and the end stay centred
+    p = DEF.replace(Zy=zy, Zx=zx)
+    ref, base = gait.reference(p), gait.reference(DEF)
+    nss = p.samples_per_step - gait.start_samples(p)
+    for j in range(p.k):
+        idx = np.nonzero((ref.step == j) & (ref.phase == gait.PHASE_SINGLE))[0]
+        assert len(idx) == nss
+        f = gait.footprint(p, j)
+        u = np.arange(nss) / nss
+        inward = 1.0 if f[1] < 0 else -1.0
+        if 0 < j < p.k - 1:      # the first and last single supports carry the rest shifts' tails
+            np.testing.assert_allclose(ref.zmp[idx, 0], f[0] - zx + 2.0 * zx * u, atol=1e-9)
+            np.testing.assert_allclose(ref.zmp[idx, 1], f[1] + inward * zy, atol=1e-9)
+            # the default (Zy = Zx = 0) holds the footprint
+            np.testing.assert_allclose(base.zmp[idx], np.broadcast_to(f[:2], (nss, 2)), atol=1e-9)
+    # within the ranges at least 10 mm inside the support polygon on every sample (continuity:
+    # test_continuity_at_every_piece_and_step_boundary on OTHER, Zy 6, Zx 10)
+    assert all(gait.inside_polygon(ref.zmp[i], ref.poly[i], margin=10.0) for i in range(len(ref)))
+    np.testing.assert_allclose(ref.zmp[[0, -1]], base.zmp[[0, -1]], atol=1e-12)
+    # only the ZMP reference and the hip x, y of the cart-table hip change
+    np.testing.assert_array_equal(ref.foot, base.foot)
+    np.testing.assert_array_equal(ref.hip[:, 2], base.hip[:, 2])
+    assert np.abs(ref.hip[:, 1]).max() < np.abs(base.hip[:, 1]).max() - 0.5 * zy

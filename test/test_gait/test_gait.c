@@ -109,8 +109,9 @@ static void test_cart_table_hip_is_zmp_consistent(void)
 /* Start and stop at rest (docs/gait.md): with the rest shifts the hip's velocity at both ends
  * (one-sided difference) is within 10 um/s of zero (the um rounding; Python: 2 um/s) and the first / last step of the hip is within
  * 1 um; the straight ramps (hip_mode 1 without the shifts, Python) gave -106 mm/s. The ZMP
- * reference moves towards the swing foot first: at the start it reaches > +5 mm (left) before
- * it goes to the right footprint, and it stays inside the support polygon. */
+ * reference moves towards the swing foot first: at the start it reaches > +4 mm (left; Python: CART
+ * 10.4 mm, CART2 4.8 mm, 5.9 mm without its ZMP inset Zy) before it goes to the right footprint,
+ * and it stays inside the support polygon. */
 static void test_cart_table_hip_starts_and_ends_at_rest(void)
 {
     const gait_params_t *ps[] = { &GAIT_VEC_PARAMS_CART, &GAIT_VEC_PARAMS_CART2 };
@@ -133,7 +134,7 @@ static void test_cart_table_hip_starts_and_ends_at_rest(void)
             if (a.zmp_um[1] > ymax) ymax = a.zmp_um[1];
             TEST_ASSERT_TRUE(gait_inside_polygon((const int32_t(*)[2])a.poly_um, a.poly_n, a.zmp_um[0], a.zmp_um[1]));
         }
-        TEST_ASSERT_TRUE(ymax > 5000);
+        TEST_ASSERT_TRUE(ymax > 4000);
     }
 }
 

@@ -43,17 +43,19 @@ const int32_t GAIT_HUMAN_BAM[GAIT_HUMAN_ROWS][GAIT_HUMAN_JOINTS] = {{
 
 def vector_params() -> dict[str, GaitParams]:
     """The parameter sets the C cross-check runs: the defaults, a non-default walk and two walks with
-    the cart-table hip (hip_mode 1)."""
+    the cart-table hip (hip_mode 1); OTHER and CART2 with the ZMP under the sole (Zy, Zx)."""
     from marcha.gait.params import make
     other = make("gait", {"Lp": 45.0, "Ep": 15.0, "k": 4, "T": 1.2, "Tss": 0.84, "Tsd": 0.36, "Hc": 208.0,
                           "Ec": 4.0, "Fc": 20.0, "Lcp": 38.0, "Fp": 45.0, "Dcp": 5.0, "samples_per_step": 30,
                           "phase_shift": 40.0, "map_scale_q1": 0.7, "map_offset_q1": 1.5, "map_scale_q2": 0.3,
                           "map_offset_q2": 30.0, "map_scale_q3": 0.25, "map_offset_q3": 60.0,
-                          "map_scale_q4": 0.2, "map_offset_q4": 25.0, "hip_mode": 0})   # the spec's hip
+                          "map_scale_q4": 0.2, "map_offset_q4": 25.0, "hip_mode": 0,   # the spec's hip
+                          "Zy": 6.0, "Zx": 10.0})                                     # the ZMP under the sole
     # the cart-table hip (hip_mode 1): 10 ms samples (K 144), and 40 ms with another Zc (K 30)
     cart = make("gait", {"hip_mode": 1, "samples_per_step": 100, "Ep": 10.0})
     cart2 = make("gait", {"hip_mode": 1, "Zc": 120.0, "Lp": 45.0, "k": 4, "T": 1.2, "Tss": 0.84, "Tsd": 0.36,
-                          "samples_per_step": 30, "Dcp": 5.0, "Lcp": 38.0, "Fp": 45.0, "Ep": 15.0})
+                          "samples_per_step": 30, "Dcp": 5.0, "Lcp": 38.0, "Fp": 45.0, "Ep": 15.0,
+                          "Zy": 7.5, "Zx": 12.0})
     return {"DEFAULT": GaitParams(), "OTHER": other, "CART": cart, "CART2": cart2}
 
 

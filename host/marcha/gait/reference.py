@@ -156,6 +156,16 @@ def footprint(p: GaitParams, j: int) -> np.ndarray:
     return np.array([j * p.Lp / 2.0, side_y, 0.0])
 
 
+def sole_zmp(p: GaitParams, j: int, u: float) -> np.ndarray:
+    """ZMP reference (x, y) mm of the single support of step j at the fraction u = tau / Tss in [0, 1]:
+    the footprint's centre moved Zy towards the walking line and, along x, from Zx behind it (u = 0)
+    to Zx ahead of it (u = 1) in a straight line (docs/gait.md "ZMP under the sole"; Zy = Zx = 0:
+    the footprint, held). The double support joins this point at u = 1 to the next step's at u = 0."""
+    f = footprint(p, j)
+    inward = 1.0 if j % 2 == 0 else -1.0               # the right footprint (y < 0) moves towards +y
+    return np.array([f[0] + p.Zx * (2.0 * u - 1.0), f[1] + inward * p.Zy])
+
+
 def swing_ends(p: GaitParams, j: int) -> tuple[float, float]:
     """x where the swing foot of step j lifts off and lands."""
     return max(j - 1, 0) * p.Lp / 2.0, min(j + 1, p.k - 1) * p.Lp / 2.0
@@ -194,7 +204,7 @@ def instant_at(p: GaitParams, j: int, tau: float, single: bool, robot: Robot = R
     centre0 = np.array([0.0, 0.0])
     if j < 0:
         feet = np.array([[0.0, -p.Lcp, 0.0], [0.0, p.Lcp, 0.0]])
-        f0 = footprint(p, 0)[:2]
+        f0 = sole_zmp(p, 0, 0.0)
         zmp = centre0 + (f0 - centre0) * (tau / p.Tsd)
         hip = np.array([p.Dcp, 0.0, p.Hc])
         return Instant(-1, PHASE_START, SUPPORT_BOTH, hip, np.zeros(3), np.zeros(3), feet, zmp,
@@ -229,13 +239,14 @@ def instant_at(p: GaitParams, j: int, tau: float, single: bool, robot: Robot = R
         bump = smooth3(2.0 * s) if s <= 0.5 else smooth3(2.0 - 2.0 * s)
         feet[sw_side] = [xa + (xb - xa) * smooth3(s), ys * (p.Lcp + (p.Fp - p.Lcp) * bump), p.Ep * bump]
         phase, support = PHASE_SINGLE, (SUPPORT_RIGHT if sup_side == model.RIGHT else SUPPORT_LEFT)
-        zmp = fs[:2].copy()
+        zmp = sole_zmp(p, j, tau / p.Tss)
     else:
         feet[sw_side] = [xb, ys * p.Lcp, 0.0]
         phase, support = PHASE_DOUBLE, SUPPORT_BOTH
-        nxt = footprint(p, j + 1)[:2] if j < p.k - 1 else np.array([fs[0], 0.0])
+        a = sole_zmp(p, j, 1.0)
+        nxt = sole_zmp(p, j + 1, 0.0) if j < p.k - 1 else np.array([fs[0], 0.0])
         w = (tau - p.Tss) / p.Tsd
-        zmp = fs[:2] + (nxt - fs[:2]) * w
+        zmp = a + (nxt - a) * w
     return Instant(j, phase, support, np.array([hx, hy, hz]), np.array([vx, vy, vz]), np.array([ax, ay, az]),
                    feet, zmp, support_polygon(feet, support, robot))
 

@@ -185,40 +185,53 @@ static int32_t footprint_y(const gait_params_t *p, int32_t j) { return (j % 2 ==
 static int32_t footprint_x(const gait_params_t *p, int32_t j) { return (int32_t)(((int64_t)j * p->lp_um) / 2); }
 
 /* a + (b - a) num / den rounded to the nearest um (den > 0, 0 <= num <= den). 32-bit: |b - a| is
- * at most 2 Lcp or Lp/2 (<= 160 mm after gait_params_check) and num <= S0 < 500. */
+ * at most 2 Lcp or Lp/2 + 2 Zx (<= 200 mm after gait_params_check) and num <= N <= 500. */
 static int32_t lerp_um(int32_t a_um, int32_t b_um, int32_t num, int32_t den)
 {
     const int32_t x = (b_um - a_um) * num;
     return a_um + (x >= 0 ? (x + den / 2) / den : -((-x + den / 2) / den));
 }
 
+/* The ZMP reference of the single support of step j at the fraction num / den of it (0..1,
+ * marcha.gait.reference.sole_zmp): the footprint's centre moved Zy towards the walking line and, along
+ * x, from Zx behind it to Zx ahead of it in a straight line (Zy = Zx = 0: the footprint, held). */
+static void sole_zmp(const gait_params_t *p, int32_t j, int32_t num, int32_t den, int32_t out_um[2])
+{
+    const int32_t fx = footprint_x(p, j);
+    out_um[0] = lerp_um(fx - p->zx_um, fx + p->zx_um, num, den);
+    out_um[1] = footprint_y(p, j) + ((j % 2 == 0) ? p->zy_um : -p->zy_um);
+}
+
 /* The ZMP reference of sample i of step j (j = -1: the start phase; s0 = start samples): the
- * support footprint in single support, a straight line to the next footprint (the last step: to
- * the centre between the feet) in double support, from the centre to the first footprint in the
- * start phase. Tsd is a whole number S0 of sample periods (PHASE_GRID), so the line's fraction
- * is (i - (N - S0)) / S0: one 32-bit division, no 64-bit one (the cart-table hip calls this ~2K
- * times a sample). */
+ * point under the support sole in single support (sole_zmp), a straight line from its last point to
+ * the next step's first (the last step: to the centre between the feet) in double support, from the
+ * centre to step 0's first point in the start phase. Tsd is a whole number S0 of sample periods
+ * (PHASE_GRID), so the line's fraction is (i - (N - S0)) / S0: 32-bit divisions, no 64-bit one
+ * (the cart-table hip calls this ~2K times a sample). */
 static void zmp_ref(const gait_params_t *p, int32_t j, uint32_t i, uint32_t s0, int32_t out_um[2])
 {
-    if (j < 0) {
-        out_um[0] = 0;
-        out_um[1] = lerp_um(0, footprint_y(p, 0), (int32_t)i, (int32_t)s0);
-        return;
-    }
-    const int32_t fx = footprint_x(p, j), fy = footprint_y(p, j);
     const uint32_t nss = p->samples_per_step - s0;         /* single-support samples */
-    if (i < nss) {
-        out_um[0] = fx;
-        out_um[1] = fy;
+    if (j < 0) {
+        int32_t f0[2];
+        sole_zmp(p, 0, 0, 1, f0);
+        out_um[0] = lerp_um(0, f0[0], (int32_t)i, (int32_t)s0);
+        out_um[1] = lerp_um(0, f0[1], (int32_t)i, (int32_t)s0);
         return;
     }
-    int32_t nx = fx, ny = 0;                               /* the last step ends centred between the feet */
-    if (j < (int32_t)p->k - 1) {
-        nx = footprint_x(p, j + 1);
-        ny = footprint_y(p, j + 1);
+    if (i < nss) {
+        sole_zmp(p, j, (int32_t)i, (int32_t)nss, out_um);
+        return;
     }
-    out_um[0] = lerp_um(fx, nx, (int32_t)(i - nss), (int32_t)s0);
-    out_um[1] = lerp_um(fy, ny, (int32_t)(i - nss), (int32_t)s0);
+    int32_t a[2], b[2];
+    sole_zmp(p, j, 1, 1, a);
+    if (j < (int32_t)p->k - 1) {
+        sole_zmp(p, j + 1, 0, 1, b);
+    } else {                                               /* the last step ends centred between the feet */
+        b[0] = footprint_x(p, j);
+        b[1] = 0;
+    }
+    out_um[0] = lerp_um(a[0], b[0], (int32_t)(i - nss), (int32_t)s0);
+    out_um[1] = lerp_um(a[1], b[1], (int32_t)(i - nss), (int32_t)s0);
 }
 
 /* step j (-1 = start) and sample i in it of global sample n (s0 start samples) */
@@ -274,8 +287,8 @@ static void zmp_plan(const gait_params_t *p, int32_t j, uint32_t i, uint32_t s0,
 /* A walker over the sample grid for the cart-table sums: global sample m as (step j, sample i),
  * moved by one sample without a division. It stops at the walk's ends (the kernel holds the ZMP
  * reference beyond them). cur_next / cur_prev return 1 when the ZMP reference may have changed,
- * 0 when it cannot have: the cursor did not move, or it moved inside one single support (where the
- * reference is the support footprint), so the caller keeps its value. */
+ * 0 when it cannot have: the cursor did not move, or it moved inside one single support with
+ * Zx = 0 (where the reference is held: sole_zmp), so the caller keeps its value. */
 typedef struct {
     int32_t j;
     uint32_t i, m;
@@ -304,7 +317,7 @@ static int cur_next(const gait_params_t *p, uint32_t s0, uint32_t last, ct_curso
         c->i = 0;
         return 1;
     }
-    return c->i >= p->samples_per_step - s0;               /* 0: still in the single support */
+    return c->i >= p->samples_per_step - s0 || p->zx_um != 0;   /* 0: still in a held single support */
 }
 
 static int cur_prev(const gait_params_t *p, uint32_t s0, ct_cursor_t *c)
@@ -313,7 +326,7 @@ static int cur_prev(const gait_params_t *p, uint32_t s0, ct_cursor_t *c)
     c->m--;
     if (c->i > 0u) {
         c->i--;
-        return c->j < 0 || c->i + 1u >= p->samples_per_step - s0;   /* 0: came from single support */
+        return c->j < 0 || c->i + 1u >= p->samples_per_step - s0 || p->zx_um != 0;   /* 0: came from a held single support */
     }
     if (c->j == 0) {
         c->j = -1;

@@ -37,6 +37,8 @@ typedef struct {
     int32_t map_offset_q4_mdeg;  /* map_offset_q4: offset added to the scaled ankle dorsiflexion for q4 [-60..60 deg, x1000] */
     uint16_t hip_mode;  /* hip_mode: hip x/y reference: 0 = the spec's quintic sway, 1 = cart-table CoM of the ZMP reference (docs/gait.md) [0..1 switch, x1] */
     int32_t zc_um;  /* Zc: CoM height of the cart-table hip (hip_mode 1); the default is the model's CoM height at Hc 212 mm [100..250 mm, x1000] */
+    int32_t zy_um;  /* Zy: ZMP inset: in single support the ZMP reference lies Zy from the footprint's centre towards the walking line [0..20 mm, x1000] */
+    int32_t zx_um;  /* Zx: ZMP travel: in single support the ZMP reference moves along the sole from Zx behind to Zx ahead of the footprint's centre [0..40 mm, x1000] */
 } gait_params_t;
 
 typedef struct {
@@ -96,7 +98,9 @@ enum {
     GAIT_P_MAP_OFFSET_Q4 = 21,
     GAIT_P_HIP_MODE = 22,
     GAIT_P_ZC = 23,
-    GAIT_P_COUNT = 24
+    GAIT_P_ZY = 24,
+    GAIT_P_ZX = 25,
+    GAIT_P_COUNT = 26
 };
 
 enum {
@@ -131,7 +135,7 @@ enum {
     GAIT_GA_P_COUNT = 28
 };
 
-#define GAIT_PARAMS_DEFAULT_INIT { 60000, 10000, 6u, 1000000, 700000, 300000, 212000, 0, 30000, 35360, 40000, -8000, 80u, 50000, 45416, -19, 13894, 34366, 13500, 72549, -2949, 38993, 1u, 166000 }
+#define GAIT_PARAMS_DEFAULT_INIT { 60000, 10000, 6u, 1000000, 700000, 300000, 212000, 0, 30000, 35360, 40000, -8000, 80u, 50000, 45416, -19, 13894, 34366, 13500, 72549, -2949, 38993, 1u, 166000, 0, 0 }
 #define GAIT_GA_PARAMS_DEFAULT_INIT { 12u, 12u, 262144, 393216, 1000, 8000, 52429, 6554, 26214, 1000, 20261213u, 10u, 3277, 0u, 2u, 1u, 1u, 0u, 10000, 1u, 0, 0, 1u, 1000, 1000, 0u, 0, 0u }
 /* the firmware's own limits (firmware_max of data/params.toml; below max: the host's offline
  * commands may go further, `marcha upload` may not) */

@@ -28,6 +28,8 @@ const param_desc_t GAIT_PARAM_DESC[GAIT_P_COUNT] = {
     { "map_offset_q4", "map_offset_q4_mdeg", (uint16_t)offsetof(gait_params_t, map_offset_q4_mdeg), PARAM_I32, -60000, 60000 },
     { "hip_mode", "hip_mode", (uint16_t)offsetof(gait_params_t, hip_mode), PARAM_U16, 0, 1 },
     { "Zc", "zc_um", (uint16_t)offsetof(gait_params_t, zc_um), PARAM_I32, 100000, 250000 },
+    { "Zy", "zy_um", (uint16_t)offsetof(gait_params_t, zy_um), PARAM_I32, 0, 20000 },
+    { "Zx", "zx_um", (uint16_t)offsetof(gait_params_t, zx_um), PARAM_I32, 0, 40000 },
 };
 
 const param_desc_t GAIT_GA_PARAM_DESC[GAIT_GA_P_COUNT] = {
