@@ -154,3 +154,61 @@ def test_windowed_correction_is_the_whole_walk_one_with_the_kernel_truncated(ref
     w = ref.params.samples_per_step
     mid = consistent.correction_window(ref, 2, w, 2 * w, pad=1)
     assert np.abs(mid[0] - (exact.hip[w - 1, :2] - ref.hip[w - 1, :2])).max() < 0.05
+
+
+# ---------------------------------------------------------------- the ZMP under the sole (docs/optimizer.md "Joint step")
+def _variant(name: str) -> params.ParamSet:
+    from marcha.codegen.consistent_doc import _ps
+    return _ps(name)
+
+
+def _played_targets(ref, q, hip) -> dict:
+    pl = played_figures(ref, q, hip).summary()
+    s = op.summary(op.refs_from_gait(ref), q[:, :5], q[:, 5:], hip)
+    return {**pl, "foot": s["foot_max_mm"], "tilt": s["tilt_max_deg"],
+            "step": float(np.degrees(np.abs(np.diff(q, axis=0))).max())}
+
+
+def assert_played_targets(f: dict) -> None:
+    """Issue 14's targets on the played trajectory."""
+    assert f["inside_pct"] == 100.0 and f["margin_min_mm"] >= 10.0
+    assert f["zmp_mean_mm"] <= 8.0 and f["zmp_max_mm"] <= 25.0
+    assert f["foot"] <= 1.0 and f["tilt"] <= 2.0 and f["step"] <= 1.0
+
+
+def test_zmp_under_the_sole_brings_the_corrected_ik_walk_under_1_deg():
+    """The corrected IK walk of played.toml needs more than 1.5 deg per instant (the knee of the leg
+    about to swing, at the double support's end); with the ZMP under the sole (played_sole.toml:
+    Zy 10, Zx 20) no joint of it needs 1 deg, and every played target holds; each field alone does not."""
+    from marcha.codegen.consistent_doc import step_breakdown
+    ref, q, hip = walk_joints(_variant("played"), "ik")
+    b = step_breakdown(ref, q)
+    assert b["max"] > 1.5 and b["joint"].endswith("knee") and "double support" in b["phase"]
+    ps = _variant("played_sole")
+    assert (ps.gait.Zy, ps.gait.Zx, ps.ga.max_step, ps.ga.correct) == (10.0, 20.0, 1.0, 2)
+    sole = walk_joints(ps, "ik")
+    f = _played_targets(*sole)
+    assert_played_targets(f)
+    assert step_breakdown(sole[0], sole[1])["over1"] == 0
+    for one in ({"Zy": 10.0}, {"Zx": 20.0}):
+        half = params.ParamSet(ps.gait.replace(**{"Zy": 0.0, "Zx": 0.0, **one}), ps.ga)
+        assert step_breakdown(*walk_joints(half, "ik")[:2])["max"] > 1.05
+
+
+@pytest.mark.parametrize("seed", [1, 5])
+def test_played_sole_ga_meets_every_played_target(seed):
+    """The GA of played_sole.toml (CoM tracking, max_step 1) on the default gait with the ZMP under the
+    sole: every played target of issue 14, the joint step included (docs/optimizer.md, seeds 1-5)."""
+    ps = _variant("played_sole")
+    ref, q, hip = walk_joints(params.ParamSet(ps.gait, ps.ga.replace(seed=seed)), "optimized")
+    assert_played_targets(_played_targets(ref, q, hip))
+
+
+def test_played_sole_physics_walk_is_the_played_walks():
+    """The nominal physics walk of the corrected IK walk with the ZMP under the sole: no fall, forward
+    travel within 5 % and the CoP-ZMP error within 1 mm of the played.toml walk's."""
+    from marcha.physics.walk import metrics, play, trajectory
+    m = [metrics(play(trajectory(*walk_joints(_variant(v), "ik"), "ik"))) for v in ("played", "played_sole")]
+    assert not m[0]["fell"] and not m[1]["fell"]
+    assert abs(m[1]["forward_mm"] - m[0]["forward_mm"]) < 0.05 * m[0]["forward_mm"]
+    assert m[1]["cop_err_mean_mm"] < m[0]["cop_err_mean_mm"] + 1.0

@@ -15,6 +15,7 @@ import numpy as np
 
 from marcha.codegen.physics_doc import REPO, write_or_check
 from marcha.gait import params
+from marcha.gait import reference as gait
 from marcha.gait.paramfile import load_params
 from marcha.optimize import consistent
 from marcha.optimize import ga as op
@@ -28,7 +29,11 @@ END = "<!-- consistent-report:end -->"
 SEEDS = (1, 2, 3, 4, 5)
 STEP1 = {"W": 20.0, "w_tilt": 30.0}     # the CoM-tracking GA held to the 1 deg joint-rate limit
 
-# (title, [ga] overrides, source, seeds: the GA rows run every seed, the others are deterministic)
+SOLE = {"Zy": 10.0, "Zx": 20.0}        # the ZMP under the sole of docs/optimizer/played_sole.toml
+
+# (title, overrides, source, seeds: the GA rows run every seed, the others are deterministic).
+# overrides: a [ga] dict, a variant file of docs/optimizer ("played", "played_sole"), or
+# (variant or None, [ga] dict, [gait] dict)
 ROWS = (
     ("unoptimized reference", {}, "reference", False),
     ("plain leg IK at the cart-table hip", {}, "ik", False),
@@ -38,18 +43,53 @@ ROWS = (
     ("GA, planned-acceleration fitness (the defaults)", {}, "optimized", True),
     ("GA, planned-acceleration fitness, hip corrected twice", {"correct": 2}, "optimized", True),
     ("GA, CoM-tracking fitness (`docs/optimizer/played.toml`: max_step 2)", "played", "optimized", True),
-    ("GA, CoM-tracking fitness, max_step 1 (W 20, w_tilt 30)", ("played", {"max_step": 1.0, **STEP1}), "optimized", True),
+    ("GA, CoM-tracking fitness, max_step 1 (W 20, w_tilt 30)", ("played", {"max_step": 1.0, **STEP1}, {}), "optimized", True),
+    ("ZMP under the sole (Zy 10, Zx 20): plain leg IK at the cart-table hip", (None, {}, SOLE), "ik", False),
+    ("ZMP under the sole: leg IK at the hip corrected twice", (None, {"correct": 2}, SOLE), "ik", False),
+    ("ZMP under the sole: GA, CoM-tracking fitness (`docs/optimizer/played_sole.toml`: max_step 1)", "played_sole",
+     "optimized", True),
 )
+# the joint-step breakdown (docs/optimizer.md "Joint step"): (title, overrides) of leg-IK walks
+STEP_ROWS = (
+    ("plain leg IK at the cart-table hip", {}),
+    ("leg IK at the hip corrected twice", {"correct": 2}),
+    ("the same, Hc 200 mm", (None, {"correct": 2}, {"Hc": 200.0})),
+    ("the same, Tsd 0.4 s (Tss 0.6 s)", (None, {"correct": 2}, {"Tsd": 0.4, "Tss": 0.6})),
+    ("the same, ZMP inset only (Zy 10)", (None, {"correct": 2}, {"Zy": 10.0})),
+    ("the same, ZMP travel only (Zx 20)", (None, {"correct": 2}, {"Zx": 20.0})),
+    ("the same, ZMP under the sole (Zy 10, Zx 20)", (None, {"correct": 2}, SOLE)),
+)
+JOINTS = ("hip roll", "hip pitch", "knee", "ankle pitch", "ankle roll")
+PHASES = {0: "start", 1: "single support", 2: "double support", 3: "end"}
 
 
 def _ps(over) -> params.ParamSet:
-    base, extra = params.default_params(), {}
-    if over == "played" or isinstance(over, tuple):
-        base = load_params(REPO / "docs" / "optimizer" / "played.toml")
-        extra = over[1] if isinstance(over, tuple) else {}
-    elif over:
-        extra = over
-    return params.ParamSet(base.gait, base.ga.replace(**extra))
+    base, extra, gextra = params.default_params(), {}, {}
+    if isinstance(over, tuple):
+        name, extra, gextra = over
+    else:
+        name, extra = (over, {}) if isinstance(over, str) else (None, over)
+    if name:
+        base = load_params(REPO / "docs" / "optimizer" / f"{name}.toml")
+    return params.ParamSet(base.gait.replace(**gextra), base.ga.replace(**extra))
+
+
+def step_breakdown(ref, q) -> dict:
+    """Where a walk's joint steps (|q[k] - q[k-1]| deg, instant to instant) are largest: the worst
+    joint (leg side of the worst instant, joint name), the phase of the instant it moves to, the
+    largest step of each joint type over both legs, and the instants with a step above 1 deg."""
+    dq = np.degrees(np.abs(np.diff(q, axis=0)))
+    k, j = np.unravel_index(int(dq.argmax()), dq.shape)
+    per = np.maximum(dq[:, :5], dq[:, 5:]).max(0)
+    a, c = PHASES[int(ref.phase[k])], PHASES[int(ref.phase[k + 1])]
+    return {"max": float(dq.max()), "joint": f"{'right' if j < 5 else 'left'} {JOINTS[j % 5]}",
+            "phase": a if a == c else f"{a} to {c}", "per_joint": per, "over1": int((dq.max(1) > 1.0).sum()),
+            "n": len(dq)}
+
+
+def hip_speed(ref, hip) -> np.ndarray:
+    """Largest |hip velocity| x, y (mm/s) of a walk's hips, instant to instant."""
+    return np.abs(np.diff(hip[:, :2], axis=0)).max(0) / gait.sample_period(ref.params)
 
 
 def measure(ps: params.ParamSet, source: str) -> dict:
@@ -91,8 +131,22 @@ def table(rs: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def step_table() -> str:
+    lines = ["| leg IK walk (default gait but as noted) | joint step max deg | where | phase "
+             "| hip roll / hip pitch / knee / ankle pitch / ankle roll max deg | instants > 1 deg "
+             "| hip speed max x / y mm/s |",
+             "|---|---|---|---|---|---|---|"]
+    for title, over in STEP_ROWS:
+        ref, q, hip = walk_joints(_ps(over), "ik")
+        b, v = step_breakdown(ref, q), hip_speed(ref, hip)
+        lines.append(f"| {title} | {b['max']:.2f} | {b['joint']} | {b['phase']} | "
+                     f"{' / '.join(f'{v:.2f}' for v in b['per_joint'])} | {b['over1']} of {b['n']} | "
+                     f"{v[0]:.0f} / {v[1]:.0f} |")
+    return "\n".join(lines) + "\n"
+
+
 def section() -> str:
-    return "\n".join([BEGIN, "", table(rows()), END])
+    return "\n".join([BEGIN, "", table(rows()), "", step_table(), END])
 
 
 def main(argv=None) -> int:
