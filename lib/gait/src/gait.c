@@ -192,46 +192,79 @@ static int32_t lerp_um(int32_t a_um, int32_t b_um, int32_t num, int32_t den)
     return a_um + (x >= 0 ? (x + den / 2) / den : -((-x + den / 2) / den));
 }
 
-/* The ZMP reference of the single support of step j at the fraction num / den of it (0..1,
- * marcha.gait.reference.sole_zmp): the footprint's centre moved Zy towards the walking line and, along
- * x, from Zx behind it to Zx ahead of it in a straight line (Zy = Zx = 0: the footprint, held). */
-static void sole_zmp(const gait_params_t *p, int32_t j, int32_t num, int32_t den, int32_t out_um[2])
+/* The ZMP reference of the single support of step j at its start (end = 0) or its end (end = 1)
+ * (marcha.gait.reference.sole_zmp at u = 0 / 1): the footprint's centre moved Zy towards the walking
+ * line and Zx behind / ahead of it. */
+static void sole_zmp_end(const gait_params_t *p, int32_t j, int end, int32_t out_um[2])
 {
-    const int32_t fx = footprint_x(p, j);
-    out_um[0] = lerp_um(fx - p->zx_um, fx + p->zx_um, num, den);
+    out_um[0] = footprint_x(p, j) + (end ? p->zx_um : -p->zx_um);
     out_um[1] = footprint_y(p, j) + ((j % 2 == 0) ? p->zy_um : -p->zy_um);
 }
 
-/* The ZMP reference of sample i of step j (j = -1: the start phase; s0 = start samples): the
- * point under the support sole in single support (sole_zmp), a straight line from its last point to
- * the next step's first (the last step: to the centre between the feet) in double support, from the
- * centre to step 0's first point in the start phase. Tsd is a whole number S0 of sample periods
- * (PHASE_GRID), so the line's fraction is (i - (N - S0)) / S0: 32-bit divisions, no 64-bit one
- * (the cart-table hip calls this ~2K times a sample). */
-static void zmp_ref(const gait_params_t *p, int32_t j, uint32_t i, uint32_t s0, int32_t out_um[2])
+/* zmp_ref with the ZMP under the sole (Zy or Zx > 0, docs/gait.md "ZMP under the sole"): in single
+ * support from sole_zmp_end 0 to 1 in a straight line over the Nss samples (x only; none when Zx
+ * = 0), in double support the straight line from its end to the next step's start (the last
+ * step: to the centre between the feet), in the start phase from the centre to step 0's start.
+ * Not inlined, so that the held reference (Zy = Zx = 0) costs what it did. */
+__attribute__((noinline)) static void zmp_ref_sole(const gait_params_t *p, int32_t j, uint32_t i, uint32_t s0,
+                                                  int32_t out_um[2])
 {
     const uint32_t nss = p->samples_per_step - s0;         /* single-support samples */
-    if (j < 0) {
-        int32_t f0[2];
-        sole_zmp(p, 0, 0, 1, f0);
-        out_um[0] = lerp_um(0, f0[0], (int32_t)i, (int32_t)s0);
-        out_um[1] = lerp_um(0, f0[1], (int32_t)i, (int32_t)s0);
-        return;
-    }
-    if (i < nss) {
-        sole_zmp(p, j, (int32_t)i, (int32_t)nss, out_um);
-        return;
-    }
     int32_t a[2], b[2];
-    sole_zmp(p, j, 1, 1, a);
+    if (j < 0) {
+        sole_zmp_end(p, 0, 0, b);
+        out_um[0] = lerp_um(0, b[0], (int32_t)i, (int32_t)s0);
+        out_um[1] = lerp_um(0, b[1], (int32_t)i, (int32_t)s0);
+        return;
+    }
+    sole_zmp_end(p, j, 0, a);
+    if (i < nss) {
+        out_um[0] = p->zx_um ? lerp_um(a[0], a[0] + 2 * p->zx_um, (int32_t)i, (int32_t)nss) : a[0];
+        out_um[1] = a[1];
+        return;
+    }
+    a[0] += 2 * p->zx_um;                                  /* the single support's end */
     if (j < (int32_t)p->k - 1) {
-        sole_zmp(p, j + 1, 0, 1, b);
-    } else {                                               /* the last step ends centred between the feet */
+        sole_zmp_end(p, j + 1, 0, b);
+    } else {
         b[0] = footprint_x(p, j);
         b[1] = 0;
     }
     out_um[0] = lerp_um(a[0], b[0], (int32_t)(i - nss), (int32_t)s0);
     out_um[1] = lerp_um(a[1], b[1], (int32_t)(i - nss), (int32_t)s0);
+}
+
+/* The ZMP reference of sample i of step j (j = -1: the start phase; s0 = start samples): the
+ * support footprint in single support, a straight line to the next footprint (the last step: to
+ * the centre between the feet) in double support, from the centre to the first footprint in the
+ * start phase; with Zy or Zx > 0 the points under the sole instead (zmp_ref_sole). Tsd is a whole
+ * number S0 of sample periods (PHASE_GRID), so the line's fraction is (i - (N - S0)) / S0: one
+ * 32-bit division, no 64-bit one (the cart-table hip calls this ~2K times a sample). */
+static void zmp_ref(const gait_params_t *p, int32_t j, uint32_t i, uint32_t s0, int32_t out_um[2])
+{
+    if (p->zx_um | p->zy_um) {
+        zmp_ref_sole(p, j, i, s0, out_um);
+        return;
+    }
+    if (j < 0) {
+        out_um[0] = 0;
+        out_um[1] = lerp_um(0, footprint_y(p, 0), (int32_t)i, (int32_t)s0);
+        return;
+    }
+    const int32_t fx = footprint_x(p, j), fy = footprint_y(p, j);
+    const uint32_t nss = p->samples_per_step - s0;         /* single-support samples */
+    if (i < nss) {
+        out_um[0] = fx;
+        out_um[1] = fy;
+        return;
+    }
+    int32_t nx = fx, ny = 0;                               /* the last step ends centred between the feet */
+    if (j < (int32_t)p->k - 1) {
+        nx = footprint_x(p, j + 1);
+        ny = footprint_y(p, j + 1);
+    }
+    out_um[0] = lerp_um(fx, nx, (int32_t)(i - nss), (int32_t)s0);
+    out_um[1] = lerp_um(fy, ny, (int32_t)(i - nss), (int32_t)s0);
 }
 
 /* step j (-1 = start) and sample i in it of global sample n (s0 start samples) */
@@ -288,7 +321,7 @@ static void zmp_plan(const gait_params_t *p, int32_t j, uint32_t i, uint32_t s0,
  * moved by one sample without a division. It stops at the walk's ends (the kernel holds the ZMP
  * reference beyond them). cur_next / cur_prev return 1 when the ZMP reference may have changed,
  * 0 when it cannot have: the cursor did not move, or it moved inside one single support with
- * Zx = 0 (where the reference is held: sole_zmp), so the caller keeps its value. */
+ * Zx = 0 (where the reference is held: zmp_ref), so the caller keeps its value. */
 typedef struct {
     int32_t j;
     uint32_t i, m;
