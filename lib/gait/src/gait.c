@@ -771,7 +771,7 @@ static const ct_memo_t *ct_constants(const gait_params_t *p, uint32_t s0, uint32
 
 /* One side of the window around n (forward: n + d, else n - d, d = 1..K+1, held at the walk's
  * ends): acc[k][c] = sum_d w'(d + k - 1) (z[n +- d] - z[n]), k = 0..2. Where the ZMP reference
- * stays (the rest of a single support, beyond the walk's end) a run of samples d1..d2 adds
+ * stays (the rest of a single support with Zx = 0, beyond the walk's end) a run of samples d1..d2 adds
  * (z - z[n]) (P(d2 + k) - P(d1 + k - 1)) at once: the same integer sum. */
 static void ct_side(const gait_params_t *p, const ct_cursor_t *from, int forward, uint32_t s0, uint32_t last,
                     const ct_memo_t *m, const int32_t zn[2], int64_t acc[3][2])
@@ -787,7 +787,7 @@ static void ct_side(const gait_params_t *p, const ct_cursor_t *from, int forward
         uint32_t run = 0;
         if (forward ? c.m >= last : c.m == 0u)
             run = dmax;
-        else if (c.j >= 0 && c.i < nss)
+        else if (c.j >= 0 && c.i < nss && p->zx_um == 0)   /* held single support (Zx > 0: it moves) */
             run = forward ? nss - 1u - c.i : c.i;
         const uint32_t e = d + run < dmax ? d + run : dmax;
         const int32_t dx = z[0] - zn[0], dy = z[1] - zn[1];
@@ -849,7 +849,9 @@ static void cart_table_hip_tabled(const gait_params_t *p, uint32_t n, uint32_t s
 
 int32_t gait_ct_kernel(const gait_params_t *p, uint16_t *k_out)
 {
-    if (usable(p) && gait_sample_count(p) >= 2u) {   /* the walk's memo (ct_constants) */
+    /* the walk's memo (ct_constants) for a walk with a start phase; the kernel alone otherwise (a
+     * sample period longer than Tsd: no walk, but the kernel is defined) */
+    if (usable(p) && gait_sample_count(p) >= 2u && gait_start_samples(p) >= 1u) {
         const ct_memo_t *m = ct_constants(p, gait_start_samples(p), gait_sample_count(p) - 1u);
         if (k_out) *k_out = m->K;
         return m->r;
