@@ -28,7 +28,7 @@ def connect(s, k=2, link_timeout_ms=0):
     gait = c.get_params(GAIT)
     gait[K_INDEX] = k
     c.set_params(GAIT, gait)
-    c.set_params(APP, [link_timeout_ms, 300, 1, 1, 32, 32, 0])   # + servo margin, slope, punch, sag_ff
+    c.set_params(APP, [link_timeout_ms, 300, 1, 1, 32, 32, 0, 0])   # + servo margin, slope, punch, sag_ff, sag_fb
     c.command("TORQUE", on=1)
     return c
 
@@ -111,7 +111,7 @@ def test_bad_frames_and_parameters_rejected_without_side_effects(sitl):
         c.set_params(GAIT, bad)
     assert e.value.reason == N["PARAM"] and e.value.fields["field"] in (3, 4, 5)
     with pytest.raises(Nack) as e:
-        c.set_params(APP, [5, 300, 1, 1, 32, 32, 0])                     # link timeout 5 ms < 20
+        c.set_params(APP, [5, 300, 1, 1, 32, 32, 0, 0])                     # link timeout 5 ms < 20
     assert e.value.reason == N["PARAM"] and e.value.fields["field"] == 0 and e.value.fields["min"] == 20
     with pytest.raises(Nack) as e:
         c.request("START")                                   # no plan

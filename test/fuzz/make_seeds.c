@@ -102,7 +102,7 @@ static int app_seeds(void)
 {
     int err = 0;
     const int32_t gait[4] = { 2, 4, 10000, 200000 }, gait_bad[4] = { 9, 4, 10000, 0 };
-    const int32_t app_ok[HL_APP_PARAM_COUNT] = { 200, 300, 1, 1, 32, 32, 0 }, app_bad[HL_APP_PARAM_COUNT] = { 5, 300, 1, 1, 32, 32, 0 };
+    const int32_t app_ok[HL_APP_PARAM_COUNT] = { 200, 300, 1, 1, 32, 32, 0, 0 }, app_bad[HL_APP_PARAM_COUNT] = { 5, 300, 1, 1, 32, 32, 0, 0 };
     const int32_t app_junk[HL_APP_PARAM_COUNT] = { 50, 300, 1, 1, 32, 32, 0 };   /* link timeout 50 ms: lost within the junk */
     buf_t s;
     /* a whole walk: connect, torque, parameters, plan, wait, start, walk, stop, estop, clear */

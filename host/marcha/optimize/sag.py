@@ -163,3 +163,18 @@ def compensate(ref: gait.GaitRef, q, hip, app: dict | None = None, gain: float |
     if gain == 0.0:
         return q.copy()
     return q + gain * compensation(q, hip, ref.support, compliance_of(app))
+
+
+def feedback_inputs(ref: gait.GaitRef, q, hip, app: dict | None = None):
+    """The sag feedback's playback inputs (marcha.gait.sag_fb.SagPlay) of planned joints q (n, 10) rad
+    (before the feed-forward) at hips (n, 3) mm: the modelled duty of every instant and joint, as the
+    planner stores it; None when [app] sag_fb or sag_ff is 0 (the feedback is off)."""
+    from marcha.gait import sag_fb
+    app = app or {}
+    fb, ff = int(app.get("sag_fb", 0)), int(app.get("sag_ff", 0))
+    if fb == 0 or ff == 0:
+        return None
+    c = compliance_of(app)
+    tau = planned_torques(q, hip, ref.support)
+    duty = np.array([sag_fb.duty_q7(row, c.stall_torque_nm) for row in tau], dtype=np.int64)
+    return sag_fb.SagPlay(duty, sag_fb.FfConfig(c.margin, c.slope, c.punch, ff), fb)

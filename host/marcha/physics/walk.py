@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from marcha.gait import playback
+from marcha.gait import sag_fb
 from marcha.gait import reference as gait
 from marcha.model import kinematics as kin
 from marcha.model.robot import ROBOT
@@ -42,6 +43,7 @@ class Trajectory:
     hip: np.ndarray          # (n, 3) mm, the planned hip
     ref: gait.GaitRef        # the gait reference of the same grid (ZMP, feet, phases)
     label: str
+    sag: sag_fb.SagPlay | None = None   # [app] sag_fb: the present-position feedback's inputs (None: off)
 
     @property
     def duration_s(self) -> float:
@@ -94,13 +96,13 @@ def read_csv(path: str | Path, gait_params=None) -> Trajectory:
     return Trajectory(t, np.radians(a[:, 4:]), a[:, 1:4], ref, path.name)
 
 
-def trajectory(ref: gait.GaitRef, q, hip, label: str) -> Trajectory:
+def trajectory(ref: gait.GaitRef, q, hip, label: str, sag: sag_fb.SagPlay | None = None) -> Trajectory:
     """A walk on its gait reference's grid: joints (n, 10) rad in the firmware's order, hips (n, 3) mm
     (marcha.optimize.walks.walk_joints makes them from a parameter set)."""
     q, hip = np.asarray(q, dtype=float), np.asarray(hip, dtype=float)
     if q.shape != (len(ref), N_JOINTS) or hip.shape != (len(ref), 3):
         raise WalkError(f"{label}: joints {q.shape} / hips {hip.shape} do not match the reference's {len(ref)} samples")
-    return Trajectory(ref.t.copy(), q, hip, ref, label)
+    return Trajectory(ref.t.copy(), q, hip, ref, label, sag)
 
 
 def tick_goals(traj: Trajectory, world: World) -> np.ndarray:
@@ -118,6 +120,50 @@ def tick_goals(traj: Trajectory, world: World) -> np.ndarray:
     hi = np.concatenate([joint_limits_rad(kin.RIGHT)[1], joint_limits_rad(kin.LEFT)[1]])
     q = np.clip(q, lo, hi)
     return np.array([world.joint_to_units(row) for row in q])
+
+
+class Feedback:
+    """The firmware's sag feedback in the playback loop (lib/app walk_tick + servo tick, twin
+    marcha.gait.sag_fb): per tick the correction of the estimated slope is added to the goals, the
+    tick's READs (round-robin, reads_per_tick) see the present positions the servos had when the goals
+    went out (the state at the end of the last tick), and the estimate takes them."""
+
+    def __init__(self, traj: Trajectory, world: World):
+        from marcha.physics.model import joint_limits_rad
+        sp = traj.sag
+        p = traj.ref.params
+        self.sp, self.world = sp, world
+        self.inst_us = playback.sample_period_us(p)
+        tk = playback.ticks(len(traj.q), p.samples_per_step, self.inst_us, playback.TICK_US)
+        keep = tk.t <= traj.duration_s + 1e-9
+        step_us = p.samples_per_step * self.inst_us
+        self.num = ((tk.t_us - (tk.t_us // step_us) * step_us) % self.inst_us)[keep]
+        self.i0, self.i1 = tk.i0[keep], tk.i1[keep]
+        self.base = tk.at(traj.q)[keep]
+        self.lo = np.concatenate([joint_limits_rad(kin.RIGHT)[0], joint_limits_rad(kin.LEFT)[0]])
+        self.hi = np.concatenate([joint_limits_rad(kin.RIGHT)[1], joint_limits_rad(kin.LEFT)[1]])
+        self.fb = sag_fb.SagFb(sp.ff, sp.gain_pct)
+        self.cursor = 0
+        self.slopes: list = []
+
+    def __len__(self) -> int:
+        return len(self.base)
+
+    def goals(self, k: int) -> np.ndarray:
+        """Tick k's goal units; records them and does the tick's reads."""
+        duty = sag_fb.tick_duty_q15(self.sp.duty_q7, int(self.i0[k]), int(self.i1[k]), int(self.num[k]), self.inst_us)
+        corr = np.array([self.fb.correction_bam(j, duty[j]) for j in range(N_JOINTS)]) / sag_fb.BAM_PER_RAD
+        q = np.clip(self.base[k] + corr, self.lo, self.hi)
+        w = self.world
+        present = w.servos.positions(w.servo_angles())
+        for _ in range(self.sp.reads_per_tick):
+            j = self.cursor
+            self.cursor = (self.cursor + 1) % N_JOINTS
+            ang = (np.radians((present[j] - CENTRE) / UNITS_PER_DEG) - w.zero_rad[j]) * w.dir[j]
+            self.fb.read(j, sag_fb.READ_OK, int(round(ang * sag_fb.BAM_PER_RAD)))
+        self.fb.sent_goals([int(round(v * sag_fb.BAM_PER_RAD)) for v in q], duty)
+        self.slopes.append([v / 256.0 for v in self.fb.slope_q8])
+        return w.joint_to_units(q)
 
 
 @dataclass
@@ -190,6 +236,8 @@ class Playback:
     physics_steps: int
     loop_s: float = 0.0       # wall time of the playback loop (benchmark only; no figure depends on it)
     loop_cpu_s: float = 0.0   # this process's CPU time over the loop (benchmark only)
+    sag_slopes: np.ndarray | None = None   # sag feedback: each tick's estimated slope per leg (units)
+    sag_counts: tuple | None = None        # and the samples fitted / not usable
 
 
 def play(traj: Trajectory, variant: Variant | None = None, frames_every_s: float | None = None,
@@ -197,9 +245,11 @@ def play(traj: Trajectory, variant: Variant | None = None, frames_every_s: float
          render_size=(320, 240)) -> Playback:
     """Play a trajectory in a fresh World; frames: RGB arrays every frames_every_s (None: no video)."""
     w = World(variant=variant)
-    goals = tick_goals(traj, w)
+    fbk = Feedback(traj, w) if traj.sag is not None and traj.sag.gain_pct > 0 else None
+    goals = tick_goals(traj, w) if fbk is None else None
+    n_goals = len(goals) if fbk is None else len(fbk)
     w.reset_standing(traj.q[0], hip_xy=traj.hip[0][:2])
-    w.set_goals(goals[0])
+    w.set_goals(goals[0] if fbk is None else w.joint_to_units(fbk.base[0]))
     steps_per_tick = int(round(TICK_S / w.timestep_s))
     renderer = cam = None
     frames = []
@@ -216,15 +266,15 @@ def play(traj: Trajectory, variant: Variant | None = None, frames_every_s: float
     n_settle = int(round(settle_s / TICK_S))
     n_end = int(round(end_s / TICK_S))
     fell = None
-    total = n_settle + len(goals) + n_end
+    total = n_settle + n_goals + n_end
     import time
     t_wall, t_cpu = time.perf_counter(), time.process_time()
     w.step(1)                       # derived quantities of the start state
     prev = w.momentum()
     for k in range(total):
         t = (k - n_settle) * TICK_S
-        if n_settle <= k < n_settle + len(goals):
-            w.set_goals(goals[k - n_settle])
+        if n_settle <= k < n_settle + n_goals:
+            w.set_goals(goals[k - n_settle] if fbk is None else fbk.goals(k - n_settle))
         w.step(steps_per_tick)
         snap = w.momentum()
         _sample(w, rec, t + TICK_S, w.floor_cop(prev, snap)[0])
@@ -239,7 +289,11 @@ def play(traj: Trajectory, variant: Variant | None = None, frames_every_s: float
     loop_s, loop_cpu_s = time.perf_counter() - t_wall, time.process_time() - t_cpu
     if renderer is not None:
         renderer.close()
-    return Playback(traj, w.variant, rec.arrays(), fell, frames, w.steps, loop_s, loop_cpu_s)
+    pb = Playback(traj, w.variant, rec.arrays(), fell, frames, w.steps, loop_s, loop_cpu_s)
+    if fbk is not None:
+        pb.sag_slopes = np.array(fbk.slopes)
+        pb.sag_counts = (fbk.fb.accepted, fbk.fb.rejected)
+    return pb
 
 
 # ---------------------------------------------------------------- figures
@@ -356,6 +410,9 @@ def metrics(pb: Playback) -> dict:
     out["peak_torque_joint"] = ("right", "left")[jmax // 5] + f" q{jmax % 5 + 1}"
     out["torque_limit_nm"] = 1.8
     out["walk_s"] = traj.duration_s
+    if pb.sag_slopes is not None and len(pb.sag_slopes):
+        out["sag_fb_slope_right"], out["sag_fb_slope_left"] = (float(v) for v in pb.sag_slopes[-1])
+        out["sag_fb_samples"] = int(pb.sag_counts[0])
     return out
 
 

@@ -15,6 +15,7 @@
 #include "app_ports.h"
 #include "host_link.h"
 #include "param_store.h"
+#include "sag_ff.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -79,6 +80,10 @@ typedef struct {
     app_instant_t next_ref;       /* reference instant 0 of step next_ref_step (its plan was late at
                                      the end of the step before: the last instant moves to it) */
     int32_t next_ref_step;        /* -1 none */
+    /* sag feedback ([app] sag_fb; lib/sag_ff sag_fb_*): the estimate of this walk, the tick's duties */
+    sag_fb_t sag_fb;
+    int32_t sag_duty_q15[APP_JOINTS];
+    uint8_t sag_fb_tick;          /* 1: this tick played the walk (its reads feed the estimate) */
 
     /* planning */
     uint8_t plan_active;

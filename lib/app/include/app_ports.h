@@ -59,6 +59,10 @@ typedef struct {
     /* optional (may be NULL): every servo's compliance, AX control-table units: margin (registers
      * 26/27, CW = CCW), slope (28/29) and punch (48); TORQUE on calls it before torque(1); 0 ok */
     int (*compliance)(void *ctx, uint8_t margin, uint8_t slope, uint16_t punch);
+    /* optional (may be NULL): the status reads of the last tick: returns the mask of joints read
+     * with a valid reply (q_bam[j]: their present positions as joint angles); *missed: read without
+     * a valid reply; *alarm: replied with a servo error bit (the sag feedback, lib/sag_ff) */
+    uint16_t (*present)(void *ctx, int32_t q_bam[APP_JOINTS], uint16_t *missed, uint16_t *alarm);
 } app_bus_port_t;
 
 /* digital inputs */
@@ -82,6 +86,8 @@ typedef struct {
     uint32_t cycles;               /* planner work (set by the application from the clock port's cycles) */
     uint16_t generations;
     uint8_t flags;                 /* APP_INST_* */
+    int8_t sag_duty_q7[APP_JOINTS];/* sag feed-forward: each joint's modelled duty (torque / stall, Q7;
+                                      0 without it), what the sag feedback scales (lib/sag_ff) */
 } app_instant_t;
 
 #define APP_INST_OPTIMIZED 0x01u

@@ -10,11 +10,16 @@ static int b_tick(void *ctx, const int32_t q_bam[APP_JOINTS], uint16_t write_mas
     rep->errors = (uint16_t)(b->last.read_failures + (r != DXL_OK));
     rep->fault_id = 0;
     rep->fault_code = 0;
+    b->read_ok = b->read_missed = b->read_alarm = 0;
     for (uint8_t j = 0; j < DXL_JOINTS; j++) {
         dxl_servo_state_t *st = &b->sched.servo[j];
         if (st->reads == b->seen_reads[j]) continue;   /* not read this tick */
         b->seen_reads[j] = st->reads;
         uint8_t answered = st->result == DXL_OK || dxl_is_servo_error((dxl_result_t)st->result);
+        const uint16_t bit = (uint16_t)(1u << j);
+        if (st->result == DXL_OK && !st->alarm) b->read_ok |= bit;
+        else if (answered) b->read_alarm |= bit;
+        else b->read_missed |= bit;
         b->missed[j] = answered ? 0u : (uint8_t)(b->missed[j] + 1u);
         if (dxl_is_servo_error((dxl_result_t)st->result)) rep->errors++;
         if (rep->fault_id) continue;
@@ -72,6 +77,16 @@ static void b_servos(void *ctx, hl_servos_t *out)
     }
 }
 
+static uint16_t b_present(void *ctx, int32_t q_bam[APP_JOINTS], uint16_t *missed, uint16_t *alarm)
+{
+    app_bus_dxl_t *b = (app_bus_dxl_t *)ctx;
+    for (uint8_t j = 0; j < DXL_JOINTS; j++)
+        if (b->read_ok & (1u << j)) q_bam[j] = (int32_t)dxl_position_to_joint(&b->map, j, b->sched.servo[j].position);
+    *missed = b->read_missed;
+    *alarm = b->read_alarm;
+    return b->read_ok;
+}
+
 void app_bus_dxl_init(app_bus_dxl_t *b, const dxl_port_t *port, app_bus_port_t *out)
 {
     dxl_config_t cfg;
@@ -84,9 +99,11 @@ void app_bus_dxl_init(app_bus_dxl_t *b, const dxl_port_t *port, app_bus_port_t *
         b->seen_reads[j] = 0;
         b->missed[j] = 0;
     }
+    b->read_ok = b->read_missed = b->read_alarm = 0;
     out->ctx = b;
     out->tick = b_tick;
     out->torque = b_torque;
     out->servos = b_servos;
     out->compliance = b_compliance;
+    out->present = b_present;
 }

@@ -185,6 +185,11 @@ static void cmd_start(app_t *a, const hl_frame_t *f)
     a->log_skip = (uint16_t)(app_param(a, HL_APP_LOG_EVERY) - 1);
     a->plans_late = 0;
     a->servo_errors = 0;
+    /* the sag feedback starts from the feed-forward (the parameter file's slope) */
+    const sag_ff_config_t ff = { (uint8_t)app_param(a, HL_APP_SERVO_MARGIN), (uint8_t)app_param(a, HL_APP_SERVO_SLOPE),
+                                 (uint16_t)app_param(a, HL_APP_SERVO_PUNCH), (uint16_t)app_param(a, HL_APP_SAG_FF) };
+    sag_fb_begin(&a->sag_fb, &ff, (uint16_t)app_param(a, HL_APP_SAG_FB));
+    a->sag_fb_tick = 0;
     a->state = HL_STATE_WALKING;
     app_send_ack(a, f->type, f->seq);
     app_enter_step(a, 0, a->next_tick_us);

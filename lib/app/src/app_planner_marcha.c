@@ -355,6 +355,7 @@ static void fill_pose(const app_marcha_planner_t *pl, const ga_instant_ref_t *r,
     out->com_um[1] = pose.com.y;
     out->com_um[2] = pose.com.z;
     model_zmp_apply(&r->zmp_k, &pose.com, out->zmp_after_um);
+    for (uint8_t j = 0; j < APP_JOINTS; j++) out->sag_duty_q7[j] = 0;   /* the sag slices set them */
 }
 
 /* GA_FLAG_COM ([ga] fitness = 1): the instant's CoM target, the CoM of the IK pose at its reference
@@ -406,7 +407,8 @@ static int sag_slice(app_marcha_planner_t *pl, app_instant_t *out)
         model_pose_t pose;
         model_pose(q[MODEL_RIGHT], q[MODEL_LEFT], &pl->hip[i], &pose);
         int32_t dq[APP_JOINTS];
-        sag_ff_offsets(&pl->sag, q[MODEL_RIGHT], q[MODEL_LEFT], &pl->hip[i], &pose, pl->support[i], dq);
+        sag_ff_offsets_duty(&pl->sag, q[MODEL_RIGHT], q[MODEL_LEFT], &pl->hip[i], &pose, pl->support[i], dq,
+                            in->sag_duty_q7);
         for (uint8_t j = 0; j < APP_JOINTS; j++) in->q_bam[j] += dq[j];
         if (i == pl->n - 1u)
             for (uint8_t j = 0; j < APP_JOINTS; j++) pl->tail_dq[j] = dq[j];

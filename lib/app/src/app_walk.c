@@ -114,6 +114,37 @@ void app_enter_step(app_t *a, uint16_t step, uint32_t t0)
     if (step + 1u < a->steps) app_plan_start(a, (uint16_t)(step + 1u), a->play_ref ? 0u : (uint8_t)(a->play_buf ^ 1u));
 }
 
+/* sag feedback: the tick's modelled duties (interpolated as the goals) and the correction of the
+ * estimated slope added to the goals (0 with sag_fb or sag_ff off) */
+static void sag_goals(app_t *a, const app_instant_t *p0, const app_instant_t *p1, uint32_t num, uint32_t den)
+{
+    for (uint8_t j = 0; j < APP_JOINTS; j++) {
+        const int32_t d0 = (int32_t)p0->sag_duty_q7[j] * 256;
+        const int32_t d1 = p1 ? (int32_t)p1->sag_duty_q7[j] * 256 : d0;
+        a->sag_duty_q15[j] = d0 + (int32_t)((int64_t)(d1 - d0) * (int64_t)num / (int64_t)den);
+        a->goal[j] += sag_fb_correction_bam(&a->sag_fb, j, a->sag_duty_q15[j]);
+    }
+    a->sag_fb_tick = 1;
+}
+
+/* sag feedback: the tick's reads (after its goals went out) into the estimate, then its goals */
+static void sag_reads(app_t *a)
+{
+    if (!a->sag_fb_tick) return;
+    a->sag_fb_tick = 0;
+    if (a->sag_fb.gain_pct == 0 || !a->io.bus.present) return;
+    int32_t q[APP_JOINTS];
+    uint16_t missed = 0, alarm = 0;
+    const uint16_t ok = a->io.bus.present(a->io.bus.ctx, q, &missed, &alarm);
+    for (uint8_t j = 0; j < APP_JOINTS; j++) {
+        const uint16_t bit = (uint16_t)(1u << j);
+        if (ok & bit) sag_fb_read(&a->sag_fb, j, SAG_FB_READ_OK, q[j]);
+        else if (alarm & bit) sag_fb_read(&a->sag_fb, j, SAG_FB_READ_ALARM, 0);
+        else if (missed & bit) sag_fb_read(&a->sag_fb, j, SAG_FB_READ_MISSED, 0);
+    }
+    sag_fb_sent(&a->sag_fb, a->goal, a->sag_duty_q15);
+}
+
 static void walk_tick(app_t *a, uint32_t now)
 {
     uint32_t t = now - a->step_t0_us;
@@ -147,6 +178,7 @@ static void walk_tick(app_t *a, uint32_t now)
         interpolate(p0, p1, frac, a->inst_us, a->goal);
     else
         for (uint8_t j = 0; j < APP_JOINTS; j++) a->goal[j] = p0->q_bam[j];   /* the final pose */
+    sag_goals(a, p0, p1, frac, a->inst_us);
 }
 
 static void ramp_tick(app_t *a, uint32_t now)
@@ -168,6 +200,7 @@ static void ramp_tick(app_t *a, uint32_t now)
 void app_servo_tick(app_t *a, uint32_t now)
 {
     a->ticks++;
+    a->sag_fb_tick = 0;
     if (a->estop_pending) {
         a->estop_pending = 0;
         a->io.bus.torque(a->io.bus.ctx, 0);
@@ -194,6 +227,7 @@ void app_servo_tick(app_t *a, uint32_t now)
     app_bus_report_t rep = { 0, 0, 0 };
     int r = a->io.bus.tick(a->io.bus.ctx, a->goal, a->write_mask, &rep);
     a->servo_errors = (uint16_t)(a->servo_errors + rep.errors);
+    sag_reads(a);
     if (r != 0) {
         a->fault_id = rep.fault_id;
         a->fault_code = rep.fault_code;

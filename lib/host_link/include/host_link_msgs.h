@@ -63,7 +63,7 @@ typedef struct {
 } hl_field_error_t;
 
 /* application parameter group (HL_GROUP_APP) */
-#define HL_APP_PARAM_COUNT 7u
+#define HL_APP_PARAM_COUNT 8u
 #define HL_APP_LINK_TIMEOUT_MS 0u  /* ms: host link loss timeout while planning/walking (renewed only by accepted host frames); 0 disables */
 #define HL_APP_STOP_RAMP_MS 1u  /* ms: time to ramp from the current pose to the standing pose after STOP or link loss */
 #define HL_APP_LOG_EVERY 2u  /* instants: send one LOG record every N played instants */
@@ -71,6 +71,7 @@ typedef struct {
 #define HL_APP_SERVO_SLOPE 4u  /* units: compliance slope (AX registers 28/29): error beyond the margin over which the duty ramps from punch to full; one of the e-manual's 7 steps */
 #define HL_APP_SERVO_PUNCH 5u  /* /1023: punch (AX register 48): the duty at the margin's edge, of 1023 (full duty) */
 #define HL_APP_SAG_FF 6u  /* %: sag feed-forward gain: % of the modelled compliance error added to every planned goal (0: off) */
+#define HL_APP_SAG_FB 7u  /* %: sag feedback gain: % of the correction for the servos' measured compliance slope added to the sag feed-forward (0: off; needs sag_ff > 0) */
 extern const int32_t hl_app_param_default[HL_APP_PARAM_COUNT];
 extern const int32_t hl_app_param_min[HL_APP_PARAM_COUNT];
 extern const int32_t hl_app_param_max[HL_APP_PARAM_COUNT];

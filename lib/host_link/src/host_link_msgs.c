@@ -3,9 +3,9 @@
 
 #include <stddef.h>
 
-const int32_t hl_app_param_default[HL_APP_PARAM_COUNT] = { 1000, 500, 1, 1, 32, 32, 0 };
-const int32_t hl_app_param_min[HL_APP_PARAM_COUNT] = { 20, 20, 1, 0, 2, 0, 0 };
-const int32_t hl_app_param_max[HL_APP_PARAM_COUNT] = { 60000, 5000, 100, 254, 128, 1023, 200 };
+const int32_t hl_app_param_default[HL_APP_PARAM_COUNT] = { 1000, 500, 1, 1, 32, 32, 0, 0 };
+const int32_t hl_app_param_min[HL_APP_PARAM_COUNT] = { 20, 20, 1, 0, 2, 0, 0, 0 };
+const int32_t hl_app_param_max[HL_APP_PARAM_COUNT] = { 60000, 5000, 100, 254, 128, 1023, 200, 100 };
 const char *const hl_servo_error_bit_names[HL_SERVO_ERROR_BITS] = { "voltage", "angle limit", "overheating", "range", "checksum", "overload", "instruction", "reserved" };
 const char *const hl_servo_result_names[HL_SERVO_RESULTS] = { "ok", "no reply", "truncated reply", "reply checksum", "wrong ID", "reply length", "transmit timeout", "bad argument", "read-only register", "value out of range", "EEPROM write through dxl_write", "reset not confirmed", "servo overload (alarm)", "servo overheating (alarm)", "servo instruction error", "servo checksum error", "servo range error", "servo angle limit error", "servo input voltage error" };
 
@@ -99,6 +99,14 @@ uint8_t hl_app_params_check(const int32_t *values, uint8_t count, hl_field_error
         err->value = values[6];
         err->min = 0;
         err->max = 200;
+        return HL_NACK_PARAM;
+    }
+    /* sag_fb: 0..100 */
+    if (!((values[7] >= 0 && values[7] <= 100))) {
+        err->field = 7u;
+        err->value = values[7];
+        err->min = 0;
+        err->max = 100;
         return HL_NACK_PARAM;
     }
     err->value = err->min = err->max = 0;
