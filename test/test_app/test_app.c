@@ -1612,12 +1612,12 @@ static void test_staged_parameter_set_is_applied_whole_or_not_at_all(void)
     hello();
     ps_record_t p0 = app.params;
     const int32_t gait[4] = { 5, 10, 30000, 20000 }, ga[1] = { 99 };
-    const int32_t app_bad[7] = { 5, 500, 1, 1, 32, 32, 0 };   /* link timeout 5 ms: neither 0 (off) nor 20..60000 */
-    const int32_t app_ok[7] = { 0, 300, 2, 1, 32, 32, 100 };
+    const int32_t app_bad[8] = { 5, 500, 1, 1, 32, 32, 0, 0 };   /* link timeout 5 ms: neither 0 (off) nor 20..60000 */
+    const int32_t app_ok[8] = { 0, 300, 2, 1, 32, 32, 100, 100 };
     stage(HL_GROUP_GAIT, gait, 4);
     stage(HL_GROUP_GA, ga, 1);
     TEST_ASSERT_EQUAL_MEMORY(&p0, &app.params, sizeof p0);   /* staged, nothing applied */
-    stage(HL_GROUP_APP, app_bad, 7);
+    stage(HL_GROUP_APP, app_bad, 8);
     const hl_nack_t *n = &last_of(HL_MSG_NACK)->nack;
     TEST_ASSERT_EQUAL_UINT8(HL_NACK_PARAM, n->reason);
     TEST_ASSERT_EQUAL_UINT8(HL_MSG_STAGE_PARAMS, n->ref_type);
@@ -1637,7 +1637,7 @@ static void test_staged_parameter_set_is_applied_whole_or_not_at_all(void)
     TEST_ASSERT_EQUAL_MEMORY(&p0, &app.params, sizeof p0);
     stage(HL_GROUP_GAIT, gait, 4);
     stage(HL_GROUP_GA, ga, 1);
-    stage(HL_GROUP_APP, app_ok, 7);
+    stage(HL_GROUP_APP, app_ok, 8);
     int acks = count_type(HL_MSG_ACK, 0);
     commit();
     TEST_ASSERT_EQUAL_INT(acks + 1, count_type(HL_MSG_ACK, 0));
@@ -1652,41 +1652,45 @@ static void test_staged_parameter_set_is_applied_whole_or_not_at_all(void)
 static void test_app_group_rules_are_the_generated_ones(void)
 {
     hl_field_error_t e;
-    /* link_timeout_ms, stop_ramp_ms, log_every, servo_margin, servo_slope, servo_punch, sag_ff */
-    const int32_t ok_off[7] = { 0, 20, 1, 0, 2, 0, 0 }, ok_min[7] = { 20, 5000, 100, 254, 128, 1023, 200 },
-                  low[7] = { 19, 500, 1, 1, 32, 32, 0 }, ramp[7] = { 1000, 19, 1, 1, 32, 32, 0 },
-                  every[7] = { 1000, 500, 101, 1, 32, 32, 0 }, margin[7] = { 1000, 500, 1, 255, 32, 32, 0 },
-                  slope[7] = { 1000, 500, 1, 1, 33, 32, 0 }, punch[7] = { 1000, 500, 1, 1, 32, 1024, 0 },
-                  sag[7] = { 1000, 500, 1, 1, 32, 32, 201 };
-    TEST_ASSERT_EQUAL_INT(0, app_validate_app_group(ok_off, 7, &e));
-    TEST_ASSERT_EQUAL_INT(0, app_validate_app_group(ok_min, 7, &e));
-    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(low, 7, &e));
+    /* link_timeout_ms, stop_ramp_ms, log_every, servo_margin, servo_slope, servo_punch, sag_ff, sag_fb */
+    const int32_t ok_off[8] = { 0, 20, 1, 0, 2, 0, 0, 0 }, ok_min[8] = { 20, 5000, 100, 254, 128, 1023, 200, 100 },
+                  low[8] = { 19, 500, 1, 1, 32, 32, 0, 0 }, ramp[8] = { 1000, 19, 1, 1, 32, 32, 0, 0 },
+                  every[8] = { 1000, 500, 101, 1, 32, 32, 0, 0 }, margin[8] = { 1000, 500, 1, 255, 32, 32, 0, 0 },
+                  slope[8] = { 1000, 500, 1, 1, 33, 32, 0, 0 }, punch[8] = { 1000, 500, 1, 1, 32, 1024, 0, 0 },
+                  sag[8] = { 1000, 500, 1, 1, 32, 32, 201, 0 };
+    TEST_ASSERT_EQUAL_INT(0, app_validate_app_group(ok_off, 8, &e));
+    TEST_ASSERT_EQUAL_INT(0, app_validate_app_group(ok_min, 8, &e));
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(low, 8, &e));
     TEST_ASSERT_EQUAL_UINT8(0, e.field);
-    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(ramp, 7, &e));
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(ramp, 8, &e));
     TEST_ASSERT_EQUAL_UINT8(1, e.field);
     TEST_ASSERT_EQUAL_INT32(20, e.min);
-    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(every, 7, &e));
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(every, 8, &e));
     TEST_ASSERT_EQUAL_UINT8(2, e.field);
     TEST_ASSERT_EQUAL_INT32(100, e.max);
-    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(margin, 7, &e));
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(margin, 8, &e));
     TEST_ASSERT_EQUAL_UINT8(HL_APP_SERVO_MARGIN, e.field);
     TEST_ASSERT_EQUAL_INT32(254, e.max);
     /* the slope: one of the e-manual's 7 steps 2..128, not any value between */
-    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(slope, 7, &e));
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(slope, 8, &e));
     TEST_ASSERT_EQUAL_UINT8(HL_APP_SERVO_SLOPE, e.field);
     TEST_ASSERT_EQUAL_INT32(33, e.value);
     TEST_ASSERT_EQUAL_INT32(2, e.min);
     TEST_ASSERT_EQUAL_INT32(128, e.max);
     for (int32_t v = 0; v <= 255; v++) {
-        int32_t x[7] = { 1000, 500, 1, 1, v, 32, 0 };
+        int32_t x[8] = { 1000, 500, 1, 1, v, 32, 0, 0 };
         int step = v == 2 || v == 4 || v == 8 || v == 16 || v == 32 || v == 64 || v == 128;
-        TEST_ASSERT_EQUAL_INT(!step, app_validate_app_group(x, 7, &e));
+        TEST_ASSERT_EQUAL_INT(!step, app_validate_app_group(x, 8, &e));
     }
-    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(punch, 7, &e));
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(punch, 8, &e));
     TEST_ASSERT_EQUAL_UINT8(HL_APP_SERVO_PUNCH, e.field);
-    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(sag, 7, &e));
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(sag, 8, &e));
     TEST_ASSERT_EQUAL_UINT8(HL_APP_SAG_FF, e.field);
     TEST_ASSERT_EQUAL_INT32(200, e.max);
+    const int32_t fb[8] = { 1000, 500, 1, 1, 32, 32, 100, 101 };
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(fb, 8, &e));
+    TEST_ASSERT_EQUAL_UINT8(HL_APP_SAG_FB, e.field);
+    TEST_ASSERT_EQUAL_INT32(100, e.max);
     TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(ok_off, 6, &e));
     TEST_ASSERT_EQUAL_UINT8(255, e.field);
 }
