@@ -59,12 +59,19 @@ def _from_params(ps, source: str, label: str, app: dict | None = None):
     from marcha.gait.reference import sample_times
     from marcha.optimize.walks import walk_joints
     from marcha.physics import walk
+    from marcha.optimize import sag
     if app and app.get("sag_ff", 0):
         label += f" sag_ff {app['sag_ff']} %"
+        if app.get("sag_fb", 0):
+            label += f" sag_fb {app['sag_fb']} %"
     if source in ("optimized", "smoothed"):
         with tqdm(total=len(sample_times(ps.gait)), desc="optimizing", unit="instant", leave=False) as bar:
-            return walk.trajectory(*walk_joints(ps, source, bar.update, app=app), label)
-    return walk.trajectory(*walk_joints(ps, source, app=app), label)
+            ref, q, hip = walk_joints(ps, source, bar.update)
+    else:
+        ref, q, hip = walk_joints(ps, source)
+    # the goals the firmware sends: the sag feed-forward of the planned joints, and the inputs of the
+    # present-position feedback that the playback applies tick by tick ([app] sag_fb)
+    return walk.trajectory(ref, sag.compensate(ref, q, hip, app), hip, label, sag.feedback_inputs(ref, q, hip, app))
 
 
 def _case(name: str):
