@@ -177,4 +177,8 @@ def feedback_inputs(ref: gait.GaitRef, q, hip, app: dict | None = None):
     c = compliance_of(app)
     tau = planned_torques(q, hip, ref.support)
     duty = np.array([sag_fb.duty_q7(row, c.stall_torque_nm) for row in tau], dtype=np.int64)
+    # lib/app keeps the loaded leg's five (the larger sum of |duty|, the right on a tie); the other's are 0
+    left = np.abs(duty[:, 5:]).sum(1) > np.abs(duty[:, :5]).sum(1)
+    duty[left, :5] = 0
+    duty[~left, 5:] = 0
     return sag_fb.SagPlay(duty, sag_fb.FfConfig(c.margin, c.slope, c.punch, ff), fb)

@@ -86,8 +86,10 @@ typedef struct {
     uint32_t cycles;               /* planner work (set by the application from the clock port's cycles) */
     uint16_t generations;
     uint8_t flags;                 /* APP_INST_* */
-    int8_t sag_duty_q7[APP_JOINTS];/* sag feed-forward: each joint's modelled duty (torque / stall, Q7;
-                                      0 without it), what the sag feedback scales (lib/sag_ff) */
+    int8_t sag_duty_q7[APP_JOINTS / 2u]; /* sag feed-forward: the modelled duty (torque / stall, Q7) of
+                                      q1..q5 of the loaded leg (APP_INST_SAG_LEFT: the left, else the
+                                      right; the other leg's taken as 0; all 0 without it), what the sag
+                                      feedback scales (lib/sag_ff); 5 bytes keep the instant at 92 */
 } app_instant_t;
 
 #define APP_INST_OPTIMIZED 0x01u
@@ -95,6 +97,7 @@ typedef struct {
 #define APP_INST_LATE 0x04u        /* played on the reference pose: the plan was not ready */
 #define APP_INST_START_STOP 0x08u
 #define APP_INST_SMOOTHED 0x10u    /* the window was smoothed over what is known (joints, CoM, ZMP after) */
+#define APP_INST_SAG_LEFT 0x20u    /* sag_duty_q7 holds the left leg's duties */
 
 /* the planner: gait reference + optimizer + smoothing for one step at a time, in slices */
 typedef struct {

@@ -116,11 +116,17 @@ void app_enter_step(app_t *a, uint16_t step, uint32_t t0)
 
 /* sag feedback: the tick's modelled duties (interpolated as the goals) and the correction of the
  * estimated slope added to the goals (0 with sag_fb or sag_ff off) */
+static int32_t sag_duty_of(const app_instant_t *p, uint8_t j)   /* Q15; 0 on the unloaded leg */
+{
+    const uint8_t left = (p->flags & APP_INST_SAG_LEFT) ? 1u : 0u;
+    return (j >= APP_JOINTS / 2u) == left ? (int32_t)p->sag_duty_q7[j % (APP_JOINTS / 2u)] * 256 : 0;
+}
+
 static void sag_goals(app_t *a, const app_instant_t *p0, const app_instant_t *p1, uint32_t num, uint32_t den)
 {
     for (uint8_t j = 0; j < APP_JOINTS; j++) {
-        const int32_t d0 = (int32_t)p0->sag_duty_q7[j] * 256;
-        const int32_t d1 = p1 ? (int32_t)p1->sag_duty_q7[j] * 256 : d0;
+        const int32_t d0 = sag_duty_of(p0, j);
+        const int32_t d1 = p1 ? sag_duty_of(p1, j) : d0;
         a->sag_duty_q15[j] = d0 + (int32_t)((int64_t)(d1 - d0) * (int64_t)num / (int64_t)den);
         a->goal[j] += sag_fb_correction_bam(&a->sag_fb, j, a->sag_duty_q15[j]);
     }
