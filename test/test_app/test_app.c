@@ -10,6 +10,7 @@
 #include "../vectors/playback_vectors.h"
 #include "robot_model_constants.h"
 #include "unity.h"
+#include <stdio.h>
 
 /* ------------------------------------------------------------------ fake world */
 static uint32_t clock_us;
@@ -1742,6 +1743,67 @@ static void test_torque_on_writes_the_compliance_of_the_app_group_first(void)
 
 static void init_real(void);
 static void run_sim_us(uint32_t dt);
+#define UNIT_BAM_APP 3498702   /* one AX unit in bam32 */
+
+/* sag feedback end to end: servos twice as soft as the parameter's slope (a plant on lib/dxl_sim: each
+ * present position is the goal minus the compliance law's error at slope 64 for the app's modelled
+ * duty of that joint), the real bus schedule's round-robin READs: the app's estimate finds the
+ * slope and the goals carry the correction */
+static void soft_plant_step(void *ctx, dxl_sim_t *s, uint32_t t_us)
+{
+    (void)ctx;
+    (void)t_us;
+    const sag_ff_config_t c = { 1, 32, 32, 100 };
+    for (uint8_t j = 0; j < APP_JOINTS; j++) {
+        const uint8_t id = dxl.map.joint[j].id;
+        dxl_sim_command_t cmd;
+        if (dxl_sim_command(s, id, &cmd) != 0) continue;
+        const int32_t duty = app.state == HL_STATE_WALKING ? app.sag_duty_q15[j] : 0;
+        const int32_t e_q8 = sag_fb_inside_q8(&c, duty) + (int32_t)(((int64_t)64 * sag_fb_ramp_q15(&c, duty)) / 128);
+        const int32_t e_units = e_q8 >= 0 ? (e_q8 + 128) / 256 : -((-e_q8 + 128) / 256);
+        dxl_sim_sense_t in = { (uint16_t)((int32_t)cmd.goal - e_units), 0, 0, 120, 30 };
+        dxl_sim_sense(s, id, &in);
+    }
+}
+
+static void test_real_walk_sag_feedback_finds_softer_servos(void)
+{
+    init_real();
+    static const dxl_sim_plant_t plant = { 0, 1000u, soft_plant_step };
+    TEST_ASSERT_EQUAL_INT(0, dxl_sim_set_plant(&sim, &plant));
+    hello();
+    torque_on();
+    int32_t v[HL_APP_PARAM_COUNT];
+    for (uint8_t i = 0; i < HL_APP_PARAM_COUNT; i++) v[i] = app.params.values[HL_GROUP_APP][i];
+    v[HL_APP_SAG_FF] = 100;
+    v[HL_APP_SAG_FB] = 100;
+    set_app_group(v);
+    send_empty(HL_MSG_PLAN);
+    for (int i = 0; i < 500 && app.state != HL_STATE_READY; i++) run_sim_us(APP_TICK_US);
+    TEST_ASSERT_EQUAL_UINT8(HL_STATE_READY, app.state);
+    send_empty(HL_MSG_START);
+    run_sim_us(APP_TICK_US);
+    TEST_ASSERT_EQUAL_UINT8(HL_STATE_WALKING, app.state);
+    TEST_ASSERT_EQUAL_INT32(32 * 256, app.sag_fb.slope_q8[0]);
+    int32_t knee_corr = 0;
+    for (int i = 0; i < 1000 && app.state == HL_STATE_WALKING; i++) {   /* the whole walk (default: 6 steps) */
+        run_sim_us(APP_TICK_US);
+        for (uint8_t j = 2; j < APP_JOINTS; j += MODEL_JOINTS) {
+            int32_t c = sag_fb_correction_bam(&app.sag_fb, j, app.sag_duty_q15[j]);
+            if ((c < 0 ? -c : c) > (knee_corr < 0 ? -knee_corr : knee_corr)) knee_corr = c;
+        }
+    }
+    printf("sag feedback: %u samples fitted, slope right %d / left %d (units Q8)\n", (unsigned)app.sag_fb.accepted, (int)app.sag_fb.slope_q8[0], (int)app.sag_fb.slope_q8[1]);
+    TEST_ASSERT_GREATER_THAN_UINT32(10u, app.sag_fb.accepted);
+    TEST_ASSERT_EQUAL_UINT16(0, app.sag_fb.dropped);
+    /* this short walk gives each leg only a few static samples (15 in all): both estimates have left
+     * the parameter's 32 for the servos' 64 (right 55, left 40) and none passes it by more than 10 % */
+    for (uint8_t l = 0; l < 2u; l++) {
+        TEST_ASSERT_GREATER_THAN_INT32(36 * 256, app.sag_fb.slope_q8[l]);
+        TEST_ASSERT_LESS_OR_EQUAL_INT32(70 * 256, app.sag_fb.slope_q8[l]);
+    }
+    TEST_ASSERT_GREATER_THAN_INT32(UNIT_BAM_APP, knee_corr < 0 ? -knee_corr : knee_corr);   /* above a unit */
+}
 
 static void test_real_bus_torque_on_sets_every_servos_compliance_registers(void)
 {
@@ -1904,6 +1966,7 @@ int main(void)
     RUN_TEST(test_app_group_rules_are_the_generated_ones);
     RUN_TEST(test_torque_on_writes_the_compliance_of_the_app_group_first);
     RUN_TEST(test_real_bus_torque_on_sets_every_servos_compliance_registers);
+    RUN_TEST(test_real_walk_sag_feedback_finds_softer_servos);
     RUN_TEST(test_estop_input_is_debounced_latches_and_only_clear_leaves);
     RUN_TEST(test_firmware_accepts_exactly_the_sets_the_host_accepts);
     return UNITY_END();

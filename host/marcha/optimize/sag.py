@@ -165,9 +165,12 @@ def compensate(ref: gait.GaitRef, q, hip, app: dict | None = None, gain: float |
     return q + gain * compensation(q, hip, ref.support, compliance_of(app))
 
 
+FEEDBACK_JOINTS = (0, 2, 5, 7)   # right q1, q3, left q1, q3: lib/app APP_SAG_JOINT
+
+
 def feedback_inputs(ref: gait.GaitRef, q, hip, app: dict | None = None):
     """The sag feedback's playback inputs (marcha.gait.sag_fb.SagPlay) of planned joints q (n, 10) rad
-    (before the feed-forward) at hips (n, 3) mm: the modelled duty of every instant and joint, as the
+    (before the feed-forward) at hips (n, 3) mm: the modelled duty of every instant at the hip roll and knee joints (the others 0), as the
     planner stores it; None when [app] sag_fb or sag_ff is 0 (the feedback is off)."""
     from marcha.gait import sag_fb
     app = app or {}
@@ -177,8 +180,8 @@ def feedback_inputs(ref: gait.GaitRef, q, hip, app: dict | None = None):
     c = compliance_of(app)
     tau = planned_torques(q, hip, ref.support)
     duty = np.array([sag_fb.duty_q7(row, c.stall_torque_nm) for row in tau], dtype=np.int64)
-    # lib/app keeps the loaded leg's five (the larger sum of |duty|, the right on a tie); the other's are 0
-    left = np.abs(duty[:, 5:]).sum(1) > np.abs(duty[:, :5]).sum(1)
-    duty[left, :5] = 0
-    duty[~left, 5:] = 0
+    # lib/app keeps those of each leg's hip roll and knee (APP_SAG_JOINT); the others are 0
+    keep = np.zeros(10, dtype=bool)
+    keep[list(FEEDBACK_JOINTS)] = True
+    duty[:, ~keep] = 0
     return sag_fb.SagPlay(duty, sag_fb.FfConfig(c.margin, c.slope, c.punch, ff), fb)

@@ -75,6 +75,12 @@ typedef struct {
     uint32_t estop_debounce_us;   /* the stop level must hold this long, unbroken, to latch ESTOP */
 } app_input_port_t;
 
+/* the sag feedback's joints: each leg's hip roll (q1) and knee (q3), the joints whose static error the
+ * feed-forward's model puts beyond the margin (docs/physics.md "Sag feedback"); duty k is joint
+ * APP_SAG_JOINT(k) = right q1, right q3, left q1, left q3 */
+#define APP_SAG_DUTIES 4u
+#define APP_SAG_JOINT(k) ((uint8_t)(((k) >> 1) * 5u + ((k) & 1u) * 2u))
+
 /* one planned instant */
 typedef struct {
     int32_t q_bam[APP_JOINTS];     /* joint goals, signed bam32 */
@@ -86,10 +92,10 @@ typedef struct {
     uint32_t cycles;               /* planner work (set by the application from the clock port's cycles) */
     uint16_t generations;
     uint8_t flags;                 /* APP_INST_* */
-    int8_t sag_duty_q7[APP_JOINTS / 2u]; /* sag feed-forward: the modelled duty (torque / stall, Q7) of
-                                      q1..q5 of the loaded leg (APP_INST_SAG_LEFT: the left, else the
-                                      right; the other leg's taken as 0; all 0 without it), what the sag
-                                      feedback scales (lib/sag_ff); 5 bytes keep the instant at 92 */
+    int8_t sag_duty_q7[APP_SAG_DUTIES]; /* sag feed-forward: the modelled duty (torque / stall, Q7) of
+                                      the joints the static load bends (APP_SAG_JOINT), what the sag
+                                      feedback scales (lib/sag_ff); 0 without it. 4 bytes keep the
+                                      instant at 92 */
 } app_instant_t;
 
 #define APP_INST_OPTIMIZED 0x01u
@@ -97,7 +103,7 @@ typedef struct {
 #define APP_INST_LATE 0x04u        /* played on the reference pose: the plan was not ready */
 #define APP_INST_START_STOP 0x08u
 #define APP_INST_SMOOTHED 0x10u    /* the window was smoothed over what is known (joints, CoM, ZMP after) */
-#define APP_INST_SAG_LEFT 0x20u    /* sag_duty_q7 holds the left leg's duties */
+
 
 /* the planner: gait reference + optimizer + smoothing for one step at a time, in slices */
 typedef struct {

@@ -355,7 +355,7 @@ static void fill_pose(const app_marcha_planner_t *pl, const ga_instant_ref_t *r,
     out->com_um[1] = pose.com.y;
     out->com_um[2] = pose.com.z;
     model_zmp_apply(&r->zmp_k, &pose.com, out->zmp_after_um);
-    for (uint8_t j = 0; j < MODEL_JOINTS; j++) out->sag_duty_q7[j] = 0;   /* the sag slices set them */
+    for (uint8_t k = 0; k < APP_SAG_DUTIES; k++) out->sag_duty_q7[k] = 0;   /* the sag slices set them */
 }
 
 /* GA_FLAG_COM ([ga] fitness = 1): the instant's CoM target, the CoM of the IK pose at its reference
@@ -409,12 +409,7 @@ static int sag_slice(app_marcha_planner_t *pl, app_instant_t *out)
         int32_t dq[APP_JOINTS];
         int8_t duty[APP_JOINTS];
         sag_ff_offsets_duty(&pl->sag, q[MODEL_RIGHT], q[MODEL_LEFT], &pl->hip[i], &pose, pl->support[i], dq, duty);
-        /* the loaded leg's duties (the larger sum of |duty|; the right on a tie) for the sag feedback */
-        int32_t load[2] = { 0, 0 };
-        for (uint8_t j = 0; j < APP_JOINTS; j++) load[j / MODEL_JOINTS] += duty[j] < 0 ? -duty[j] : duty[j];
-        const uint8_t leg = load[MODEL_LEFT] > load[MODEL_RIGHT] ? MODEL_LEFT : MODEL_RIGHT;
-        for (uint8_t k = 0; k < MODEL_JOINTS; k++) in->sag_duty_q7[k] = duty[leg * MODEL_JOINTS + k];
-        if (leg == MODEL_LEFT) in->flags |= APP_INST_SAG_LEFT;
+        for (uint8_t k = 0; k < APP_SAG_DUTIES; k++) in->sag_duty_q7[k] = duty[APP_SAG_JOINT(k)];   /* sag feedback */
         for (uint8_t j = 0; j < APP_JOINTS; j++) in->q_bam[j] += dq[j];
         if (i == pl->n - 1u)
             for (uint8_t j = 0; j < APP_JOINTS; j++) pl->tail_dq[j] = dq[j];

@@ -116,10 +116,11 @@ void app_enter_step(app_t *a, uint16_t step, uint32_t t0)
 
 /* sag feedback: the tick's modelled duties (interpolated as the goals) and the correction of the
  * estimated slope added to the goals (0 with sag_fb or sag_ff off) */
-static int32_t sag_duty_of(const app_instant_t *p, uint8_t j)   /* Q15; 0 on the unloaded leg */
+static int32_t sag_duty_of(const app_instant_t *p, uint8_t j)   /* Q15; 0 on the joints not kept */
 {
-    const uint8_t left = (p->flags & APP_INST_SAG_LEFT) ? 1u : 0u;
-    return (j >= APP_JOINTS / 2u) == left ? (int32_t)p->sag_duty_q7[j % (APP_JOINTS / 2u)] * 256 : 0;
+    for (uint8_t k = 0; k < APP_SAG_DUTIES; k++)
+        if (APP_SAG_JOINT(k) == j) return (int32_t)p->sag_duty_q7[k] * 256;
+    return 0;
 }
 
 static void sag_goals(app_t *a, const app_instant_t *p0, const app_instant_t *p1, uint32_t num, uint32_t den)
