@@ -10,6 +10,7 @@
 #include "../vectors/playback_vectors.h"
 #include "robot_model_constants.h"
 #include "unity.h"
+#include <stdio.h>
 
 /* ------------------------------------------------------------------ fake world */
 static uint32_t clock_us;
@@ -213,7 +214,7 @@ static app_t app;
 static const app_ports_t ports = {
     { 0, fake_now, 0, 0, 0 },
     { 0, fake_read, fake_space, fake_write },
-    { 0, fake_bus_tick, fake_torque, 0, 0 },
+    { 0, fake_bus_tick, fake_torque, 0, 0, 0 },
     { 0, sizeof eeprom, ee_read, ee_write },
     { 0, fp_validate, fp_count, fp_defaults, fp_configure, fp_steps, fp_instants, fp_instant_us, fp_begin, fp_slice,
       fp_reference, fp_stand },
@@ -1617,12 +1618,12 @@ static void test_staged_parameter_set_is_applied_whole_or_not_at_all(void)
     hello();
     ps_record_t p0 = app.params;
     const int32_t gait[4] = { 5, 10, 30000, 20000 }, ga[1] = { 99 };
-    const int32_t app_bad[7] = { 5, 500, 1, 1, 32, 32, 0 };   /* link timeout 5 ms: neither 0 (off) nor 20..60000 */
-    const int32_t app_ok[7] = { 0, 300, 2, 1, 32, 32, 100 };
+    const int32_t app_bad[8] = { 5, 500, 1, 1, 32, 32, 0, 0 };   /* link timeout 5 ms: neither 0 (off) nor 20..60000 */
+    const int32_t app_ok[8] = { 0, 300, 2, 1, 32, 32, 100, 100 };
     stage(HL_GROUP_GAIT, gait, 4);
     stage(HL_GROUP_GA, ga, 1);
     TEST_ASSERT_EQUAL_MEMORY(&p0, &app.params, sizeof p0);   /* staged, nothing applied */
-    stage(HL_GROUP_APP, app_bad, 7);
+    stage(HL_GROUP_APP, app_bad, 8);
     const hl_nack_t *n = &last_of(HL_MSG_NACK)->nack;
     TEST_ASSERT_EQUAL_UINT8(HL_NACK_PARAM, n->reason);
     TEST_ASSERT_EQUAL_UINT8(HL_MSG_STAGE_PARAMS, n->ref_type);
@@ -1642,7 +1643,7 @@ static void test_staged_parameter_set_is_applied_whole_or_not_at_all(void)
     TEST_ASSERT_EQUAL_MEMORY(&p0, &app.params, sizeof p0);
     stage(HL_GROUP_GAIT, gait, 4);
     stage(HL_GROUP_GA, ga, 1);
-    stage(HL_GROUP_APP, app_ok, 7);
+    stage(HL_GROUP_APP, app_ok, 8);
     int acks = count_type(HL_MSG_ACK, 0);
     commit();
     TEST_ASSERT_EQUAL_INT(acks + 1, count_type(HL_MSG_ACK, 0));
@@ -1657,41 +1658,45 @@ static void test_staged_parameter_set_is_applied_whole_or_not_at_all(void)
 static void test_app_group_rules_are_the_generated_ones(void)
 {
     hl_field_error_t e;
-    /* link_timeout_ms, stop_ramp_ms, log_every, servo_margin, servo_slope, servo_punch, sag_ff */
-    const int32_t ok_off[7] = { 0, 20, 1, 0, 2, 0, 0 }, ok_min[7] = { 20, 5000, 100, 254, 128, 1023, 200 },
-                  low[7] = { 19, 500, 1, 1, 32, 32, 0 }, ramp[7] = { 1000, 19, 1, 1, 32, 32, 0 },
-                  every[7] = { 1000, 500, 101, 1, 32, 32, 0 }, margin[7] = { 1000, 500, 1, 255, 32, 32, 0 },
-                  slope[7] = { 1000, 500, 1, 1, 33, 32, 0 }, punch[7] = { 1000, 500, 1, 1, 32, 1024, 0 },
-                  sag[7] = { 1000, 500, 1, 1, 32, 32, 201 };
-    TEST_ASSERT_EQUAL_INT(0, app_validate_app_group(ok_off, 7, &e));
-    TEST_ASSERT_EQUAL_INT(0, app_validate_app_group(ok_min, 7, &e));
-    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(low, 7, &e));
+    /* link_timeout_ms, stop_ramp_ms, log_every, servo_margin, servo_slope, servo_punch, sag_ff, sag_fb */
+    const int32_t ok_off[8] = { 0, 20, 1, 0, 2, 0, 0, 0 }, ok_min[8] = { 20, 5000, 100, 254, 128, 1023, 200, 100 },
+                  low[8] = { 19, 500, 1, 1, 32, 32, 0, 0 }, ramp[8] = { 1000, 19, 1, 1, 32, 32, 0, 0 },
+                  every[8] = { 1000, 500, 101, 1, 32, 32, 0, 0 }, margin[8] = { 1000, 500, 1, 255, 32, 32, 0, 0 },
+                  slope[8] = { 1000, 500, 1, 1, 33, 32, 0, 0 }, punch[8] = { 1000, 500, 1, 1, 32, 1024, 0, 0 },
+                  sag[8] = { 1000, 500, 1, 1, 32, 32, 201, 0 };
+    TEST_ASSERT_EQUAL_INT(0, app_validate_app_group(ok_off, 8, &e));
+    TEST_ASSERT_EQUAL_INT(0, app_validate_app_group(ok_min, 8, &e));
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(low, 8, &e));
     TEST_ASSERT_EQUAL_UINT8(0, e.field);
-    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(ramp, 7, &e));
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(ramp, 8, &e));
     TEST_ASSERT_EQUAL_UINT8(1, e.field);
     TEST_ASSERT_EQUAL_INT32(20, e.min);
-    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(every, 7, &e));
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(every, 8, &e));
     TEST_ASSERT_EQUAL_UINT8(2, e.field);
     TEST_ASSERT_EQUAL_INT32(100, e.max);
-    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(margin, 7, &e));
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(margin, 8, &e));
     TEST_ASSERT_EQUAL_UINT8(HL_APP_SERVO_MARGIN, e.field);
     TEST_ASSERT_EQUAL_INT32(254, e.max);
     /* the slope: one of the e-manual's 7 steps 2..128, not any value between */
-    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(slope, 7, &e));
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(slope, 8, &e));
     TEST_ASSERT_EQUAL_UINT8(HL_APP_SERVO_SLOPE, e.field);
     TEST_ASSERT_EQUAL_INT32(33, e.value);
     TEST_ASSERT_EQUAL_INT32(2, e.min);
     TEST_ASSERT_EQUAL_INT32(128, e.max);
     for (int32_t v = 0; v <= 255; v++) {
-        int32_t x[7] = { 1000, 500, 1, 1, v, 32, 0 };
+        int32_t x[8] = { 1000, 500, 1, 1, v, 32, 0, 0 };
         int step = v == 2 || v == 4 || v == 8 || v == 16 || v == 32 || v == 64 || v == 128;
-        TEST_ASSERT_EQUAL_INT(!step, app_validate_app_group(x, 7, &e));
+        TEST_ASSERT_EQUAL_INT(!step, app_validate_app_group(x, 8, &e));
     }
-    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(punch, 7, &e));
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(punch, 8, &e));
     TEST_ASSERT_EQUAL_UINT8(HL_APP_SERVO_PUNCH, e.field);
-    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(sag, 7, &e));
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(sag, 8, &e));
     TEST_ASSERT_EQUAL_UINT8(HL_APP_SAG_FF, e.field);
     TEST_ASSERT_EQUAL_INT32(200, e.max);
+    const int32_t fb[8] = { 1000, 500, 1, 1, 32, 32, 100, 101 };
+    TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(fb, 8, &e));
+    TEST_ASSERT_EQUAL_UINT8(HL_APP_SAG_FB, e.field);
+    TEST_ASSERT_EQUAL_INT32(100, e.max);
     TEST_ASSERT_EQUAL_INT(1, app_validate_app_group(ok_off, 6, &e));
     TEST_ASSERT_EQUAL_UINT8(255, e.field);
 }
@@ -1743,6 +1748,67 @@ static void test_torque_on_writes_the_compliance_of_the_app_group_first(void)
 
 static void init_real(void);
 static void run_sim_us(uint32_t dt);
+#define UNIT_BAM_APP 3498702   /* one AX unit in bam32 */
+
+/* sag feedback end to end: servos twice as soft as the parameter's slope (a plant on lib/dxl_sim: each
+ * present position is the goal minus the compliance law's error at slope 64 for the app's modelled
+ * duty of that joint), the real bus schedule's round-robin READs: the app's estimate finds the
+ * slope and the goals carry the correction */
+static void soft_plant_step(void *ctx, dxl_sim_t *s, uint32_t t_us)
+{
+    (void)ctx;
+    (void)t_us;
+    const sag_ff_config_t c = { 1, 32, 32, 100 };
+    for (uint8_t j = 0; j < APP_JOINTS; j++) {
+        const uint8_t id = dxl.map.joint[j].id;
+        dxl_sim_command_t cmd;
+        if (dxl_sim_command(s, id, &cmd) != 0) continue;
+        const int32_t duty = app.state == HL_STATE_WALKING ? app.sag_duty_q15[j] : 0;
+        const int32_t e_q8 = sag_fb_inside_q8(&c, duty) + (int32_t)(((int64_t)64 * sag_fb_ramp_q15(&c, duty)) / 128);
+        const int32_t e_units = e_q8 >= 0 ? (e_q8 + 128) / 256 : -((-e_q8 + 128) / 256);
+        dxl_sim_sense_t in = { (uint16_t)((int32_t)cmd.goal - e_units), 0, 0, 120, 30 };
+        dxl_sim_sense(s, id, &in);
+    }
+}
+
+static void test_real_walk_sag_feedback_finds_softer_servos(void)
+{
+    init_real();
+    static const dxl_sim_plant_t plant = { 0, 1000u, soft_plant_step };
+    TEST_ASSERT_EQUAL_INT(0, dxl_sim_set_plant(&sim, &plant));
+    hello();
+    torque_on();
+    int32_t v[HL_APP_PARAM_COUNT];
+    for (uint8_t i = 0; i < HL_APP_PARAM_COUNT; i++) v[i] = app.params.values[HL_GROUP_APP][i];
+    v[HL_APP_SAG_FF] = 100;
+    v[HL_APP_SAG_FB] = 100;
+    set_app_group(v);
+    send_empty(HL_MSG_PLAN);
+    for (int i = 0; i < 500 && app.state != HL_STATE_READY; i++) run_sim_us(APP_TICK_US);
+    TEST_ASSERT_EQUAL_UINT8(HL_STATE_READY, app.state);
+    send_empty(HL_MSG_START);
+    run_sim_us(APP_TICK_US);
+    TEST_ASSERT_EQUAL_UINT8(HL_STATE_WALKING, app.state);
+    TEST_ASSERT_EQUAL_INT32(32 * 256, app.sag_fb.slope_q8[0]);
+    int32_t knee_corr = 0;
+    for (int i = 0; i < 1000 && app.state == HL_STATE_WALKING; i++) {   /* the whole walk (default: 6 steps) */
+        run_sim_us(APP_TICK_US);
+        for (uint8_t j = 2; j < APP_JOINTS; j += MODEL_JOINTS) {
+            int32_t c = sag_fb_correction_bam(&app.sag_fb, j, app.sag_duty_q15[j]);
+            if ((c < 0 ? -c : c) > (knee_corr < 0 ? -knee_corr : knee_corr)) knee_corr = c;
+        }
+    }
+    printf("sag feedback: %u samples fitted, slope right %d / left %d (units Q8)\n", (unsigned)app.sag_fb.accepted, (int)app.sag_fb.slope_q8[0], (int)app.sag_fb.slope_q8[1]);
+    TEST_ASSERT_GREATER_THAN_UINT32(10u, app.sag_fb.accepted);
+    TEST_ASSERT_EQUAL_UINT16(0, app.sag_fb.dropped);
+    /* this short walk gives each leg only a few static samples (15 in all): both estimates have left
+     * the parameter's 32 for the servos' 64 (right 55, left 40) and none passes it by more than 10 % */
+    for (uint8_t l = 0; l < 2u; l++) {
+        TEST_ASSERT_GREATER_THAN_INT32(36 * 256, app.sag_fb.slope_q8[l]);
+        TEST_ASSERT_LESS_OR_EQUAL_INT32(70 * 256, app.sag_fb.slope_q8[l]);
+    }
+    TEST_ASSERT_GREATER_THAN_INT32(UNIT_BAM_APP, knee_corr < 0 ? -knee_corr : knee_corr);   /* above a unit */
+}
 
 static void test_real_bus_torque_on_sets_every_servos_compliance_registers(void)
 {
@@ -1905,6 +1971,7 @@ int main(void)
     RUN_TEST(test_app_group_rules_are_the_generated_ones);
     RUN_TEST(test_torque_on_writes_the_compliance_of_the_app_group_first);
     RUN_TEST(test_real_bus_torque_on_sets_every_servos_compliance_registers);
+    RUN_TEST(test_real_walk_sag_feedback_finds_softer_servos);
     RUN_TEST(test_estop_input_is_debounced_latches_and_only_clear_leaves);
     RUN_TEST(test_firmware_accepts_exactly_the_sets_the_host_accepts);
     return UNITY_END();

@@ -76,8 +76,11 @@ def _walks(ps, source: str, label: str, app: dict | None = None):
     plan = walk.trajectory(ref, q, hip, label)
     if not (app and app.get("sag_ff", 0)):
         return plan, plan
+    # the goals the firmware sends: the sag feed-forward of the planned joints, and the inputs of the
+    # present-position feedback that the playback applies tick by tick ([app] sag_fb)
     from marcha.optimize import sag
-    return walk.trajectory(ref, sag.compensate(ref, q, hip, app), hip, label + f" sag_ff {app['sag_ff']} %"), plan
+    label += f" sag_ff {app['sag_ff']} %" + (f" sag_fb {app['sag_fb']} %" if app.get("sag_fb", 0) else "")
+    return walk.trajectory(ref, sag.compensate(ref, q, hip, app), hip, label, sag.feedback_inputs(ref, q, hip, app)), plan
 
 
 def _case(name: str):
