@@ -18,7 +18,7 @@
  *   records and loses the link as on the robot.
  * --link-baud BAUD: the host link carries at most BAUD / 10 bytes per simulated second (a slow
  * serial link; default: as fast as the pty takes them). --tx-ring BYTES: the SITL's transmit
- * buffer (default and at most 65536; the Teensy firmware's is FW_TX_RING = 2048). With both, a host
+ * buffer (default and at most 65536; the Teensy firmware's is FW_TX_RING = 1536). With both, a host
  * link slower than the LOG stream drops records at the source, counted (tests).
  * --physics CMD: the servos' motion comes from an external physics process, `/bin/sh -c CMD`,
  * through the lockstep interface (lockstep.h, docs/physics.md "Lockstep interface"), one frame per
