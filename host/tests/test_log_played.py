@@ -177,7 +177,8 @@ def test_the_logs_point_mass_zmp_is_near_the_multi_body_played_zmp_on_the_ik_wal
     from marcha.model import kinematics as kin
     from marcha.optimize import played
     from marcha.optimize.walks import walk_joints
-    ps = default_params()
+    d0 = default_params()
+    ps = d0.__class__(d0.gait, d0.ga.replace(correct=0))   # plain IK at the cart-table hip
     ref, q, hip = walk_joints(ps, "ik")
     mb = played.played_figures(ref, q, hip)
     n = len(q)

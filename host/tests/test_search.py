@@ -29,6 +29,12 @@ samples_per_step = 20
 [fixed.ga]
 pop = 6
 gens = 4
+# the planned-acceleration GA (marcha.optimize.ga.PLANNED): the played-consistent defaults' joint-rate
+# clamp (max_step 2) cannot follow a 20-sample step, and this space is about the machinery
+fitness = 0
+correct = 0
+warm_start = 1
+max_step = 1.0
 [space.gait]
 Lp = { min = 40.0, max = 100.0 }
 T = { min = 0.6, max = 1.2 }
@@ -116,13 +122,15 @@ def test_the_planner_proxy_matches_bench_m4_on_the_default_gait():
     text = (ROOT / "docs/performance.md").read_text(encoding="utf-8")
     m = re.search(r"worst of (\d+) windows: [\d.]+ s at CPI 1\.25, ([\d.]+) s by the flash model", text)
     assert m, "docs/performance.md: the planner window's budget line"
+    from marcha.search.evaluate import correction_poses
     ps = default_params()
-    _, _, _, evals = planned_walk(ps, "optimized")
-    win = window_times_s(evals, ps.gait.samples_per_step, ps.ga.harmonics)
+    ref, _, _, evals = planned_walk(ps, "optimized")
+    cp = correction_poses(ref, ps.ga.correct, ps.ga.fitness)   # the defaults' hip correction and CoM targets
+    win = window_times_s(evals, ps.gait.samples_per_step, ps.ga.harmonics, cp)
     assert len(win) == int(m.group(1))
     assert win.max() == pytest.approx(float(m.group(2)), rel=0.10)
     # fewer samples per step, fewer instants to plan per window
-    assert window_times_s(evals, 40, ps.ga.harmonics).max() < 0.6 * win.max()
+    assert window_times_s(evals, 40, ps.ga.harmonics).max() < 0.6 * window_times_s(evals, 80, ps.ga.harmonics).max()
 
 
 def test_the_planner_proxy_counts_the_correction_poses():

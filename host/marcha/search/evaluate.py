@@ -44,10 +44,12 @@ PENALTY = 1000.0
 # GA, and with [ga] fitness 1 each instant's CoM target (the IK pose at the corrected hip): their
 # cost is the IK poses and multi-body ZMPs they compute (consistent.correction_window: each
 # iteration's range and a neighbour each side; one pose an instant for the targets; the
-# convolutions are a few multiply-adds a tap). Per pose, by the flash model: 1.07 ms, from
-# `marcha search bench host/examples/fast_walk.toml` (C of 2026-12-17): worst window 0.266 s, of
-# which 0.073 s GA and instants by the figures above and 143 + 37 poses.
-CORRECT_POSE_S = 1.07e-3
+# convolutions are a few multiply-adds a tap). Per pose, by the flash model: 0.50 ms, from bench-m4's
+# default-gait window with lib/gait's cart-table memo (0.430 s worst of 7 windows, of which 0.135 s GA
+# and instants by the figures above and 598 poses; docs/performance.md, which
+# test_the_planner_proxy_matches_bench_m4_on_the_default_gait holds the proxy to within 10 %).
+# Before the memo a pose took 1.07 ms (fast_walk.toml's bench: 0.266 s, 0.073 s + 180 poses).
+CORRECT_POSE_S = 0.50e-3
 
 
 def correction_poses(ref, iterations: int, fitness: int = 0) -> np.ndarray:
