@@ -392,6 +392,17 @@ static int window_complete(app_marcha_planner_t *pl, const app_instant_t *out, u
     return pl->n - 1;
 }
 
+/* instant i's joints as the two legs' angles (BAM) and the pose they make at the window's hip */
+static void instant_pose(app_marcha_planner_t *pl, uint16_t i, const app_instant_t *in,
+                         uint32_t q[2][MODEL_JOINTS], model_pose_t *pose)
+{
+    for (uint8_t k = 0; k < MODEL_JOINTS; k++) {
+        q[MODEL_RIGHT][k] = (uint32_t)in->q_bam[k];
+        q[MODEL_LEFT][k] = (uint32_t)in->q_bam[MODEL_JOINTS + k];
+    }
+    model_pose(q[MODEL_RIGHT], q[MODEL_LEFT], &pl->hip[i], pose);
+}
+
 /* one sag slice: the offsets of APP_MARCHA_SAG_BATCH instants added to their joints */
 static int sag_slice(app_marcha_planner_t *pl, app_instant_t *out)
 {
@@ -400,12 +411,8 @@ static int sag_slice(app_marcha_planner_t *pl, app_instant_t *out)
     for (uint16_t i = pl->sag_done; i < end; i++) {
         app_instant_t *in = &out[i];
         uint32_t q[2][MODEL_JOINTS];
-        for (uint8_t k = 0; k < MODEL_JOINTS; k++) {
-            q[MODEL_RIGHT][k] = (uint32_t)in->q_bam[k];
-            q[MODEL_LEFT][k] = (uint32_t)in->q_bam[MODEL_JOINTS + k];
-        }
         model_pose_t pose;
-        model_pose(q[MODEL_RIGHT], q[MODEL_LEFT], &pl->hip[i], &pose);
+        instant_pose(pl, i, in, q, &pose);
         int32_t dq[APP_JOINTS];
         int8_t duty[APP_JOINTS];
         sag_ff_offsets_duty(&pl->sag, q[MODEL_RIGHT], q[MODEL_LEFT], &pl->hip[i], &pose, pl->support[i], dq, duty);
@@ -461,12 +468,8 @@ static int smooth_slice(app_marcha_planner_t *pl, app_instant_t *out)
     for (uint16_t i = pl->pose_done; i < end; i++) {   /* CoM and ZMP of the smoothed pose */
         app_instant_t *in = &out[i];
         uint32_t q[2][MODEL_JOINTS];
-        for (uint8_t k = 0; k < MODEL_JOINTS; k++) {
-            q[MODEL_RIGHT][k] = (uint32_t)in->q_bam[k];
-            q[MODEL_LEFT][k] = (uint32_t)in->q_bam[MODEL_JOINTS + k];
-        }
         model_pose_t pose;
-        model_pose(q[MODEL_RIGHT], q[MODEL_LEFT], &pl->hip[i], &pose);
+        instant_pose(pl, i, in, q, &pose);
         in->com_um[0] = pose.com.x;
         in->com_um[1] = pose.com.y;
         in->com_um[2] = pose.com.z;
