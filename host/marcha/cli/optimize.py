@@ -25,14 +25,6 @@ def sag_goals(g, q, hip, app: dict) -> np.ndarray:
     return sag.compensate(g, q, hip, app)
 
 
-def run_with_progress(ps, desc: str = "optimizing") -> dict:
-    """op.optimize_report with a progress bar."""
-    from marcha.gait import reference as gait
-    from tqdm import tqdm
-    with tqdm(total=gait.sample_count(ps.gait), desc=desc, unit="instant", leave=False) as bar:
-        return op.optimize_report(ps, bar.update)
-
-
 def write_csv(path: Path, t, hip, qr, ql) -> None:
     cols = ["t_s", "hip_x_mm", "hip_y_mm", "hip_z_mm"] + [f"right_q{j}_deg" for j in range(1, 6)] + \
            [f"left_q{j}_deg" for j in range(1, 6)]
@@ -102,19 +94,68 @@ def plots(out: Path, g, refs, run, before, after, smooth_q, qr, ql) -> list[Path
     return files
 
 
+def _seeds(ctx, param, value):
+    """--seeds: '1-5', '1,2,3' -> the list of seeds (None: the [ga] seed alone)."""
+    if value is None:
+        return None
+    from marcha.optimize.targets import parse_seeds
+    try:
+        return parse_seeds(value)
+    except ValueError as e:
+        raise click.BadParameter(str(e)) from None
+
+
+def seed_line(seed: int, f: dict) -> str:
+    """One seed's played target figures on one line."""
+    ev = f"{f['evals_max']:.0f}" if f.get("evals_max") is not None else "-"
+    return (f"  seed {seed:>10}: ZMP error mean {f['zmp_mean_mm']:6.2f} mm, max {f['zmp_max_mm']:6.2f} mm; inside "
+            f"{f['inside_pct']:5.1f} %, margin {f['margin_min_mm']:6.2f} mm; foot {f['foot_max_mm']:.2f} mm, tilt "
+            f"{f['tilt_max_deg']:.2f} deg, joint step {f['jump_max_deg']:.2f} deg; evaluations max {ev}")
+
+
+def targets_block(items: list[tuple[str, dict]], seeds_defined: tuple[int, ...]) -> list[str]:
+    """The played targets (data/targets.toml) against the worst of items (seed, figures)."""
+    from marcha.optimize import targets as tg
+    t = tg.load()
+    vs = tg.verdicts(t.played, items)
+    ran = [int(s) for s, _ in items]
+    title = (f"targets (host/marcha/data/targets.toml), the played trajectory, worst of seed"
+             f"{'s' if len(ran) > 1 else ''} {', '.join(str(s) for s in ran)}")
+    lines = tg.format_block(vs, title, worst_of="seed")
+    if sorted(ran) != sorted(seeds_defined):
+        lines.append(f"  (the targets are defined for seeds {', '.join(str(s) for s in seeds_defined)}: "
+                     f"--seeds {seeds_defined[0]}-{seeds_defined[-1]})")
+    return lines
+
+
 @click.command("optimize")
 @click.option("--params", "params_file", type=click.Path(exists=True, dir_okay=False), default=None,
               help="TOML file with [gait] and [ga] values (defaults: data/params.toml)")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default="optimize_out", show_default=True,
               help="directory for the CSV trajectories and the PNG figures")
 @click.option("--no-plots", is_flag=True, help="skip the PNG figures")
-def optimize(params_file, out_dir, no_plots) -> None:
-    """Optimize the whole default gait with the per-instant GA and report its figures (mm, deg)."""
+@click.option("--seeds", "seeds", callback=_seeds, default=None, metavar="LIST",
+              help="run the GA for these [ga] seeds (e.g. 1-5 or 1,2,3) and hold the worst against the targets; "
+                   "the CSVs, plots and full figures are the first seed's (default: the [ga] seed alone)")
+def optimize(params_file, out_dir, no_plots, seeds) -> None:
+    """Optimize the whole default gait with the per-instant GA and report its figures (mm, deg) and the
+    played-trajectory targets (host/marcha/data/targets.toml)."""
+    from marcha.gait.params import ParamSet
+    from marcha.optimize import targets as tg
     ps = op.load_gait_refs(params_file)[0]
+    if seeds:
+        ps = ParamSet(ps.gait, ps.ga.replace(seed=seeds[0]))
     ga = ps.ga
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    rep = run_with_progress(ps)
+    from tqdm import tqdm
+    from marcha.gait import reference as gait
+    with tqdm(total=gait.sample_count(ps.gait), desc="optimizing", unit="instant", leave=False) as bar:
+        rep, first = tg.optimize_figures(ps, bar.update)
+    per_seed = [(str(ga.seed), first)]
+    if seeds and len(seeds) > 1:
+        for s in tqdm(seeds[1:], desc="seeds", unit="seed", initial=1, total=len(seeds), leave=False):
+            per_seed.append((str(s), tg.optimize_figures(ParamSet(ps.gait, ps.ga.replace(seed=s)))[1]))
     g, refs, run, qr, ql, hip = (rep[k] for k in ("gait", "refs", "run", "qr", "ql", "hip"))
     sqr, sql, s_hip = rep["sqr"], rep["sql"], rep["s_hip"]
     g0 = rep["gait0"]     # the reference before any [ga] correct: the unoptimized pose stands there
@@ -150,6 +191,12 @@ def optimize(params_file, out_dir, no_plots) -> None:
         fig = played.played_figures(g, np.concatenate([a, b], 1), h)
         click.echo(f" {label}:")
         click.echo(played.format_played(fig.summary()))
+    if seeds and len(seeds) > 1:
+        click.echo("per seed (after, before smoothing: the played trajectory and the GA's per-instant figures):")
+        for s, f in per_seed:
+            click.echo(seed_line(int(s), f))
+    for line in targets_block(per_seed, tg.load().seeds):
+        click.echo(line)
     click.echo("planned acceleration (per instant: the pose's CoM with the reference hip's acceleration, "
                "the GA's criterion):")
     click.echo("before (human reference joints at the reference hip):")

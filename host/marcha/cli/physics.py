@@ -147,36 +147,87 @@ def play_cmd(source_path, params_file, source, case_name, out_dir, gif, fps, plo
     click.echo("wrote " + ", ".join(str(f) for f in files))
 
 
+def robustness_targets(rows: list[dict], k: int, warn: bool = True) -> list[str]:
+    """The physics targets (data/targets.toml) on the robustness rows, the worst case named; a warning
+    first when the walk is not the targets' length."""
+    from marcha.optimize import targets as tg
+    t = tg.load()
+    lines = []
+    if warn and k != t.steps:
+        lines.append(f"warning: [gait] k = {k}: the targets are defined on a {t.steps}-step walk ([gait] k = {t.steps})")
+    vs = tg.verdicts(t.physics, [(r["case"], r) for r in rows])
+    return lines + tg.format_block(vs, f"targets (host/marcha/data/targets.toml), physics, worst of {len(rows)} cases",
+                                   worst_of="case")
+
+
+def versus_lines(rows: list[dict], other: list[dict], name: str, other_name: str) -> list[str]:
+    from marcha.optimize import targets as tg
+    t = tg.load()
+    a = tg.verdicts(t.physics, [(r["case"], r) for r in rows])
+    b = tg.verdicts(t.physics, [(r["case"], r) for r in other])
+    return tg.format_versus(a, b, name, other_name)
+
+
 @physics.command("robustness")
 @click.argument("params_file", metavar="PARAMS.toml", type=click.Path(dir_okay=False))
 @click.option("--source", type=click.Choice(SOURCES), default="optimized",
               show_default=True, help=SOURCE_HELP)
+@click.option("--versus", type=click.Choice(SOURCES), default=None,
+              help="also play this source of the same file (e.g. ik: plain leg IK of the same hip, no GA) and "
+                   "compare the two on every target figure")
 @click.option("--out", "out_dir", default="out/physics", show_default=True, type=click.Path(file_okay=False),
-              help="folder for robustness.csv and robustness.md")
+              help="folder for robustness.csv, robustness.md and targets.json")
 @click.option("--jobs", default=2, show_default=True, type=click.IntRange(1, 16), help="worker processes")
-def robustness_cmd(params_file, source, out_dir, jobs) -> None:
+def robustness_cmd(params_file, source, versus, out_dir, jobs) -> None:
     """The robustness set on a parameter file: nominal, slope 64, friction 0.5 / 1.0, links +-10 %,
-    torso +10 %, 10 ms latency, all combined; one table, one row a case."""
+    torso +10 %, 10 ms latency, all combined; one table, one row a case, then the targets
+    (host/marcha/data/targets.toml) with the worst case."""
     from marcha.physics import robustness, walk
     from dataclasses import replace
+    if versus == source:
+        raise CliError(f"--versus {versus}: the same as --source; pick another source (e.g. ik)")
+    pf = _param_file(params_file, None)
+    comp = compliance_of(pf)
+    cases = [replace(v, compliance=comp) for v in robustness.CASES]
     traj, plan = _trajectory(params_file, None, source)
-    comp = compliance_of(_param_file(params_file, None))
-    rows = robustness.run_cases(traj, cases=[replace(v, compliance=comp) for v in robustness.CASES], jobs=jobs)
+    rows = robustness.run_cases(traj, cases=cases, jobs=jobs)
+    other = None
+    if versus:
+        traj_b, plan_b = _trajectory(params_file, None, versus)
+        other = robustness.run_cases(traj_b, cases=cases, jobs=jobs)
     table = walk.markdown_table(rows)
+    k = pf.params.gait.k
     out = Path(out_dir)
+    record = {"file": str(params_file), "k": k, "source": source, "label": traj.label, "rows": rows}
+    if other is not None:
+        record["versus"] = {"source": versus, "label": traj_b.label, "rows": other}
     try:
         out.mkdir(parents=True, exist_ok=True)
         (out / "robustness.csv").write_text(walk.csv_text(rows), encoding="utf-8")
         (out / "robustness.md").write_text(f"{traj.label}\n\n{table}", encoding="utf-8")
+        if other is not None:
+            (out / f"robustness_{versus}.csv").write_text(walk.csv_text(other), encoding="utf-8")
+        (out / "targets.json").write_text(json.dumps(record, indent=1) + "\n", encoding="utf-8")
     except OSError as e:
         raise CliError(f"--out {out_dir}: cannot write: {e}") from None
     from marcha.optimize.played import format_played, played_figures
     click.echo(f"{traj.label}: {traj.duration_s:.2f} s walk, {len(rows)} cases")
     click.echo(table, nl=False)
+    for line in robustness_targets(rows, k):
+        click.echo(line)
+    if other is not None:
+        click.echo(f"{traj_b.label}: the same {len(other)} cases")
+        click.echo(walk.markdown_table(other), nl=False)
+        for line in robustness_targets(other, k, warn=False):
+            click.echo(line)
+        for line in versus_lines(rows, other, source, versus):
+            click.echo(line)
     click.echo("played trajectory (the plan the goals of every case are made from; multi-body ZMP of the link "
                "centres, no physics):")
     click.echo(format_played(played_figures(plan.ref, plan.q, plan.hip).summary()))
-    click.echo(f"wrote {out / 'robustness.csv'}, {out / 'robustness.md'}")
+    files = [out / "robustness.csv", out / "robustness.md"] + \
+        ([out / f"robustness_{versus}.csv"] if other is not None else []) + [out / "targets.json"]
+    click.echo("wrote " + ", ".join(str(f) for f in files))
 
 
 @physics.command("bench")
