@@ -334,6 +334,7 @@ gen: setup
 	$(PY) -m marcha.codegen.sag_doc
 	$(PY) -m marcha.codegen.sweep_doc
 	$(PY) -m marcha.codegen.sag_fb_doc
+	$(PY) -m marcha.codegen.targets_doc
 
 # the docs' measured figures (make bench-m4, make firmware-m4, SITL walk, demo, bench-dxl): rewrite
 # them from the current output; `make test` checks them (host/tests/test_doc_figures.py)

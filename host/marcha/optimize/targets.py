@@ -33,6 +33,7 @@ class Target:
     magnitude: bool = False     # its absolute value
     flag: bool = False          # a yes/no figure (1 = yes)
     case: str | None = None     # physics: None (every case), "nominal", "others"
+    cap: float | None = None    # comparing two walks: a value beyond this counts as this (travel past the plan)
 
     def value(self, figs: dict) -> float | None:
         """The target's figure of one item (None: not measured there, e.g. no GA, no evaluations)."""
@@ -70,7 +71,7 @@ class Target:
             return "nan"
         if self.flag:
             return "yes" if v else "no"
-        if float(self.bound).is_integer() and self.unit == "":
+        if (float(self.bound).is_integer() and self.unit == "") or abs(v) >= 1000.0:
             return f"{v:.0f}"
         return f"{v:.1f}" if self.per or self.unit.startswith("%") else f"{v:.2f}"
 
@@ -101,7 +102,8 @@ def _target(group: str, d: dict) -> Target:
     if case not in (None, "nominal", "others"):
         raise ValueError(f"targets.toml [{group}] {d['figure']!r}: case {case!r}: 'nominal' or 'others'")
     return Target(group, d["figure"], d.get("label", d["figure"]), d.get("unit", ""), senses[0], float(d[senses[0]]),
-                  d.get("per"), bool(d.get("abs", False)), bool(d.get("flag", False)), case)
+                  d.get("per"), bool(d.get("abs", False)), bool(d.get("flag", False)), case,
+                  float(d["cap"]) if "cap" in d else None)
 
 
 def parse(text: str) -> Targets:
@@ -128,11 +130,22 @@ class Verdict:
     where: str | None           # the item it comes from (a seed, a case)
     passed: bool | None         # None: not measured (no item has the figure)
     items: int = 0              # items the target applies to
+    tie: bool = False           # every item has the worst value (at the printed precision)
+
+    def where_text(self, worst_of: str | None) -> str:
+        """' (seed 3)', ' (every seed)', '' (one item, or a yes/no figure that holds everywhere)."""
+        if self.items <= 1 or self.value is None:
+            return ""
+        if self.target.flag:
+            return f" ({worst_of + ' ' if worst_of else ''}{self.where})" if self.where else ""
+        if self.tie:
+            return f" (every {worst_of})" if worst_of else " (every item)"
+        return f" ({worst_of + ' ' if worst_of else ''}{self.where})"
 
 
 def verdict(t: Target, items: list[tuple[str, dict]]) -> Verdict:
     """The worst value of target t over items (name, figures) it applies to, and whether it holds."""
-    worst, where, n = None, None, 0
+    worst, where, n, shown = None, None, 0, set()
     for name, figs in items:
         if not t.applies(name if t.group == "physics" else None):
             continue
@@ -140,6 +153,7 @@ def verdict(t: Target, items: list[tuple[str, dict]]) -> Verdict:
         if v is None:
             continue
         n += 1
+        shown.add(t.fmt(v))
         if t.flag:                         # a yes/no figure: every item where it is set
             if v and not t.holds(v):
                 where = name if where is None else f"{where}, {name}"
@@ -147,7 +161,7 @@ def verdict(t: Target, items: list[tuple[str, dict]]) -> Verdict:
                 worst = v
         elif worst is None or t.worse(v, worst):
             worst, where = v, name
-    return Verdict(t, worst, where, t.holds(worst), n)
+    return Verdict(t, worst, where, t.holds(worst), n, len(shown) == 1)
 
 
 def verdicts(targets: tuple[Target, ...], items: list[tuple[str, dict]]) -> list[Verdict]:
@@ -165,9 +179,8 @@ def format_block(vs: list[Verdict], title: str, worst_of: str | None = None) -> 
     out = [f"{title}: {met} of {sum(v.passed is not None for v in vs)} met"]
     w = max(len(v.target.name) for v in vs)
     for v in vs:
-        where = f" ({worst_of + ' ' if worst_of else ''}{v.where})" if v.where is not None and v.items > 1 else ""
         out.append(f"  {verdict_word(v.passed):4}  {v.target.name:<{w}}  {v.target.fmt(v.value):>8}  "
-                   f"target {v.target.bound_text()}{where}")
+                   f"target {v.target.bound_text()}{v.where_text(worst_of)}")
     return out
 
 
@@ -175,6 +188,8 @@ def better(t: Target, a: float | None, b: float | None) -> str:
     """Which of two worst values is better for target t: 'a', 'b' or 'equal' (at the printed precision)."""
     if a is None or b is None:
         return "-"
+    if t.cap is not None:
+        a, b = (min(v, t.cap) if t.sense == "min" else max(v, t.cap) for v in (a, b))
     if t.fmt(a) == t.fmt(b):
         return "equal"
     return "b" if t.worse(a, b) else "a"
