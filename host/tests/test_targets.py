@@ -122,6 +122,7 @@ def test_versus_names_the_better_walk_per_figure_and_says_where_the_first_does_n
                                         ("7", [7])])
 def test_seed_lists(text, seeds):
     assert tg.parse_seeds(text) == seeds
+    assert tg.parse_seeds(tg.seeds_text(seeds)) == seeds
 
 
 def test_optimize_seeds_rejects_a_bad_list(tmp_path):

@@ -124,7 +124,7 @@ def targets_block(items: list[tuple[str, dict]], seeds_defined: tuple[int, ...])
     lines = tg.format_block(vs, title, worst_of="seed")
     if sorted(ran) != sorted(seeds_defined):
         lines.append(f"  (the targets are defined for seeds {', '.join(str(s) for s in seeds_defined)}: "
-                     f"--seeds {seeds_defined[0]}-{seeds_defined[-1]})")
+                     f"--seeds {tg.seeds_text(seeds_defined)})")
     return lines
 
 

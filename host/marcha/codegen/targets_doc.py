@@ -107,8 +107,7 @@ def section(jobs: int = 2) -> str:
     ph = physics(files, t.steps, jobs)
     tab, c = table(pl, ph, t)
     g = files["defaults"].params.gait
-    seeds = f"{t.seeds[0]}-{t.seeds[-1]}" if list(t.seeds) == list(range(t.seeds[0], t.seeds[-1] + 1)) else \
-        ", ".join(str(s) for s in t.seeds)
+    seeds = tg.seeds_text(t.seeds)
     head = (f"Played figures on the walk's own gait (the defaults' {g.k} steps of {g.samples_per_step} samples), "
             f"the GA walks for seeds {seeds} with the worst seed named; physics: the robustness set on a "
             f"{t.steps}-step walk ([gait] k = {t.steps}), the worst case named.")

@@ -251,6 +251,14 @@ def walk_figures(ps, source: str) -> dict:
     return played_target_figures(pl, op.summary(op.refs_from_gait(ref), q[:, :5], q[:, 5:], hip))
 
 
+def seeds_text(seeds) -> str:
+    """The seeds as --seeds takes them: '1-5' for a run of consecutive seeds, else '1,3,7'."""
+    s = [int(x) for x in seeds]
+    if len(s) > 1 and s == list(range(s[0], s[0] + len(s))):
+        return f"{s[0]}-{s[-1]}"
+    return ",".join(str(x) for x in s)
+
+
 def parse_seeds(text: str) -> list[int]:
     """'1-5', '1,2,3', '1-3,7' -> the seeds in order (duplicates dropped); ValueError says what is wrong."""
     out: list[int] = []
