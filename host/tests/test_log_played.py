@@ -15,12 +15,15 @@ N = 80                       # instants per window (the default samples_per_step
 T0_US = 10_280               # the first record's device time (a tick: START plays from the next tick)
 
 
-def write_log(path, com_mm, inst_us, keep=None, end="walk done: test", tick_hz=100, zmp_ref_mm=None):
+def write_log(path, com_mm, inst_us, keep=None, end="walk done: test", tick_hz=100, zmp_ref_mm=None, q_rad=None):
     """A walk log CSV (marcha.device.logs.CsvLog, as `marcha walk` writes it) of instants inst_us
-    apart whose records carry com_mm (n, 3); keep: the record numbers received (the others lost)."""
+    apart whose records carry com_mm (n, 3) and the joint angles q_rad (n, 10; default 0: straight
+    legs), rounded to bam16 as the firmware logs them; keep: the record numbers received (the
+    others lost)."""
     n = len(com_mm)
     keep = range(n) if keep is None else keep
     zr = np.zeros((n, 2)) if zmp_ref_mm is None else zmp_ref_mm
+    qb = np.zeros((n, 10), dtype=int) if q_rad is None else np.rint(np.asarray(q_rad) / logs.RAD_PER_BAM16).astype(int)
     log = logs.CsvLog(path, {"tick_hz": str(tick_hz), "steps": str(n // N - 1), "samples_per_step": str(N)})
     for i in keep:
         um = np.rint(np.asarray(com_mm[i]) * 1000).astype(int)
@@ -28,7 +31,8 @@ def write_log(path, com_mm, inst_us, keep=None, end="walk done: test", tick_hz=1
         log.add({"index": i, "time_us": T0_US + i * inst_us, "step": i // N, "instant": i % N, "flags": 1,
                  "zmp_ref_x_um": rz[0], "zmp_ref_y_um": rz[1], "zmp_before_x_um": 0, "zmp_before_y_um": 0,
                  "zmp_after_x_um": rz[0], "zmp_after_y_um": rz[1], "com_x_um": um[0], "com_y_um": um[1],
-                 "com_z_um": um[2], "fitness": 0, "generations": 0, "cycles": 1, "servo_errors": 0})
+                 "com_z_um": um[2], "fitness": 0, "generations": 0, "cycles": 1, "servo_errors": 0,
+                 "q_bam16": qb[i].tolist()})
     rec = {"received": len(list(keep)), "produced": n, "produced_known": True, "lost": n - len(list(keep)),
            "dropped": 0}
     log.close(end, rec)
@@ -54,7 +58,7 @@ def test_instants_at_the_tick_give_the_analytic_zmp_of_a_sinusoidal_com(tmp_path
     t = np.arange(n) * inst / 1e6
     com, zmp = sinusoid(t, period_s=1.2)
     log = write_log(tmp_path / "w.csv", com, inst)
-    pz = logs.played_zmp(log)
+    pz = logs.played_zmp(log, body="point mass")
     assert len(pz.t_s) == n and pz.valid.all()
     np.testing.assert_array_equal(pz.t_s, (T0_US + np.arange(n) * inst) / 1e6)
     dyn = np.abs(zmp - com[:, :2]).max()                      # the dynamic term: 20 * w^2 * 165 / g mm
@@ -75,7 +79,7 @@ def test_played_zmp_is_the_playback_models_at_the_firmware_timing(tmp_path):
     com, zmp = sinusoid(t, period_s=1.0, az=4.0)
     com = np.rint(com * 1000) / 1000                           # the log's um
     log = write_log(tmp_path / "w.csv", com, inst, zmp_ref_mm=zmp)
-    pz = logs.played_zmp(log)
+    pz = logs.played_zmp(log, body="point mass")
     tk = playback.ticks(n, N, inst)
     want = multibody_zmp(tk.at(com)[:, None, :], np.array([1.0]), playback.TICK_S)
     assert len(pz.t_s) == len(tk.t) == 300 and pz.valid.all()
@@ -97,13 +101,13 @@ def test_a_gap_is_not_differenced_across(tmp_path):
     t = np.arange(n) * inst / 1e6
     com, _ = sinusoid(t, period_s=1.0)
     com = np.rint(com * 1000) / 1000
-    full = logs.played_zmp(write_log(tmp_path / "full.csv", com, inst))
+    full = logs.played_zmp(write_log(tmp_path / "full.csv", com, inst), body="point mass")
     shifted = com.copy()
     shifted[105:, 0] += 50.0
     keep = [i for i in range(n) if not 100 <= i <= 104]
     log = write_log(tmp_path / "gap.csv", shifted, inst, keep=keep)
     assert log.notes == ["1 gap(s) in the record index (5 record(s) missing between them)"]
-    pz = logs.played_zmp(log)
+    pz = logs.played_zmp(log, body="point mass")
     t_gap0, t_gap1 = (T0_US + 99 * inst) / 1e6, (T0_US + 105 * inst) / 1e6
     assert not np.any((pz.t_s > t_gap0) & (pz.t_s < t_gap1))
     assert pz.runs == 2
@@ -130,19 +134,24 @@ def test_polygon_margin_and_the_summary_lines(tmp_path):
     log = write_log(tmp_path / "w.csv", com, inst)
     sq = np.array([[30.0, 30.0], [-30.0, 30.0], [-30.0, -30.0], [30.0, -30.0]])
     polys = [sq[[2, 0, 3, 1]]] * n                            # any vertex order
-    pz = logs.played_zmp(log, polys)
+    pz = logs.played_zmp(log, polys, body="point mass")
     np.testing.assert_allclose(pz.margin, 30.0 - np.abs(pz.zmp).max(axis=1), atol=1e-9)
     s = logs.summary(log, polys)
     assert s["played_inside"] == pytest.approx(float((pz.margin > 0).mean()))
     assert s["played_margin_min_mm"] == pytest.approx(float(pz.margin.min()))
     assert 0.5 < s["played_inside"] < 1.0 and s["played_margin_min_mm"] < 0  # x to 24 + 12 w^2 165 / g = 32 mm
+    # straight legs (angles 0): every link moves with the hip, so the multi-body headline is the point mass's
+    assert s["played_body"] == "multi-body" and s["played_mean_mm"] == pytest.approx(s["pm_mean_mm"], abs=1e-6)
     lines = logs.format_summary(s)
-    assert lines[1].startswith("played ZMP (the trajectory sent to the servos): error mean ")
+    assert lines[1].startswith("played ZMP (the trajectory sent to the servos, multi-body): error mean ")
     assert lines[2] == (f"played ZMP inside the support polygon: {100 * s['played_inside']:.1f} % of the ticks, "
                         f"smallest margin {s['played_margin_min_mm']:.2f} mm")
-    assert "10 ms servo ticks" in lines[3]
-    assert lines[4].startswith("planned acceleration (the optimizer's criterion), ZMP error before optimization:")
-    assert lines[5].startswith("planned acceleration (the optimizer's criterion), ZMP error after optimization:")
+    assert lines[3].startswith("  (from the logged joint angles at the 10 ms servo ticks")
+    assert lines[4] == (f"played ZMP, point mass at the logged CoM: error mean {s['pm_mean_mm']:.2f} mm, max "
+                        f"{s['pm_max_mm']:.2f} mm; inside {100 * s['pm_inside']:.1f} %, smallest margin "
+                        f"{s['pm_margin_min_mm']:.2f} mm")
+    assert lines[5].startswith("planned acceleration (the optimizer's criterion), ZMP error before optimization:")
+    assert lines[6].startswith("planned acceleration (the optimizer's criterion), ZMP error after optimization:")
 
 
 def test_a_log_too_short_or_cut_short(tmp_path):
@@ -150,7 +159,7 @@ def test_a_log_too_short_or_cut_short(tmp_path):
     hold the last pose: its last tick is left out."""
     com, _ = sinusoid(np.arange(2 * N) * 0.0125)
     one = write_log(tmp_path / "one.csv", com[:1], 12_500, end="link lost")
-    assert logs.played_zmp(one) is None
+    assert logs.played_zmp(one) is None and logs.played_zmp(one, body="point mass") is None
     assert "played ZMP: not computed (too few consecutive records)" in logs.format_summary(logs.summary(one))
     old = tmp_path / "old.csv"                   # a log of a firmware without the CoM fields
     write_log(old, com, 12_500)
@@ -162,7 +171,8 @@ def test_a_log_too_short_or_cut_short(tmp_path):
     legacy = logs.read_log(old)
     assert "com_x_um" not in legacy.columns and logs.played_zmp(legacy) is None
     assert "played ZMP: not computed (the log has no CoM columns)" in logs.format_summary(logs.summary(legacy))
-    cut = logs.played_zmp(write_log(tmp_path / "cut.csv", com, 12_500, keep=range(50), end="link lost after record 49"))
+    cut = logs.played_zmp(write_log(tmp_path / "cut.csv", com, 12_500, keep=range(50), end="link lost after record 49"),
+                          body="point mass")
     assert not cut.valid[-1] and cut.valid[:-1].all()
     assert cut.t_s[-1] <= (T0_US + 49 * 12_500) / 1e6
 
@@ -187,7 +197,7 @@ def test_the_logs_point_mass_zmp_is_near_the_multi_body_played_zmp_on_the_ik_wal
     com = np.concatenate([com, np.repeat(com[-1:], w - n, axis=0)])
     zr = np.concatenate([ref.zmp[:n], np.repeat(ref.zmp[n - 1:n], w - n, axis=0)])
     log = write_log(tmp_path / "ik.csv", com, playback.sample_period_us(ps.gait), zmp_ref_mm=zr)
-    pz = logs.played_zmp(log)
+    pz = logs.played_zmp(log, body="point mass")
     assert len(pz.t_s) == len(mb.t) and pz.valid.all()
     d = np.linalg.norm(pz.zmp - mb.zmp, axis=1)
     assert d.mean() < 2.0 and d.max() < 5.0, (d.mean(), d.max())

@@ -563,6 +563,12 @@ static void test_walk_plays_every_planned_instant_and_logs_in_order(void)
         TEST_ASSERT_EQUAL_UINT16(idx / 8, l->step);
         TEST_ASSERT_EQUAL_UINT16(idx % 8, l->instant);
         TEST_ASSERT_EQUAL_INT32(l->step * 1000 + l->instant, l->zmp_ref_x_um);   /* the planned instant */
+        for (uint8_t j = 0; j < APP_JOINTS; j++) {   /* its angles, bam32 rounded to bam16 */
+            const int64_t q = planned_q(l->step, l->instant, j);
+            const int64_t want = (q + 32768 - (q + 32768 < 0 ? 65535 : 0)) / 65536;   /* floor((q + 2^15) / 2^16) */
+            TEST_ASSERT_EQUAL_INT32((int32_t)want, l->q_bam16[j]);
+            TEST_ASSERT_INT32_WITHIN(32768, (int32_t)q, (int32_t)l->q_bam16[j] * 65536);
+        }
         TEST_ASSERT_EQUAL_UINT16(12, l->generations);
         TEST_ASSERT_EQUAL_HEX8(APP_INST_OPTIMIZED, l->flags);
         idx++;

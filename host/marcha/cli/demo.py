@@ -19,7 +19,7 @@ from marcha.cli.device import upload_file
 from marcha.cli.session import DEFAULT_TIMEOUT_S, PHYSICS_META, session
 from marcha.cli.walk import walk_session
 from marcha.gait.paramfile import defaults_param_file, load_param_file, to_toml
-from marcha.cli.plot import budget_of, polygons_for_log
+from marcha.cli.plot import budget_of, planned_angles_for_log, polygons_for_log
 
 
 @click.command("demo", epilog=EXIT_CODES_DOC)
@@ -60,8 +60,9 @@ def demo(out_dir: str, steps: int, params_file: str | None, port: str, timeout_s
     log = logs.read_log(log_path)
     polys = polygons_for_log(log)
     budget = budget_of(log)
-    for f in logs.plot_log(log, out / "plots", polys, budget):
+    q, q_note = planned_angles_for_log(log)
+    for f in logs.plot_log(log, out / "plots", polys, budget, q_rad=q):
         click.echo(f"demo: wrote {f}")
     click.echo("summary:")
-    for line in logs.format_summary(logs.summary(log, polys, budget)):
+    for line in logs.format_summary(logs.summary(log, polys, budget, q_rad=q, q_note=q_note)):
         click.echo(f"  {line}")

@@ -7,51 +7,60 @@ import click
 import numpy as np
 
 from marcha.device import logs
+from marcha.device.logs import gait_from_log, polygons_for_log  # noqa: F401  (the CLI's names)
 from marcha.cli.common import CliError
 
 
-def gait_from_log(log: logs.WalkLog):
-    """The GaitParams the walk used, from the log's `gait_c_values` metadata (None if absent)."""
-    from marcha.gait import params as P
-    text = log.meta.get("gait_c_values")
-    if not text:
-        return None
-    vals = [int(v) for v in text.split()]
-    specs = P.SPECS["gait"]
-    if len(vals) != len(specs):
-        return None
+def app_from_log(log: logs.WalkLog) -> dict | None:
+    """The [app] values the walk used (name: C value), from the log's `app_c_values` metadata."""
+    from marcha.device.link import PROTOCOL
+    text = log.meta.get("app_c_values")
+    names = [a["name"] for a in PROTOCOL.app_params]
     try:
-        return P.make("gait", {s.name: s.from_c(v) for s, v in zip(specs, vals)})
-    except P.ParamError:
+        vals = [int(v) for v in (text or "").split()]
+    except ValueError:
         return None
+    return dict(zip(names, vals)) if text and len(vals) == len(names) else None
 
 
-def polygons_for_log(log: logs.WalkLog) -> list[np.ndarray] | None:
-    """Support polygon (vertices, mm) of every logged instant, from the gait reference
-    (marcha.gait.reference) for the walk's parameters; None when the reference or the parameters are
-    unavailable.
+SAG_ITERATIONS = 6     # fixed-point iterations of the feed-forward's removal (converged to < 1e-9 rad by 4)
 
-    Record `index` i is the played sample i * log_every of the reference grid; a record whose
-    ZMP reference is not that sample's (more than 0.5 mm off) takes the polygon of the nearest
-    sample by ZMP reference instead, so a firmware with another instant numbering still plots.
-    """
+
+def planned_angles_for_log(log: logs.WalkLog) -> tuple[np.ndarray | None, str | None]:
+    """The planned joint angles (n, 10) rad of a log's records and how they were had, for the
+    multi-body played ZMP of the plan: (None, None) when the logged angles are the plan (the log
+    says [app] sag_ff = 0, or has no angles / no [app] values: the logged angles stand).
+
+    With sag_ff > 0 the firmware's instants hold the sag feed-forward's offsets (lib/app's sag slice
+    adds them in place; the planned angles are not kept), so LOG.q_bam16 are the goals g = q + dq(q).
+    The host takes them off with the feed-forward's model (marcha.optimize.sag, the twin of
+    lib/sag_ff): q = g - gain dq(q, hip(q), support) by fixed-point iteration from q = g, the hip
+    recovered from the logged CoM (the planned pose's) at each iteration (marcha.device.logs.hips_mm),
+    the support of the record's reference sample. Records played late (the reference pose) carry
+    no offsets and stand as logged."""
+    from marcha.optimize import sag
+    app = app_from_log(log)
+    g = log.angles_rad()
+    if app is None or g is None or int(app.get("sag_ff", 0)) == 0 or not len(log):
+        return None, None
     gp = gait_from_log(log)
-    if gp is None or not len(log):
-        return None
-    try:
-        from marcha.gait import reference as gait
-        ref = gait.reference(gp)
-    except Exception:                    # the reference module is missing or cannot plan it
-        return None
+    if gp is None:
+        return None, None
+    from marcha.gait import reference as gait
+    ref = gait.reference(gp)
     every = int(log.meta.get("log_every", "1") or 1)
-    zr = np.stack([log.mm("zmp_ref_x_um"), log.mm("zmp_ref_y_um")], axis=1)
-    out = []
-    for i, z in zip(log.columns["index"], zr):
-        n = int(i) * every
-        if not (0 <= n < len(ref) and np.hypot(*(ref.zmp[n] - z)) <= 0.5):
-            n = int(np.argmin(np.hypot(*(ref.zmp - z).T)))
-        out.append(np.asarray(ref.poly[n], dtype=float))
-    return out
+    sample = np.minimum(log.columns["index"].astype(np.int64) * every, len(ref) - 1)
+    support = np.asarray(ref.support)[sample]
+    c = sag.compliance_of(app)
+    gain = int(app["sag_ff"]) / 100.0
+    off = (log.columns["flags"] & logs.FLAG_PLAN_LATE) == 0
+    q = g.copy()
+    for _ in range(SAG_ITERATIONS):
+        hip = logs.hips_mm(log, q)
+        dq = gain * sag.compensation(q, hip, support, c)
+        q = np.where(off[:, None], g - dq, g)
+    return q, (f"[app] sag_ff {app['sag_ff']} %: the feed-forward's offsets taken off the logged goals "
+               f"(marcha.optimize.sag)")
 
 
 def budget_of(log: logs.WalkLog) -> float | None:
@@ -85,12 +94,13 @@ def plot(log_file: str, out_dir: str) -> None:
         log = logs.read_log(log_file)
         polys = polygons_for_log(log)
         budget = budget_of(log)
-        files = logs.plot_log(log, Path(out_dir), polys, budget)
+        q, q_note = planned_angles_for_log(log)
+        files = logs.plot_log(log, Path(out_dir), polys, budget, q_rad=q)
     except logs.LogError as e:
         raise CliError(str(e)) from None
     for f in files:
         click.echo(f"wrote {f}")
-    for line in logs.format_summary(logs.summary(log, polys, budget)):
+    for line in logs.format_summary(logs.summary(log, polys, budget, q_rad=q, q_note=q_note)):
         click.echo(line)
     if log.end:
         click.echo(f"log ends: {log.end}")

@@ -72,6 +72,7 @@ def walk_session(s: Session, log_path: Path, steps: int | None, pf: ParamFile | 
             "steps": str(k), "samples_per_step": str(n_per_step), "log_every": str(every),
             "params": pf.source if pf else "as stored on the device",
             "gait_c_values": " ".join(map(str, gait_vals)),
+            "app_c_values": " ".join(str(app[n]) for n in field_names("app") if n in app),
             "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
     budget = _budget(s, gait_vals)
     meta["cycles_unit"] = cycles_unit(s.hello)[1]
@@ -310,9 +311,11 @@ def _report_walk(r: dict) -> None:
     lost = f", {r['lost']} lost" if r.get("lost") else ""
     click.echo(f"log: {r['path']} ({r['records']} of {r['expected']} records{lost})")
     if r["records"]:
-        from marcha.cli.plot import polygons_for_log
+        from marcha.cli.plot import planned_angles_for_log, polygons_for_log
         log = logs.read_log(r["path"])
-        for line in logs.format_summary(logs.summary(log, polygons_for_log(log), budget_cycles=r["budget_cycles"])):
+        q, q_note = planned_angles_for_log(log)
+        for line in logs.format_summary(logs.summary(log, polygons_for_log(log), budget_cycles=r["budget_cycles"],
+                                                     q_rad=q, q_note=q_note)):
             click.echo(line)
     if r["code"]:
         raise CliError(r["end"], r["code"])

@@ -1,6 +1,7 @@
 """Walk logs: the CSV that `marcha walk` writes, its summary figures and its plots.
 
-Log CSV (one row per LOG record of the host link, docs/protocol.md)::
+Log CSV (one row per LOG record of the host link, docs/protocol.md; the array field q_bam16 as
+ten columns q_bam16_0 .. q_bam16_9)::
 
     # marcha walk log                      comment lines start with '#'
     # key: value                           metadata (port, firmware, params file, budget, ...)
@@ -33,6 +34,10 @@ REQUIRED = ("index", "time_us", "step", "instant", "flags", "zmp_ref_x_um", "zmp
             "zmp_before_x_um", "zmp_before_y_um", "zmp_after_x_um", "zmp_after_y_um",
             "fitness", "generations", "cycles")
 FLAG_OPTIMIZED, FLAG_GATE_KEPT, FLAG_PLAN_LATE, FLAG_START_STOP = 1, 2, 4, 8
+Q_FIELD = "q_bam16"                       # LOG's joint angles: signed bam16 (65536 = one turn)
+JOINTS = 10                               # right q1..q5, left q1..q5
+Q_COLUMNS = tuple(f"{Q_FIELD}_{j}" for j in range(JOINTS))    # one CSV column per joint
+RAD_PER_BAM16 = 2.0 * np.pi / 65536.0
 
 
 class LogError(ValueError):
@@ -74,6 +79,12 @@ class WalkLog:
         if d.isdigit():
             out["dropped"] = int(d)
         return out
+
+    def angles_rad(self) -> np.ndarray | None:
+        """The records' joint angles (n, 10) rad (LOG.q_bam16), None for a log without them (protocol < 5)."""
+        if not all(c in self.columns for c in Q_COLUMNS):
+            return None
+        return np.stack([self.columns[c] for c in Q_COLUMNS], axis=1).astype(float) * RAD_PER_BAM16
 
     def zmp_error_mm(self, which: str) -> np.ndarray:
         dx = self.mm(f"zmp_{which}_x_um") - self.mm("zmp_ref_x_um")
@@ -134,8 +145,24 @@ def read_log(path: str | Path) -> WalkLog:
 
 # ---------------------------------------------------------------- writing
 def log_fields() -> list[str]:
+    """The CSV columns: the LOG message's fields in order, a fixed array one column per element
+    (``q_bam16_0`` .. ``q_bam16_9``)."""
     from marcha.device.link import PROTOCOL
-    return [f.name for f in PROTOCOL.by_name["LOG"].fields]
+    out = []
+    for f in PROTOCOL.by_name["LOG"].fields:
+        out += [f"{f.name}_{j}" for j in range(f.fixed)] if f.fixed else [f.name]
+    return out
+
+
+def flat_record(rec: dict) -> dict:
+    """A LOG record (marcha.device.link.unpack's dict: arrays as lists) with one key per CSV column."""
+    out = {}
+    for k, v in rec.items():
+        if isinstance(v, (list, tuple)):
+            out.update({f"{k}_{j}": x for j, x in enumerate(v)})
+        else:
+            out[k] = v
+    return out
 
 
 class CsvLog:
@@ -156,6 +183,7 @@ class CsvLog:
         self.last: dict | None = None
 
     def add(self, rec: dict) -> None:
+        rec = flat_record(rec)
         self.w.writerow([rec[k] for k in self.fields])
         self.f.flush()
         self.n += 1
@@ -179,6 +207,51 @@ class CsvLog:
         self.f.close()
 
 
+# ---------------------------------------------------------------- the walk's gait reference
+def gait_from_log(log: WalkLog):
+    """The GaitParams the walk used, from the log's `gait_c_values` metadata (None if absent)."""
+    from marcha.gait import params as P
+    text = log.meta.get("gait_c_values")
+    if not text:
+        return None
+    vals = [int(v) for v in text.split()]
+    specs = P.SPECS["gait"]
+    if len(vals) != len(specs):
+        return None
+    try:
+        return P.make("gait", {s.name: s.from_c(v) for s, v in zip(specs, vals)})
+    except P.ParamError:
+        return None
+
+
+def polygons_for_log(log: WalkLog) -> list[np.ndarray] | None:
+    """Support polygon (vertices, mm) of every logged instant, from the gait reference
+    (marcha.gait.reference) for the walk's parameters; None when the reference or the parameters are
+    unavailable.
+
+    Record `index` i is the played sample i * log_every of the reference grid; a record whose
+    ZMP reference is not that sample's (more than 0.5 mm off) takes the polygon of the nearest
+    sample by ZMP reference instead, so a firmware with another instant numbering still plots.
+    """
+    gp = gait_from_log(log)
+    if gp is None or not len(log):
+        return None
+    try:
+        from marcha.gait import reference as gait
+        ref = gait.reference(gp)
+    except Exception:                    # the reference module is missing or cannot plan it
+        return None
+    every = int(log.meta.get("log_every", "1") or 1)
+    zr = np.stack([log.mm("zmp_ref_x_um"), log.mm("zmp_ref_y_um")], axis=1)
+    out = []
+    for i, z in zip(log.columns["index"], zr):
+        n = int(i) * every
+        if not (0 <= n < len(ref) and np.hypot(*(ref.zmp[n] - z)) <= 0.5):
+            n = int(np.argmin(np.hypot(*(ref.zmp - z).T)))
+        out.append(np.asarray(ref.poly[n], dtype=float))
+    return out
+
+
 # ---------------------------------------------------------------- support polygons
 def inside_convex(points: np.ndarray, polygons: list[np.ndarray], tol_mm: float = 1e-6) -> np.ndarray:
     """For each point (N,2) whether it lies inside (or on) its convex polygon (vertices (m,2), any order)."""
@@ -200,7 +273,13 @@ def inside_convex(points: np.ndarray, polygons: list[np.ndarray], tol_mm: float 
 PLAYED_FROM = ("the logged instants' CoMs interpolated to the servo ticks as the firmware plays its goals "
                "(marcha.gait.playback), second differences at the ticks (none across a gap in the record "
                "index), point mass at the CoM: ZMP = CoM - z CoM'' / (g + z'')")
+PLAYED_FROM_MULTI = ("the logged instants' joint angles (LOG.q_bam16) and hips (the logged CoM minus the CoM "
+                     "of the joints' pose about the hip) interpolated to the servo ticks as the firmware plays "
+                     "its goals (marcha.gait.playback), the link centres of marcha.model.kinematics at every "
+                     "tick, their second differences (none across a gap in the record index), the multi-body "
+                     "ZMP of marcha.optimize.played")
 PLANNED_LABEL = "planned acceleration (the optimizer's criterion)"
+BODIES = ("multi-body", "point mass")
 
 
 @dataclass
@@ -214,6 +293,7 @@ class PlayedZmp:
     margin: np.ndarray | None  # (K,) signed distance to the support polygon's edges, > 0 inside, mm
     runs: int                # runs of consecutive records (1 + the gaps)
     tick_us: int
+    body: str = "point mass"   # "multi-body" (the link centres) or "point mass" (the CoM)
 
     @property
     def valid(self) -> np.ndarray:
@@ -243,30 +323,72 @@ def tick_us_of(log: WalkLog) -> int:
     return int(round(1e6 / hz)) if hz > 0 else playback.TICK_US
 
 
+def com_mm(log: WalkLog) -> np.ndarray:
+    return np.stack([log.mm("com_x_um"), log.mm("com_y_um"), log.mm("com_z_um")], axis=1)
+
+
+def hips_mm(log: WalkLog, q_rad: np.ndarray | None = None) -> np.ndarray | None:
+    """The planned hip (n, 3) mm of every record: its CoM (the planned pose's, LOG.com_*) minus the
+    CoM of its joints' pose about the hip (marcha.model.kinematics: the links hang from the hip
+    without rotation, so the CoM moves with the hip one to one). q_rad: the planned angles (n, 10)
+    when they are not the logged ones (the sag feed-forward taken off); None without angles."""
+    from marcha.model import kinematics as kin
+    q = log.angles_rad() if q_rad is None else np.asarray(q_rad, dtype=float)
+    if q is None or not all(f"com_{a}_um" in log.columns for a in "xyz"):
+        return None
+    rel = np.array([kin.com(qi[:5], qi[5:]) for qi in q]) if len(q) else np.zeros((0, 3))
+    return com_mm(log) - rel
+
+
 def played_zmp(log: WalkLog, polygons: list[np.ndarray] | None = None, tick_us: int | None = None,
-               g_mm_s2: float | None = None) -> PlayedZmp | None:
-    """The ZMP of the played trajectory from the log's CoMs (None: fewer than 2 records).
+               g_mm_s2: float | None = None, body: str = "multi-body", q_rad: np.ndarray | None = None
+               ) -> PlayedZmp | None:
+    """The ZMP of the played trajectory from the log (None: fewer than 2 records, or what the body
+    needs is not logged: the CoM for either, the joint angles for the multi-body one).
 
     The firmware sends the servos, every tick, the linear interpolation between the two planned
-    instants around it (marcha.gait.playback); each LOG record carries its instant's time and the
-    CoM of its pose. The played CoM at the ticks is so the records' CoMs interpolated at the tick
-    times (ticks from the first record's time on, every tick_us), and its accelerations are the
-    central second differences at the tick. A run of records that starts at index 0 has the robot
-    standing at the first pose before it, a log that ends 'walk done' holds the last pose after
-    the last instant's period (as marcha.optimize.played does); at a gap in the record index (lost
-    or dropped records) the played trajectory is unknown: no tick inside the gap, and no second
-    difference across it (the ticks next to it get NaN). With log_every > 1 the CoM between the
-    logged instants is interpolated over the logged ones."""
+    instants around it (marcha.gait.playback); each LOG record carries its instant's time, its
+    joint angles and the CoM of its pose. body "multi-body" (default): the records' joint angles
+    (q_rad instead when given: the planned angles with the sag feed-forward taken off) and hips
+    (hips_mm) interpolated at the tick times (ticks from the first record's time on, every
+    tick_us), the link centres at every tick and the multi-body ZMP of their central second
+    differences (marcha.optimize.played.multibody_zmp's formula: point masses at the link centres,
+    the links' rotational inertia left out). body "point mass": the records' CoMs interpolated at
+    the ticks, ZMP = CoM - z CoM'' / (g + z''). A run of records that starts at index 0 has the
+    robot standing at the first pose before it, a log that ends 'walk done' holds the last pose
+    after the last instant's period (as marcha.optimize.played does); at a gap in the record index
+    (lost or dropped records) the played trajectory is unknown: no tick inside the gap, and no
+    second difference across it (the ticks next to it get NaN). With log_every > 1 the poses
+    between the logged instants are interpolated over the logged ones."""
+    from marcha.model import kinematics as kin
     from marcha.model.robot import ROBOT
+    if body not in BODIES:
+        raise ValueError(f"body {body!r}: one of {', '.join(BODIES)}")
     n = len(log)
     if n < 2 or not all(f"com_{a}_um" in log.columns for a in "xyz"):
         return None
+    com = com_mm(log)
+    if body == "multi-body":
+        q = log.angles_rad() if q_rad is None else np.asarray(q_rad, dtype=float)
+        if q is None:
+            return None
+        if q.shape != (n, JOINTS):
+            raise ValueError(f"q_rad: shape {q.shape}, the log has {n} records of {JOINTS} joints")
+        values = np.concatenate([q, hips_mm(log, q)], axis=1)            # (n, 13): what is interpolated
+        masses = kin.link_masses(ROBOT)
+
+        def centres(v):
+            return np.array([kin.link_centres(r[:5], r[5:10], r[10:], ROBOT) for r in v]).reshape(len(v), -1, 3)
+    else:
+        values, masses = com, np.array([1.0])
+
+        def centres(v):
+            return v[:, None, :]
     g = ROBOT.g_mm_s2 if g_mm_s2 is None else float(g_mm_s2)
     h_us = int(tick_us or tick_us_of(log))
     h = h_us / 1e6
     t = log.columns["time_us"].astype(np.int64)
     idx = log.columns["index"].astype(np.int64)
-    com = np.stack([log.mm("com_x_um"), log.mm("com_y_um"), log.mm("com_z_um")], axis=1)
     zr = np.stack([log.mm("zmp_ref_x_um"), log.mm("zmp_ref_y_um")], axis=1)
     cut = np.flatnonzero((np.diff(idx) != 1) | (np.diff(t) <= 0)) + 1
     bounds = list(zip(np.r_[0, cut], np.r_[cut, n]))
@@ -277,7 +399,7 @@ def played_zmp(log: WalkLog, polygons: list[np.ndarray] | None = None, tick_us: 
     complete = bool(log.end and log.end.startswith("walk done")) and log.records()["lost"] <= internal_missing
     parts = []
     for k, (a, b) in enumerate(bounds):
-        tt, cc = t[a:b], com[a:b]
+        tt, vv = t[a:b], values[a:b]
         last = k == len(bounds) - 1
         m0 = -(-(int(tt[0]) - int(t[0])) // h_us)
         end_us = int(tt[-1]) + period if last and complete else int(tt[-1]) + 1     # ticks before end_us
@@ -285,13 +407,16 @@ def played_zmp(log: WalkLog, polygons: list[np.ndarray] | None = None, tick_us: 
         tk = int(t[0]) + np.arange(m0, m1, dtype=np.int64) * h_us
         if len(tk) == 0:
             continue
-        c = np.stack([np.interp(tk, tt, cc[:, j]) for j in range(3)], axis=1)
-        before = c[:1] if (k == 0 and idx[0] == 0) else np.full((1, 3), np.nan)
-        after = c[-1:] if (last and complete) else np.full((1, 3), np.nan)
-        x = np.concatenate([before, c, after], axis=0)
+        pts = centres(np.stack([np.interp(tk, tt, vv[:, j]) for j in range(vv.shape[1])], axis=1))   # (K, L, 3)
+        before = pts[:1] if (k == 0 and idx[0] == 0) else np.full_like(pts[:1], np.nan)
+        after = pts[-1:] if (last and complete) else np.full_like(pts[:1], np.nan)
+        x = np.concatenate([before, pts, after], axis=0)
         acc = (x[2:] - 2.0 * x[1:-1] + x[:-2]) / (h * h)
-        den = acc[:, 2] + g
-        z = np.stack([c[:, 0] - c[:, 2] * acc[:, 0] / den, c[:, 1] - c[:, 2] * acc[:, 1] / den], axis=1)
+        w = masses[None, :] * (acc[..., 2] + g)
+        den = w.sum(1)
+        z = np.stack([(w * pts[..., 0] - masses[None, :] * pts[..., 2] * acc[..., 0]).sum(1) / den,
+                      (w * pts[..., 1] - masses[None, :] * pts[..., 2] * acc[..., 1]).sum(1) / den], axis=1)
+        c = (masses[None, :, None] * pts).sum(1) / masses.sum()
         ref = np.stack([np.interp(tk, tt, zr[a:b, j]) for j in range(2)], axis=1)
         row = a + np.searchsorted(tt, tk, side="right") - 1
         parts.append((tk, c, z, ref, row))
@@ -300,19 +425,42 @@ def played_zmp(log: WalkLog, polygons: list[np.ndarray] | None = None, tick_us: 
     if polygons is not None:
         margin = np.array([polygon_margin(polygons[r], p) if polygons[r] is not None and len(polygons[r]) >= 3
                            and np.isfinite(p[0]) else np.nan for r, p in zip(row, z)])
-    return PlayedZmp(tk / 1e6, c, z, ref, row, margin, len(bounds), h_us)
+    return PlayedZmp(tk / 1e6, c, z, ref, row, margin, len(bounds), h_us, body)
 
 
 def from_records(records: list[dict], meta: dict[str, str] | None = None, end: str | None = None,
                  path: str = "(records)") -> WalkLog:
     """A WalkLog of LOG records in memory (the dicts marcha.device.link.Client collects)."""
     names = log_fields()
-    arr = np.array([[int(r[k]) for k in names] for r in records], dtype=np.int64).reshape(len(records), len(names))
+    flat = [flat_record(r) for r in records]
+    arr = np.array([[int(r[k]) for k in names] for r in flat], dtype=np.int64).reshape(len(records), len(names))
     return WalkLog(path, dict(meta or {}), {k: arr[:, i] for i, k in enumerate(names)}, end)
 
 
-def summary(log: WalkLog, polygons: list[np.ndarray] | None = None, budget_cycles: float | None = None) -> dict:
-    """The figures `marcha walk` and `make demo` print."""
+def _played_figures(pz: PlayedZmp | None, prefix: str) -> dict:
+    """The summary figures of one played ZMP (keys prefix + mean_mm, max_mm, ticks, ...); {} when
+    no tick has a second difference."""
+    if pz is None or not pz.valid.any():
+        return {}
+    ok = pz.valid
+    e = pz.error[ok]
+    out = {f"{prefix}ticks": int(ok.sum()), f"{prefix}ticks_all": len(ok), f"{prefix}gaps": pz.runs - 1,
+           f"{prefix}tick_ms": pz.tick_us / 1000.0, f"{prefix}mean_mm": float(e.mean()),
+           f"{prefix}max_mm": float(e.max())}
+    if pz.margin is not None and np.isfinite(pz.margin[ok]).any():
+        m = pz.margin[ok][np.isfinite(pz.margin[ok])]
+        out[f"{prefix}inside"] = float((m > 0).mean())
+        out[f"{prefix}margin_min_mm"] = float(m.min())
+    return out
+
+
+def summary(log: WalkLog, polygons: list[np.ndarray] | None = None, budget_cycles: float | None = None,
+            q_rad: np.ndarray | None = None, q_note: str | None = None) -> dict:
+    """The figures `marcha walk` and `make demo` print. The played ZMP (keys played_*) is the
+    multi-body one when the log has the joint angles (played_body), else the point mass's; the
+    point mass's figures also stand as pm_* beside a multi-body headline. q_rad / q_note: the
+    planned angles when they are not the logged ones (the sag feed-forward taken off) and how
+    they were had (printed)."""
     s: dict = {"records": len(log)}
     rec = log.records()
     s["records_produced"], s["records_lost"] = rec["produced"], rec["lost"]
@@ -339,20 +487,21 @@ def summary(log: WalkLog, polygons: list[np.ndarray] | None = None, budget_cycle
         for which in ("before", "after"):
             pts = np.stack([log.mm(f"zmp_{which}_x_um"), log.mm(f"zmp_{which}_y_um")], axis=1)
             s[f"inside_{which}"] = float(inside_convex(pts, polygons).mean())
-    pz = played_zmp(log, polygons)
     if not all(f"com_{a}_um" in log.columns for a in "xyz"):
         s["played_none"] = "the log has no CoM columns"
-    elif pz is None or not pz.valid.any():
-        s["played_none"] = "too few consecutive records"
+        return s
+    pm = _played_figures(played_zmp(log, polygons, body="point mass"), "pm_")
+    mb = _played_figures(played_zmp(log, polygons, body="multi-body", q_rad=q_rad), "played_")
+    if mb:
+        s.update(mb, played_body="multi-body", **pm)
+        if q_note:
+            s["played_q_note"] = q_note
+    elif pm:
+        s.update({"played_" + k[3:]: v for k, v in pm.items()}, played_body="point mass")
+        if log.angles_rad() is None:
+            s["played_body_why"] = "the log has no joint angles"
     else:
-        ok = pz.valid
-        e = pz.error[ok]
-        s.update(played_ticks=int(ok.sum()), played_ticks_all=len(ok), played_gaps=pz.runs - 1,
-                 played_tick_ms=pz.tick_us / 1000.0, played_mean_mm=float(e.mean()), played_max_mm=float(e.max()))
-        if pz.margin is not None and np.isfinite(pz.margin[ok]).any():
-            m = pz.margin[ok][np.isfinite(pz.margin[ok])]
-            s["played_inside"] = float((m > 0).mean())
-            s["played_margin_min_mm"] = float(m.min())
+        s["played_none"] = "too few consecutive records"
     return s
 
 
@@ -369,14 +518,26 @@ def format_summary(s: dict) -> list[str]:
              f"{s['plans_late']} played late (reference pose)"]
     if "played_mean_mm" in s:
         skipped = s["played_ticks_all"] - s["played_ticks"]
-        lines.append(f"played ZMP (the trajectory sent to the servos): error mean {s['played_mean_mm']:.2f} mm, "
+        body = s["played_body"] + (f": {s['played_body_why']}" if s.get("played_body_why") else "")
+        lines.append(f"played ZMP (the trajectory sent to the servos, {body}): error mean {s['played_mean_mm']:.2f} mm, "
                      f"max {s['played_max_mm']:.2f} mm over {s['played_ticks']} servo ticks"
                      + (f" ({skipped} next to {s['played_gaps']} record gap(s) left out)" if skipped else ""))
         if "played_inside" in s:
             lines.append(f"played ZMP inside the support polygon: {100 * s['played_inside']:.1f} % of the ticks, "
                          f"smallest margin {s['played_margin_min_mm']:.2f} mm")
-        lines.append(f"  (from the logged CoMs at the {s['played_tick_ms']:g} ms servo ticks, interpolated as the "
-                     f"firmware plays its goals; second differences, none across a record gap; point mass at the CoM)")
+        if s["played_body"] == "multi-body":
+            lines.append(f"  (from the logged joint angles at the {s['played_tick_ms']:g} ms servo ticks, interpolated "
+                         f"as the firmware plays its goals, at the hip the logged CoM gives; the link centres' second "
+                         f"differences, none across a record gap"
+                         + (f"; {s['played_q_note']}" if s.get("played_q_note") else "") + ")")
+            if "pm_mean_mm" in s:
+                lines.append(f"played ZMP, point mass at the logged CoM: error mean {s['pm_mean_mm']:.2f} mm, "
+                             f"max {s['pm_max_mm']:.2f} mm"
+                             + (f"; inside {100 * s['pm_inside']:.1f} %, smallest margin {s['pm_margin_min_mm']:.2f} mm"
+                                if "pm_inside" in s else ""))
+        else:
+            lines.append(f"  (from the logged CoMs at the {s['played_tick_ms']:g} ms servo ticks, interpolated as the "
+                         f"firmware plays its goals; second differences, none across a record gap; point mass at the CoM)")
     else:
         lines.append(f"played ZMP: not computed ({s.get('played_none', 'too few consecutive records')})")
     lines += [f"{PLANNED_LABEL}, ZMP error before optimization: mean {s['err_before_mean_mm']:.2f} mm, "
@@ -397,8 +558,9 @@ def format_summary(s: dict) -> list[str]:
 
 # ---------------------------------------------------------------- plots
 def plot_log(log: WalkLog, out_dir: str | Path, polygons: list[np.ndarray] | None = None,
-             budget_cycles: float | None = None) -> list[Path]:
-    """Write the four PNGs of a log into out_dir; returns their paths."""
+             budget_cycles: float | None = None, q_rad: np.ndarray | None = None) -> list[Path]:
+    """Write the four PNGs of a log into out_dir; returns their paths. The played ZMP leads: the
+    multi-body one (q_rad: the planned angles when not the logged ones) and the point mass's beside it."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -409,7 +571,8 @@ def plot_log(log: WalkLog, out_dir: str | Path, polygons: list[np.ndarray] | Non
     if not len(log):
         raise LogError(f"{log.path}: no record to plot")
     t = log.t_s
-    pz = played_zmp(log)
+    pz = played_zmp(log, q_rad=q_rad)                 # multi-body (None without logged angles)
+    pm = played_zmp(log, body="point mass")
     written = []
     title = Path(log.path).name + ("" if not log.end else f" ({log.end})")
 
@@ -428,8 +591,11 @@ def plot_log(log: WalkLog, out_dir: str | Path, polygons: list[np.ndarray] | Non
                                     closed=True, fill=True, alpha=0.06, ec="0.5", lw=0.5))
     ax.plot(log.mm("zmp_ref_x_um"), log.mm("zmp_ref_y_um"), "k-", lw=1.5, label="ZMP reference")
     if pz is not None:
-        ax.plot(pz.zmp[:, 0], pz.zmp[:, 1], "-", lw=0.8, color="tab:orange",
-                label="played ZMP (the servo goals at the ticks)")
+        ax.plot(pz.zmp[:, 0], pz.zmp[:, 1], "-", lw=1.0, color="tab:orange",
+                label="played ZMP, multi-body (the servo goals at the ticks)")
+    if pm is not None:
+        ax.plot(pm.zmp[:, 0], pm.zmp[:, 1], "-", lw=0.6, color="tab:brown", alpha=0.7,
+                label="played ZMP, point mass at the logged CoM")
     ax.plot(log.mm("zmp_before_x_um"), log.mm("zmp_before_y_um"), ".", ms=3, color="tab:red",
             label=f"ZMP before optimization, {PLANNED_LABEL}")
     ax.plot(log.mm("zmp_after_x_um"), log.mm("zmp_after_y_um"), ".", ms=3, color="tab:blue",
@@ -447,8 +613,11 @@ def plot_log(log: WalkLog, out_dir: str | Path, polygons: list[np.ndarray] | Non
     # 2. ZMP error over time
     fig, ax = plt.subplots(figsize=(9, 4))
     if pz is not None:
-        ax.plot(pz.t_s, pz.error, color="tab:orange", lw=1,
-                label="played (the servo goals at the ticks; CoM second differences)")
+        ax.plot(pz.t_s, pz.error, color="tab:orange", lw=1.2,
+                label="played, multi-body (the servo goals at the ticks; link centres' second differences)")
+    if pm is not None:
+        ax.plot(pm.t_s, pm.error, color="tab:brown", lw=0.8, alpha=0.7,
+                label="played, point mass (the logged CoM's second differences)")
     ax.plot(t, log.zmp_error_mm("before"), color="tab:red", lw=1, label=f"before optimization, {PLANNED_LABEL}")
     ax.plot(t, log.zmp_error_mm("after"), color="tab:blue", lw=1, label=f"after optimization, {PLANNED_LABEL}")
     ax.set_xlabel("time (s)")

@@ -235,21 +235,34 @@ def walk(speed: float = 20.0, eeprom: Path | None = None, echo=print) -> dict:
         records = list(c.logs)
         from marcha.device import logs
         end = "walk done" if any(PROTOCOL.event_name(e["code"]) == "WALK_DONE" for e in c.events) else None
-        wl = logs.from_records(records, {"tick_hz": str(hello["tick_hz"])}, end)
-        s_ = logs.summary(wl) if records else {}
+        wl = logs.from_records(records, {"tick_hz": str(hello["tick_hz"]), "gait_c_values": " ".join(map(str, gait))},
+                               end)
+        s_ = logs.summary(wl, logs.polygons_for_log(wl)) if records else {}
         summary = {"state": PROTOCOL.state_name(st["state"]), "steps": gait[2], "records": len(records),
                    "records_produced": st["log_seq"], "records_dropped": st["log_dropped"],
                    "plans_late": st["plans_late"], "ticks": st["ticks"], "sim_time_s": st["time_us"] / 1e6,
+                   "played_body": s_.get("played_body", "none"),
                    "zmp_err_played_mm": s_.get("played_mean_mm", float("nan")),
                    "zmp_err_played_max_mm": s_.get("played_max_mm", float("nan")),
+                   "played_inside_pct": 100.0 * s_.get("played_inside", float("nan")),
+                   "played_margin_min_mm": s_.get("played_margin_min_mm", float("nan")),
+                   "zmp_err_point_mass_mm": s_.get("pm_mean_mm", float("nan")),
+                   "zmp_err_point_mass_max_mm": s_.get("pm_max_mm", float("nan")),
+                   "point_mass_inside_pct": 100.0 * s_.get("pm_inside", float("nan")),
+                   "point_mass_margin_min_mm": s_.get("pm_margin_min_mm", float("nan")),
                    "zmp_err_before_mm": s_.get("err_before_mean_mm", float("nan")),
                    "zmp_err_after_mm": s_.get("err_after_mean_mm", float("nan")),
                    "events": [PROTOCOL.event_name(e["code"]) for e in c.events]}
         echo(f"walk: {summary['steps']} steps, final state {summary['state']}, {summary['records']} LOG records, "
              f"{summary['plans_late']} late plans, {summary['ticks']} servo ticks, "
              f"{summary['sim_time_s']:.2f} s simulated")
-        echo(f"played ZMP error vs reference (the servo goals at the ticks, from the logged CoMs): "
-             f"mean {summary['zmp_err_played_mm']:.2f} mm, max {summary['zmp_err_played_max_mm']:.2f} mm")
+        echo(f"played ZMP error vs reference (the servo goals at the ticks, {summary['played_body']}: the logged "
+             f"joint angles at the hip the logged CoM gives): mean {summary['zmp_err_played_mm']:.2f} mm, "
+             f"max {summary['zmp_err_played_max_mm']:.2f} mm; inside the support polygon "
+             f"{summary['played_inside_pct']:.1f} % of the ticks, smallest margin {summary['played_margin_min_mm']:.2f} mm")
+        echo(f"played ZMP, point mass at the logged CoM: mean {summary['zmp_err_point_mass_mm']:.2f} mm, "
+             f"max {summary['zmp_err_point_mass_max_mm']:.2f} mm; inside {summary['point_mass_inside_pct']:.1f} %, "
+             f"smallest margin {summary['point_mass_margin_min_mm']:.2f} mm")
         echo(f"ZMP error vs reference (mean), {logs.PLANNED_LABEL}: {summary['zmp_err_before_mm']:.2f} mm "
              f"before optimization, {summary['zmp_err_after_mm']:.2f} mm after")
         echo(f"events: {', '.join(summary['events'])}")

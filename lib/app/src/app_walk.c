@@ -3,6 +3,14 @@
  * supervision, servo faults, LOG records. */
 #include "app_internal.h"
 
+/* a signed bam32 joint angle as signed bam16 (65536 = one turn), rounded to the nearest; the
+ * half turn wraps to -32768, the same angle */
+static int16_t bam16_of(int32_t q_bam)
+{
+    const uint16_t b = (uint16_t)(((uint32_t)q_bam + 0x8000u) >> 16);
+    return (int16_t)(b >= 0x8000u ? (int32_t)b - 65536 : (int32_t)b);
+}
+
 static void send_log(app_t *a, const app_instant_t *in, uint16_t instant, uint32_t t)
 {
     hl_msg_t m;
@@ -25,6 +33,9 @@ static void send_log(app_t *a, const app_instant_t *in, uint16_t instant, uint32
     l->generations = in->generations;
     l->cycles = in->cycles;
     l->servo_errors = a->servo_errors;
+    /* the instant's goals (what the ticks interpolate between; the sag feedback's correction is
+     * added per tick, after): the planned angles, with the sag feed-forward's offsets when on */
+    for (uint8_t j = 0; j < APP_JOINTS; j++) l->q_bam16[j] = bam16_of(in->q_bam[j]);
     a->log_index++;   /* numbered at the source: a dropped record leaves a gap the host sees */
     if (a->io.host.tx_space(a->io.host.ctx) < HL_MAX_WIRE) {
         if (a->log_dropped < 0xFFFFu) a->log_dropped++;   /* never block the tick on a full link */

@@ -9,7 +9,7 @@
 extern "C" {
 #endif
 
-#define HL_PROTOCOL_VERSION 4u
+#define HL_PROTOCOL_VERSION 5u
 #define HL_MAX_PAYLOAD 192u
 #define HL_MAX_PARAM_VALUES 32u
 #define HL_PARAM_GROUPS 3u
@@ -284,8 +284,8 @@ typedef struct {
 
 /* LOG (d2h): one played planning instant (lengths um, times us) */
 #define HL_MSG_LOG 0x86u
-#define HL_LOG_MIN_SIZE 61u
-#define HL_LOG_MAX_SIZE 61u
+#define HL_LOG_MIN_SIZE 81u
+#define HL_LOG_MAX_SIZE 81u
 typedef struct {
     uint32_t index; /* record number at the source: from 0 at START, +1 for every record produced, sent or dropped (a gap = records the device dropped because its host link was full: STATUS.log_dropped counts them) */
     uint32_t time_us; /* device time the instant was played */
@@ -305,6 +305,7 @@ typedef struct {
     uint16_t generations;
     uint32_t cycles; /* planner work for the instant, in the unit HELLO_REPLY.cycles_hz / cycles_source name: CPU cycles (Teensy DWT counter); SITL: simulated 72 MHz cycles of the modelled cost (--clock model, physics), host ns (--clock host) */
     uint16_t servo_errors; /* servo errors counted since the previous record */
+    int16_t q_bam16[10]; /* the instant's joint angles as the walk plays them (right q1..q5, left q1..q5), signed bam16: 65536 = one turn, 1 = 0.0055 deg, the planner's bam32 rounded to the nearest; the goals the ticks interpolate between, before the sag feedback; with [app] sag_ff > 0 they hold the feed-forward's offsets (the host takes them off: docs/protocol.md "LOG") */
 } hl_log_t;
 
 /* EVENT (d2h): asynchronous event or warning */

@@ -759,6 +759,10 @@ static int16_t pack_log(const hl_log_t *m, uint8_t *out)
     pos += 4u;
     put_le(out + pos, (uint32_t)m->servo_errors, 2u);
     pos += 2u;
+    for (uint16_t i = 0; i < 10u; i++) {
+        put_le(out + pos, (uint32_t)m->q_bam16[i], 2u);
+        pos += 2u;
+    }
     return (int16_t)pos;
 }
 
@@ -805,6 +809,10 @@ static uint8_t unpack_log(const uint8_t *p, uint16_t len, hl_log_t *m, hl_field_
     pos += 4u;
     m->servo_errors = (uint16_t)get_le(p + pos, 2u);
     pos += 2u;
+    for (uint16_t i = 0; i < 10u; i++) {
+        m->q_bam16[i] = (int16_t)(int32_t)((get_le(p + pos, 2u) ^ 0x8000u) - 0x8000u);
+        pos += 2u;
+    }
     if (pos != len) return length_error(err, len, pos, pos);
     return 0;
 }
