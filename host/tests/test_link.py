@@ -1,5 +1,6 @@
 """Host link codec (Python twin of lib/host_link) against the shared vectors and the protocol file."""
 import struct
+import time
 
 import pytest
 from cobs import cobs
@@ -260,3 +261,71 @@ def test_status_asks_again_when_its_reply_is_lost():
         assert c.status()["ticks"] == 5 and len(calls) == 2
     finally:
         c.close()
+
+
+class _BytesPort:
+    """A port that hands out the given bytes, then nothing."""
+
+    def __init__(self, data: bytes):
+        self.data = bytearray(data)
+
+    @property
+    def in_waiting(self):
+        return len(self.data)
+
+    def read(self, n):
+        if not self.data:
+            time.sleep(0.01)
+            return b""
+        out, self.data = bytes(self.data[:n]), self.data[n:]
+        return out
+
+    def write(self, b):
+        return len(b)
+
+    def flush(self):
+        pass
+
+
+def test_a_short_or_hostile_log_record_is_rejected_with_a_reason():
+    """LOG of protocol 5 is 81 bytes: a protocol-4 record (61 bytes, no joint angles), one byte
+    short or long, and a frame whose length field lies are each refused (LENGTH, the sizes named),
+    never appended to the records; the good record around them is, with its ten angles."""
+    m = PROTOCOL.by_name["LOG"]
+    assert m.fixed_size == m.max_size == 81
+    good = dict(protocol_gen.vector_messages()[[v[0] for v in protocol_gen.vector_messages()].index("LOG")][2])
+    payload = pack("LOG", **good)
+    for size in (61, 80, 82):
+        with pytest.raises(ProtocolError) as e:
+            unpack(m.id, payload[:size] if size < 81 else payload + b"\x00")
+        assert e.value.reason == PROTOCOL.nack["LENGTH"] and (e.value.value, e.value.min, e.value.max) == (size, 81, 81)
+        assert f"LOG: payload of {size} bytes, expected 81..81" in str(e.value)
+    lying = bytearray(cobs.decode(encode_frame(m.id, 3, payload)[:-1])[:-2])
+    lying[2] = 60                                              # the length field says 60
+    lying += link.crc16(bytes(lying)).to_bytes(2, "big")
+    stream = (encode_frame(m.id, 1, payload[:61]) + cobs.encode(bytes(lying)) + b"\x00"
+              + encode_frame(m.id, 2, payload) + encode_frame(m.id, 4, payload + b"\x01"))
+    c = link.Client(_BytesPort(stream))
+    deadline = time.monotonic() + 2.0
+    while len(c.rx_errors) < 3 and time.monotonic() < deadline:
+        time.sleep(0.01)
+    c.close()
+    assert [e.reason for e in c.rx_errors] == [PROTOCOL.nack["LENGTH"]] * 3
+    assert len(c.logs) == 1 and c.logs[0]["q_bam16"] == good["q_bam16"] and c.logs[0]["index"] == good["index"]
+
+
+def test_a_walk_log_with_a_bad_angle_column_is_refused(tmp_path):
+    """The CSV side: an angle beyond signed bam16, or a log with some of the ten angle columns, is
+    refused naming the line, the column and the range."""
+    from marcha.device import logs
+    names = logs.log_fields()
+    row = {k: 0 for k in names}
+    p = tmp_path / "w.csv"
+    p.write_text("# marcha walk log\n" + ",".join(names) + "\n" + ",".join(str(row[k]) for k in names) + "\n"
+                 + ",".join("40000" if k == "q_bam16_3" else "1" for k in names) + "\n")
+    with pytest.raises(logs.LogError, match=r"w.csv:4: q_bam16_3 = 40000 is outside -32768..32767"):
+        logs.read_log(p)
+    keep = [k for k in names if k != "q_bam16_9"]
+    p.write_text(",".join(keep) + "\n" + ",".join("0" for _ in keep) + "\n")
+    with pytest.raises(logs.LogError, match=r"9 of the 10 joint-angle columns"):
+        logs.read_log(p)

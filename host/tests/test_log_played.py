@@ -203,3 +203,65 @@ def test_the_logs_point_mass_zmp_is_near_the_multi_body_played_zmp_on_the_ik_wal
     assert d.mean() < 2.0 and d.max() < 5.0, (d.mean(), d.max())
     s = logs.summary(log)
     assert abs(s["played_mean_mm"] - float(mb.error.mean())) < 1.5
+
+
+def ik_walk_log(path, keep=None, end="walk done: test"):
+    """The default gait's plain-IK walk logged as the firmware logs it: each instant's angles
+    (rounded to bam16) and the CoM of its pose, the final window filled with the final sample."""
+    from marcha.gait.params import default_params
+    from marcha.model import kinematics as kin
+    from marcha.optimize.walks import walk_joints
+    d0 = default_params()
+    ps = d0.__class__(d0.gait, d0.ga.replace(correct=0))
+    ref, q, hip = walk_joints(ps, "ik")
+    n = len(q)
+    w = -(-n // N) * N
+    fill = lambda a: np.concatenate([a, np.repeat(a[-1:], w - n, axis=0)])
+    com = fill(np.array([kin.com(q[i, :5], q[i, 5:], hip[i]) for i in range(n)]))
+    log = write_log(path, com, playback.sample_period_us(ps.gait), keep=keep, end=end,
+                    zmp_ref_mm=fill(ref.zmp[:n]), q_rad=fill(q))
+    return log, ref, q, hip
+
+
+def test_the_logs_multi_body_zmp_is_marcha_optimize_played_on_the_ik_walk(tmp_path):
+    """The IK walk's log (angles in bam16, CoM in um): the hips recovered from it are the planned
+    ones within 5 um (measured 3.0), and its multi-body played ZMP is marcha.optimize.played's of the unrounded
+    walk at the same ticks within 0.3 mm mean, 1.5 mm max (measured 0.19 / 0.74 mm: the bam16 and
+    um rounding through the second difference), where the point mass is 1.4 / 4.2 mm off."""
+    from marcha.optimize import played
+    log, ref, q, hip = ik_walk_log(tmp_path / "ik.csv")
+    n = len(q)
+    assert np.degrees(np.abs(log.angles_rad()[:n] - q).max()) <= 180.0 / 65536 + 1e-12   # half a bam16
+    assert np.abs(logs.hips_mm(log)[:n] - hip).max() < 0.005
+    mb = played.played_figures(ref, q, hip)
+    pz = logs.played_zmp(log)
+    assert pz.body == "multi-body" and len(pz.t_s) == len(mb.t) and pz.valid.all()
+    d = np.linalg.norm(pz.zmp - mb.zmp, axis=1)
+    pm = np.linalg.norm(logs.played_zmp(log, body="point mass").zmp - mb.zmp, axis=1)
+    assert d.mean() < 0.3 and d.max() < 1.5, (d.mean(), d.max())
+    assert pm.mean() > 3 * d.mean() and pm.max() > 2 * d.max(), (pm.mean(), pm.max())
+    s = logs.summary(log)
+    assert s["played_body"] == "multi-body" and abs(s["played_mean_mm"] - float(mb.error.mean())) < 0.3
+    assert s["pm_mean_mm"] == pytest.approx(float(logs.played_zmp(log, body="point mass").error.mean()))
+
+
+def test_a_gap_is_not_differenced_across_by_the_multi_body_zmp(tmp_path):
+    """The IK walk's log with records 100..104 lost: no tick inside the gap, the tick on each side
+    of it left out (NaN), every other tick's multi-body ZMP the gap-free log's (the poses around
+    a gap are the same; only the second differences that would span it go)."""
+    full, *_ = ik_walk_log(tmp_path / "full.csv")
+    n = len(full)
+    gap, *_ = ik_walk_log(tmp_path / "gap.csv", keep=[i for i in range(n) if not 100 <= i <= 104])
+    a, b = logs.played_zmp(full), logs.played_zmp(gap)
+    t0, t1 = full.t_s[99], full.t_s[105]
+    assert b.runs == 2 and not np.any((b.t_s > t0) & (b.t_s < t1))
+    bad = np.flatnonzero(~b.valid)
+    assert len(bad) == 2 and b.t_s[bad[0]] <= t0 < t1 <= b.t_s[bad[1]]
+    on = np.searchsorted(np.round(a.t_s, 9), np.round(b.t_s, 9))
+    np.testing.assert_allclose(a.t_s[on], b.t_s, atol=1e-12)
+    ok = b.valid
+    np.testing.assert_allclose(b.zmp[ok], a.zmp[on][ok], rtol=0, atol=1e-9)
+    assert np.isfinite(a.zmp[on][~ok]).all()                   # the gap-free log has them
+    s = logs.summary(gap)
+    assert s["played_body"] == "multi-body" and s["played_gaps"] == 1
+    assert s["played_ticks"] == s["played_ticks_all"] - 2

@@ -303,3 +303,77 @@ def test_planner_applies_the_windowed_hip_correction_as_python(sitl):
           f"instants of {n} (the correction moves the CoM by up to {moved:.1f} mm)")
     assert moved > 3.0
     assert np.abs(d).max() < 0.1
+
+
+@pytest.mark.parametrize("sag_ff", [0, 100])
+def test_the_logs_multi_body_played_zmp_is_marcha_optimize_played_of_the_same_plan(sitl, sag_ff):
+    """A SITL walk whose plan is known on the host: the gate keeps every instant's reference pose
+    (threshold 50 mm, no warm start, max_step 45 deg, no smoothing, no hip correction), so the
+    firmware plans the plain-IK walk of marcha.optimize.walks.walk_joints(..., "ik"). From its log
+    alone (LOG.q_bam16 and the CoM): the recovered hip is the planned one within 0.01 mm, the logged
+    angles the planned ones within 0.01 deg (bam16 rounding 0.0027 deg + lib/gait_optimizer's
+    fixed-point IK), and the multi-body played ZMP is marcha.optimize.played's of the same plan at the
+    same ticks within 0.5 mm mean, 2 mm max (measured 0.18 / 0.97 mm), nearer than the point mass at
+    the logged CoM (1.1 / 4.0 mm). With [app] sag_ff = 100 the logged goals hold the feed-forward's
+    offsets (up to 2.8 deg; marcha.optimize.sag's within 0.01 deg): the host takes them off
+    (marcha.cli.plot.planned_angles_for_log) to the same tolerances; left on, the hip is 0.8 mm off
+    and the multi-body ZMP spikes at the support changes (37 mm)."""
+    import numpy as np
+
+    from marcha.cli.plot import planned_angles_for_log
+    from marcha.device import logs as L
+    from marcha.gait import params as P
+    from marcha.optimize import played, sag
+    from marcha.optimize.walks import walk_joints
+
+    s = sitl()
+    c = connect(s, k=2)
+    app = [0, 300, 1, 1, 32, 32, sag_ff, 0]
+    c.set_params(APP, app)
+    names = [sp.name for sp in P.SPECS["ga"]]
+    spec = {sp.name: sp for sp in P.SPECS["ga"]}
+    ga = c.get_params(GA)
+    for name, v in (("threshold", 50.0), ("harmonics", 0), ("warm_start", 0), ("max_step", 45.0), ("correct", 0)):
+        ga[names.index(name)] = spec[name].to_c(v)
+    c.set_params(GA, ga)
+    gait = c.get_params(GAIT)
+    plan_and_start(c)
+    st = wait_state(c, [S["IDLE"], S["FAULT"], S["ESTOP"]], timeout=60)
+    time.sleep(0.05)
+    assert st["state"] == S["IDLE"] and st["plans_late"] == 0
+    recs = list(c.logs)
+    assert all(r["flags"] & 0x02 for r in recs)               # every instant the gate's reference pose
+    wl = L.from_records(recs, {"tick_hz": "100", "gait_c_values": " ".join(map(str, gait)),
+                               "app_c_values": " ".join(map(str, app))}, "walk done")
+    d0 = P.default_params()
+    ref, q, hip = walk_joints(d0.__class__(P.make("gait", {"k": 2}), d0.ga.replace(correct=0)), "ik")
+    n = len(q)
+    assert len(wl) == 3 * 80 and n < len(wl)                  # the final window: the final sample repeated
+    qp, note = planned_angles_for_log(wl)
+    if sag_ff:
+        g = wl.angles_rad()
+        want_g = sag.compensate(ref, q, hip, dict(zip([a["name"] for a in link.PROTOCOL.app_params], app)))
+        assert np.degrees(np.abs(want_g - q).max()) > 1.0       # the offsets are there
+        assert np.degrees(np.abs(g[:n] - want_g).max()) < 0.01
+        assert note.startswith("[app] sag_ff 100 %") and np.abs(L.hips_mm(wl)[:n] - hip).max() > 0.3
+        spiky = L.played_zmp(wl)                                # the goals' ZMP, not the plan's
+        assert np.linalg.norm(spiky.zmp - played.played_figures(ref, q, hip).zmp, axis=1).max() > 10.0
+    else:
+        assert qp is None and note is None
+        qp = wl.angles_rad()
+    assert np.degrees(np.abs(qp[:n] - q).max()) < 0.01
+    hr = L.hips_mm(wl, qp)
+    assert np.abs(hr[:n] - hip).max() < 0.01, np.abs(hr[:n] - hip).max(axis=0)
+    mb = played.played_figures(ref, q, hip)
+    pz = L.played_zmp(wl, q_rad=qp)
+    pm = L.played_zmp(wl, body="point mass")
+    assert pz.body == "multi-body" and len(pz.t_s) == len(mb.t) and pz.valid.all()
+    d = np.linalg.norm(pz.zmp - mb.zmp, axis=1)
+    dp = np.linalg.norm(pm.zmp - mb.zmp, axis=1)
+    print(f"sag_ff {sag_ff}: log's multi-body played ZMP vs marcha.optimize.played: mean {d.mean():.3f} mm, "
+          f"max {d.max():.3f} mm; point mass: mean {dp.mean():.3f}, max {dp.max():.3f} mm")
+    assert d.mean() < 0.5 and d.max() < 2.0
+    assert dp.mean() > 2 * d.mean()
+    s_ = L.summary(wl, L.polygons_for_log(wl), q_rad=qp, q_note=note)
+    assert s_["played_body"] == "multi-body"
+    assert abs(s_["played_mean_mm"] - float(mb.error.mean())) < 0.2

@@ -271,7 +271,8 @@ def vector_messages() -> list[tuple[str, int, dict]]:
                          "zmp_ref_x_um": 30000, "zmp_ref_y_um": -35360, "zmp_before_x_um": 41234,
                          "zmp_before_y_um": -20000, "zmp_after_x_um": 30555, "zmp_after_y_um": -34000,
                          "com_x_um": 29000, "com_y_um": -12000, "com_z_um": 171000, "fitness": 1234,
-                         "generations": 12, "cycles": 5_000_000, "servo_errors": 0}),
+                         "generations": 12, "cycles": 5_000_000, "servo_errors": 0,
+                         "q_bam16": [-32768, 32767, 0, -1, 1, 4551, -9102, 18204, -27307, 27307]}),
             ("EVENT", 12, {"code": 5, "detail": 13, "value": -2, "time_us": 0xFFFFFFFF}),
             ("SERVOS", 13, {"id": list(range(9, 19)), "position": [0, 1023, 512, 300, 700, 512, 1, 1022, 65535, 256],
                             "goal": [65535, 0, 512, 301, 699, 512, 2, 1021, 100, 257],
@@ -285,6 +286,7 @@ def vector_messages() -> list[tuple[str, int, dict]]:
 def vector_bad_frames() -> list[tuple[str, bytes, int, int]]:
     """(what, wire bytes, expected decoder reason (0 = frame decodes), expected unpack reason)."""
     n = PROTOCOL.nack
+    log = PROTOCOL.by_name["LOG"]
     good = encode_frame(PROTOCOL.by_name["TORQUE"].id, 5, pack("TORQUE", on=1))
     raw = bytearray(cobs.decode(good[:-1]))
     flipped = bytearray(raw)
@@ -309,6 +311,9 @@ def vector_bad_frames() -> list[tuple[str, bytes, int, int]]:
         ("hello_payload_size", frame_of(bytes([0x01, 4, 3, 1, 0, 0])), 0, n["LENGTH"]),
         ("set_params_count_mismatch", frame_of(bytes([0x03, 5, 6, 0, 2, 1, 0, 0, 0])), 0, n["LENGTH"]),
         ("set_params_count_range", frame_of(bytes([0x03, 6, 2, 0, 33])), 0, n["RANGE"]),
+        # a LOG record of protocol 4 (61 bytes, no joint angles) and one a byte too long
+        ("log_short", frame_of(bytes([log.id, 7, log.fixed_size - 20]) + bytes(log.fixed_size - 20)), 0, n["LENGTH"]),
+        ("log_long", frame_of(bytes([log.id, 8, log.fixed_size + 1]) + bytes(log.fixed_size + 1)), 0, n["LENGTH"]),
     ]
 
 

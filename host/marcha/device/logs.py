@@ -134,6 +134,15 @@ def read_log(path: str | Path) -> WalkLog:
             raise LogError(f"{path}:{n}: a field is not an integer") from None
     arr = np.array(vals, dtype=np.int64).reshape(len(vals), len(header))
     cols = {h: arr[:, i] for i, h in enumerate(header)}
+    present = [c for c in Q_COLUMNS if c in header]
+    if present and len(present) != JOINTS:
+        raise LogError(f"{path}:{data_lines[0][0]}: {len(present)} of the {JOINTS} joint-angle columns "
+                       f"{Q_COLUMNS[0]}..{Q_COLUMNS[-1]}")
+    for c in present:
+        bad = np.flatnonzero((cols[c] < -32768) | (cols[c] > 32767))
+        if len(bad):
+            raise LogError(f"{path}:{data_lines[1 + int(bad[0])][0]}: {c} = {int(cols[c][bad[0]])} is outside "
+                           f"-32768..32767 (signed bam16)")
     log = WalkLog(str(path), meta, cols, end)
     idx = cols["index"]
     if len(idx) and np.any(np.diff(idx) != 1):
