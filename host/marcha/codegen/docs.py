@@ -435,7 +435,8 @@ def firmware_m4() -> dict:
 
 
 SITL_WALK = """walk: {steps} steps, final state {state}, {records} LOG records, {late} late plans, {ticks} servo ticks, {sim_s} s simulated
-played ZMP error vs reference (the servo goals at the ticks, from the logged CoMs): mean {played} mm, max {played_max} mm
+played ZMP error vs reference (the servo goals at the ticks, multi-body: the logged joint angles at the hip the logged CoM gives): mean {played} mm, max {played_max} mm; inside the support polygon {p_in} % of the ticks, smallest margin {p_margin} mm
+played ZMP, point mass at the logged CoM: mean {pm} mm, max {pm_max} mm; inside {pm_in} %, smallest margin {pm_margin} mm
 ZMP error vs reference (mean), planned acceleration (the optimizer's criterion): {before} mm before optimization, {after} mm after
 """
 
@@ -448,7 +449,7 @@ def sitl_walk() -> dict:
     lines: list[str] = []
     with tempfile.TemporaryDirectory() as tmp:
         sitl.walk(eeprom=Path(tmp) / "eeprom.bin", echo=lines.append)
-    text = "\n".join(l for l in lines if l.startswith(("walk:", "played ZMP error", "ZMP error"))) + "\n"
+    text = "\n".join(l for l in lines if l.startswith(("walk:", "played ZMP error", "played ZMP, point mass", "ZMP error"))) + "\n"
     return parse(SITL_WALK, text)
 
 
@@ -456,9 +457,10 @@ DEMO = """
 ```
 summary:
   records {records} over {steps} steps ({windows} planning windows); {optimized} instants optimized, {late} played late (reference pose)
-  played ZMP (the trajectory sent to the servos): error mean {p_mean} mm, max {p_max} mm over {p_ticks} servo ticks
+  played ZMP (the trajectory sent to the servos, multi-body): error mean {p_mean} mm, max {p_max} mm over {p_ticks} servo ticks
   played ZMP inside the support polygon: {p_in} % of the ticks, smallest margin {p_margin} mm
-    (from the logged CoMs at the 10 ms servo ticks, interpolated as the firmware plays its goals; second differences, none across a record gap; point mass at the CoM)
+    (from the logged joint angles at the 10 ms servo ticks, interpolated as the firmware plays its goals, at the hip the logged CoM gives; the link centres' second differences, none across a record gap)
+  played ZMP, point mass at the logged CoM: error mean {pm_mean} mm, max {pm_max} mm; inside {pm_in} %, smallest margin {pm_margin} mm
   planned acceleration (the optimizer's criterion), ZMP error before optimization: mean {b_mean} mm, max {b_max} mm
   planned acceleration (the optimizer's criterion), ZMP error after optimization:  mean {a_mean} mm, max {a_max} mm
   planned acceleration (the optimizer's criterion), ZMP inside the support polygon: {in_b} % before, {in_a} % after

@@ -514,6 +514,38 @@ is `T_us / samples_per_step x cycles_hz / 10^6` counts.
 |---|---|---|
 {cycles_rows}
 
+## LOG: the played instant's joint angles and the played ZMP
+
+`LOG.q_bam16` carries the instant's ten joint angles (right q1..q5, left q1..q5) in signed bam16
+(65536 = one turn, 1 = 0.0055 deg), the planner's bam32 angles rounded to the nearest: the goals the
+servo ticks interpolate between (`lib/app` `send_log`), before the sag feedback's per-tick
+correction. From them and the logged CoM the host computes the multi-body ZMP of the trajectory the
+servos receive (`marcha.device.logs.played_zmp`, docs/usage.md "Played ZMP and planned acceleration"):
+
+- The hip is not logged: the links hang from the hip without rotation, so the planned hip is the
+  logged CoM (that of the planned pose) minus the CoM of the joints' pose about the hip
+  (`marcha.device.logs.hips_mm`, marcha.model.kinematics); on a SITL walk it is the planned hip
+  within 0.01 mm (host/tests/test_sitl.py).
+- With `[app] sag_ff` > 0 the planner adds the sag feed-forward's offsets to its instants in place
+  and keeps no copy of the planned angles (RAM: a copy is 40 bytes an instant), so `q_bam16` are the
+  goals `g = q + dq(q)`. The played figure the project reports is of the plan, so the host takes
+  the offsets off with the feed-forward's model (`marcha.cli.plot.planned_angles_for_log`,
+  `marcha.optimize.sag`): `q = g - gain dq(q, hip(q), support)` by fixed-point iteration from
+  `q = g`, needing the walk's `[app]` values (the walk log's `app_c_values`); records played late
+  (the reference pose, flag bit 2) carry no offsets. On the SITL it gives the planned angles
+  within 0.01 deg, as with sag_ff 0.
+
+Sizes (generated from protocol.toml, firmware/fw_config.h and the parameter files): LOG payload {log_payload} bytes, {log_wire} bytes on the wire (COBS,
+header, CRC and delimiter included; {log_wire_v4} with protocol 4's {log_payload_v4}-byte payload). The
+Teensy's transmit ring (`FW_TX_RING`, firmware/fw_config.h, {tx_ring} bytes) takes a record while
+it has room for a whole frame of the largest size ({max_wire} bytes), so it holds {ring_records} LOG
+records ({ring_records_v4} with protocol 4) before the device drops one and counts it. The stream,
+one record per instant (`log_every` 1): {rate_default:.0f} records/s at the default gait ({n_default} instants per
+{t_default:g} s step) are {bps_default:,.0f} B/s ({bps_default_v4:,.0f} with protocol 4); the fastest example,
+host/examples/fast_walk.toml ({n_fast} instants per {t_fast:.2f} s), {rate_fast:.1f} records/s, {bps_fast:,.0f} B/s. The
+Teensy's link is USB full speed (12 Mbit/s); over a UART of 57600 baud (5,760 B/s) the default
+walk needs `log_every` {every_57600} (protocol 4 fitted with {every_57600_v4}).
+
 ## App parameter group
 
 | index | name | unit | default | range | meaning |
@@ -522,6 +554,32 @@ is `T_us / samples_per_step x cycles_hz / 10^6` counts.
 
 ## Messages
 """
+
+
+def log_link_figures(p: Protocol = PROTOCOL) -> dict:
+    """LOG's size on the wire, the records the Teensy's transmit ring holds and the stream's rate at
+    the default gait and at host/examples/fast_walk.toml (docs/protocol.md)."""
+    import re
+    from marcha.gait.paramfile import load_param_file
+    from marcha.gait.params import default_params
+    repo = PROTOCOL_FILE.resolve().parents[3]
+    m = p.by_name["LOG"]
+    v4 = m.fixed_size - sum(f.wire_size for f in m.fields if f.name == "q_bam16")   # protocol 4: no angles
+
+    def wire(payload: int) -> int:
+        return len(encode_frame(m.id, 0, bytes(payload)))
+    max_wire = HEADER_SIZE + p.max_payload + CRC_SIZE + 1 + 1
+    ring = int(re.search(r"#define FW_TX_RING (\d+)u", (repo / "firmware" / "fw_config.h").read_text()).group(1))
+    held = lambda w: (ring - max_wire) // w + 1
+    g0 = default_params().gait
+    g1 = load_param_file(repo / "host" / "examples" / "fast_walk.toml").params.gait
+    r0, r1 = g0.samples_per_step / g0.T, g1.samples_per_step / g1.T
+    return {"log_payload": m.fixed_size, "log_wire": wire(m.fixed_size), "log_payload_v4": v4, "log_wire_v4": wire(v4),
+            "tx_ring": ring, "ring_records": held(wire(m.fixed_size)), "ring_records_v4": held(wire(v4)),
+            "rate_default": r0, "n_default": g0.samples_per_step, "t_default": g0.T,
+            "bps_default": r0 * wire(m.fixed_size), "bps_default_v4": r0 * wire(v4),
+            "every_57600": -(-int(r0 * wire(m.fixed_size)) // 5760), "every_57600_v4": -(-int(r0 * wire(v4)) // 5760),
+            "n_fast": g1.samples_per_step, "t_fast": g1.T, "rate_fast": r1, "bps_fast": r1 * wire(m.fixed_size)}
 
 
 def gen_protocol_doc(proto: Protocol | None = None) -> str:
@@ -546,7 +604,7 @@ def gen_protocol_doc(proto: Protocol | None = None) -> str:
             return "\n".join(f"| {k} | {v} | {c.get(k, '')} |" for k, v in values.items())
         return "\n".join(f"| {k} | {v} |" for k, v in values.items())
     del raw
-    text = _DOC_HEAD.format(note=HEADER_NOTE.replace("do not edit", "edit protocol.toml and run `make gen`"),
+    text = _DOC_HEAD.format(**log_link_figures(p),note=HEADER_NOTE.replace("do not edit", "edit protocol.toml and run `make gen`"),
                             max_payload=p.max_payload, crc="CRC-16/CCITT-FALSE", version=p.version,
                             max_wire=HEADER_SIZE + p.max_payload + CRC_SIZE + 1 + 1,
                             groups=", ".join(f"{i} = {g}" for i, g in enumerate(p.param_groups)),

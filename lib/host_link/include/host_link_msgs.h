@@ -305,7 +305,7 @@ typedef struct {
     uint16_t generations;
     uint32_t cycles; /* planner work for the instant, in the unit HELLO_REPLY.cycles_hz / cycles_source name: CPU cycles (Teensy DWT counter); SITL: simulated 72 MHz cycles of the modelled cost (--clock model, physics), host ns (--clock host) */
     uint16_t servo_errors; /* servo errors counted since the previous record */
-    int16_t q_bam16[10]; /* the instant's joint angles as the walk plays them (right q1..q5, left q1..q5), signed bam16: 65536 = one turn, 1 = 0.0055 deg, the planner's bam32 rounded to the nearest; the goals the ticks interpolate between, before the sag feedback; with [app] sag_ff > 0 they hold the feed-forward's offsets (the host takes them off: docs/protocol.md "LOG") */
+    int16_t q_bam16[10]; /* the instant's joint angles as the walk plays them (right q1..q5, left q1..q5), signed bam16: 65536 = one turn, 1 = 0.0055 deg, the planner's bam32 rounded to the nearest; the goals the ticks interpolate between, before the sag feedback; with [app] sag_ff > 0 they hold the feed-forward's offsets (the host takes them off: docs/protocol.md "LOG: the played instant's joint angles") */
 } hl_log_t;
 
 /* EVENT (d2h): asynchronous event or warning */
