@@ -19,7 +19,7 @@ def _records(n=60):
                      "zmp_after_x_um": 1000 * i, "zmp_after_y_um": 1000 * (i % 2),        # 0 or 1 mm off
                      "com_x_um": 1000 * i, "com_y_um": 0, "com_z_um": 170_000,
                      "fitness": 1000 * (i % 2), "generations": 12, "cycles": 1000 + 10 * i,
-                     "servo_errors": 0})
+                     "servo_errors": 0, "q_bam16": [0, 0, -3641, 0, 0, 0, 0, -3641, 0, 0]})   # knees -20 deg
     return recs
 
 

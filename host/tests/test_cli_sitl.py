@@ -172,23 +172,36 @@ def test_walk_logs_every_record_and_plots(sitl, tmp_path):
     assert wl.end == f"walk done: {3 * N} records, {late} plan(s) late"
     late_steps = {int(s) for s, f in zip(wl.columns["step"], wl.columns["flags"]) if f & 4}
     assert len(late_steps) == late                           # each late step's instants carry the late flag
-    # the summary: the played trajectory's ZMP first, the firmware's planned-acceleration figures
-    # beside it, labelled; the played ZMP is the playback model's at the firmware's ticks
+    # the summary: the played trajectory's multi-body ZMP first (the logged joint angles), the point
+    # mass's beside it, the firmware's planned-acceleration figures after them, labelled; the played
+    # ZMP is the playback model's at the firmware's ticks
+    app = dict(zip([a["name"] for a in PROTOCOL.app_params], map(int, wl.meta["app_c_values"].split())))
+    assert len(app) == len(PROTOCOL.app_params) and app["sag_ff"] == 0     # the walk's [app] values, logged
     s = summary(wl, polygons_for_log(wl))
     lines = r.output.splitlines()
-    head = next(i for i, l in enumerate(lines) if l.startswith("played ZMP (the trajectory sent to the servos)"))
-    assert lines[head] == (f"played ZMP (the trajectory sent to the servos): error mean {s['played_mean_mm']:.2f} mm, "
-                           f"max {s['played_max_mm']:.2f} mm over {s['played_ticks']} servo ticks")
+    head = next(i for i, l in enumerate(lines) if l.startswith("played ZMP (the trajectory sent to the servos"))
+    assert lines[head] == (f"played ZMP (the trajectory sent to the servos, multi-body): error mean "
+                           f"{s['played_mean_mm']:.2f} mm, max {s['played_max_mm']:.2f} mm over {s['played_ticks']} servo ticks")
     assert lines[head + 1].startswith("played ZMP inside the support polygon: ")
-    assert lines[head + 3] == (f"planned acceleration (the optimizer's criterion), ZMP error before optimization: "
+    assert lines[head + 2].startswith("  (from the logged joint angles at the 10 ms servo ticks")
+    assert lines[head + 3].startswith(f"played ZMP, point mass at the logged CoM: error mean {s['pm_mean_mm']:.2f} mm")
+    assert lines[head + 4] == (f"planned acceleration (the optimizer's criterion), ZMP error before optimization: "
                                f"mean {s['err_before_mean_mm']:.2f} mm, max {s['err_before_max_mm']:.2f} mm")
-    assert lines[head + 4].startswith("planned acceleration (the optimizer's criterion), ZMP error after optimization:")
-    pz = played_zmp(wl)
+    assert lines[head + 5].startswith("planned acceleration (the optimizer's criterion), ZMP error after optimization:")
+    pz = played_zmp(wl, body="point mass")
     com = np.stack([wl.mm("com_x_um"), wl.mm("com_y_um"), wl.mm("com_z_um")], 1)
     tk = playback.ticks(len(wl), N, int(np.diff(wl.columns["time_us"])[0]))
-    assert s["played_ticks"] == len(tk.t) == len(pz.t_s)
+    assert s["played_ticks"] == s["pm_ticks"] == len(tk.t) == len(pz.t_s)
     np.testing.assert_allclose(pz.zmp, multibody_zmp(tk.at(com)[:, None, :], np.array([1.0]), playback.TICK_S),
                                rtol=0, atol=1e-9)
+    # the multi-body one: the link centres of the logged angles at the recovered hips, at the same ticks
+    from marcha.device.logs import hips_mm
+    from marcha.model import kinematics as kin
+    q, hip = wl.angles_rad(), hips_mm(wl)
+    qt, ht = tk.at(q), tk.at(hip)
+    cen = np.array([kin.link_centres(a[:5], a[5:], h) for a, h in zip(qt, ht)])
+    np.testing.assert_allclose(played_zmp(wl).zmp, multibody_zmp(cen, kin.link_masses(), playback.TICK_S),
+                               rtol=0, atol=1e-6)
     r = run("plot", log, "--out", tmp_path / "png")
     assert r.exit_code == 0, r.output
     assert len(list((tmp_path / "png").glob("*.png"))) == 4

@@ -205,14 +205,17 @@ def test_the_logs_point_mass_zmp_is_near_the_multi_body_played_zmp_on_the_ik_wal
     assert abs(s["played_mean_mm"] - float(mb.error.mean())) < 1.5
 
 
-def ik_walk_log(path, keep=None, end="walk done: test"):
-    """The default gait's plain-IK walk logged as the firmware logs it: each instant's angles
-    (rounded to bam16) and the CoM of its pose, the final window filled with the final sample."""
+def ik_walk_log(path, keep=None, end="walk done: test", steps=None):
+    """The default gait's plain-IK walk (of `steps` steps: default k) logged as the firmware logs it:
+    each instant's angles (rounded to bam16) and the CoM of its pose, the final window filled with
+    the final sample."""
+    from marcha.gait import params as P
     from marcha.gait.params import default_params
     from marcha.model import kinematics as kin
     from marcha.optimize.walks import walk_joints
     d0 = default_params()
-    ps = d0.__class__(d0.gait, d0.ga.replace(correct=0))
+    gp = d0.gait if steps is None else P.make("gait", {"k": steps})
+    ps = d0.__class__(gp, d0.ga.replace(correct=0))
     ref, q, hip = walk_joints(ps, "ik")
     n = len(q)
     w = -(-n // N) * N
@@ -265,3 +268,49 @@ def test_a_gap_is_not_differenced_across_by_the_multi_body_zmp(tmp_path):
     s = logs.summary(gap)
     assert s["played_body"] == "multi-body" and s["played_gaps"] == 1
     assert s["played_ticks"] == s["played_ticks_all"] - 2
+
+
+def test_the_sag_feed_forward_is_taken_off_the_logged_goals(tmp_path):
+    """[app] sag_ff = 100 in the log's app_c_values: the logged angles are the goals g = q + dq(q)
+    (marcha.optimize.sag.compensate of the 2-step IK walk, up to 2.8 deg off the plan); the host's removal
+    (marcha.cli.plot.planned_angles_for_log) gives back the planned angles within 0.005 deg (the bam16
+    rounding, 0.0027 deg, through the model; measured 0.0033) and, from them, the multi-body played ZMP of the plan (within 0.3 mm mean of the
+    unrounded plan's, as without the feed-forward); a late record (flag bit 2) stands as logged;
+    sag_ff 0 or no [app] values: the logged angles stand (None)."""
+    from marcha.cli.plot import planned_angles_for_log
+    from marcha.device.link import PROTOCOL
+    from marcha.gait import params as P
+    from marcha.optimize import played, sag
+    log, ref, q, hip = ik_walk_log(tmp_path / "ik.csv", steps=2)
+    n, w = len(q), len(log)
+    names = [a["name"] for a in PROTOCOL.app_params]
+    app = {a["name"]: a["default"] for a in PROTOCOL.app_params}
+    app["sag_ff"] = 100
+    fill = lambda a: np.concatenate([a, np.repeat(a[-1:], w - n, axis=0)])
+    g = fill(sag.compensate(ref, q, hip, app))
+    assert np.degrees(np.abs(g[:n] - q).max()) > 2.0
+    gp = ref.params
+    meta = {"gait_c_values": " ".join(str(s.to_c(getattr(gp, s.name))) for s in P.SPECS["gait"]),
+            "app_c_values": " ".join(str(app[k]) for k in names)}
+    log.meta.update(meta)
+    for j in range(10):
+        log.columns[f"q_bam16_{j}"] = np.rint(g[:, j] / logs.RAD_PER_BAM16).astype(np.int64)
+    qp, note = planned_angles_for_log(log)
+    assert note.startswith("[app] sag_ff 100 %: the feed-forward's offsets taken off")
+    assert np.degrees(np.abs(qp[:n] - q).max()) < 0.005
+    assert np.abs(logs.hips_mm(log, qp)[:n] - hip).max() < 0.01
+    mb = played.played_figures(ref, q, hip)
+    d = np.linalg.norm(logs.played_zmp(log, q_rad=qp).zmp - mb.zmp, axis=1)
+    left_on = np.linalg.norm(logs.played_zmp(log).zmp - mb.zmp, axis=1)
+    assert d.mean() < 0.3 and d.max() < 1.5 and left_on.max() > 10 * d.max(), (d.mean(), d.max(), left_on.max())
+    s = logs.summary(log, q_rad=qp, q_note=note)
+    assert any(l.endswith(f"; {note})") for l in logs.format_summary(s))
+    short = logs.WalkLog(log.path, log.meta, {k: v[:30].copy() for k, v in log.columns.items()}, log.end)
+    short.columns["flags"] |= np.where(np.arange(30) == 20, logs.FLAG_PLAN_LATE, 0)
+    late, _ = planned_angles_for_log(short)
+    np.testing.assert_array_equal(late[20], short.angles_rad()[20])
+    np.testing.assert_allclose(late[:20], qp[:20], rtol=0, atol=1e-4)
+    log.meta["app_c_values"] = " ".join(str(0 if k == "sag_ff" else app[k]) for k in names)
+    assert planned_angles_for_log(log) == (None, None)
+    del log.meta["app_c_values"]
+    assert planned_angles_for_log(log) == (None, None)

@@ -23,7 +23,9 @@ def app_from_log(log: logs.WalkLog) -> dict | None:
     return dict(zip(names, vals)) if text and len(vals) == len(names) else None
 
 
-SAG_ITERATIONS = 6     # fixed-point iterations of the feed-forward's removal (converged to < 1e-9 rad by 4)
+SAG_ITERATIONS = 8     # at most this many fixed-point iterations of the feed-forward's removal
+SAG_CONVERGED_RAD = 1e-5   # done when no angle moves more than this in an iteration (0.1 bam16; each
+                           # iteration shrinks the change about 5 times on the default walk)
 
 
 def planned_angles_for_log(log: logs.WalkLog) -> tuple[np.ndarray | None, str | None]:
@@ -58,7 +60,9 @@ def planned_angles_for_log(log: logs.WalkLog) -> tuple[np.ndarray | None, str | 
     for _ in range(SAG_ITERATIONS):
         hip = logs.hips_mm(log, q)
         dq = gain * sag.compensation(q, hip, support, c)
-        q = np.where(off[:, None], g - dq, g)
+        q, last = np.where(off[:, None], g - dq, g), q
+        if np.abs(q - last).max() <= SAG_CONVERGED_RAD:
+            break
     return q, (f"[app] sag_ff {app['sag_ff']} %: the feed-forward's offsets taken off the logged goals "
                f"(marcha.optimize.sag)")
 
