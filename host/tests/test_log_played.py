@@ -15,12 +15,15 @@ N = 80                       # instants per window (the default samples_per_step
 T0_US = 10_280               # the first record's device time (a tick: START plays from the next tick)
 
 
-def write_log(path, com_mm, inst_us, keep=None, end="walk done: test", tick_hz=100, zmp_ref_mm=None):
+def write_log(path, com_mm, inst_us, keep=None, end="walk done: test", tick_hz=100, zmp_ref_mm=None, q_rad=None):
     """A walk log CSV (marcha.device.logs.CsvLog, as `marcha walk` writes it) of instants inst_us
-    apart whose records carry com_mm (n, 3); keep: the record numbers received (the others lost)."""
+    apart whose records carry com_mm (n, 3) and the joint angles q_rad (n, 10; default 0: straight
+    legs), rounded to bam16 as the firmware logs them; keep: the record numbers received (the
+    others lost)."""
     n = len(com_mm)
     keep = range(n) if keep is None else keep
     zr = np.zeros((n, 2)) if zmp_ref_mm is None else zmp_ref_mm
+    qb = np.zeros((n, 10), dtype=int) if q_rad is None else np.rint(np.asarray(q_rad) / logs.RAD_PER_BAM16).astype(int)
     log = logs.CsvLog(path, {"tick_hz": str(tick_hz), "steps": str(n // N - 1), "samples_per_step": str(N)})
     for i in keep:
         um = np.rint(np.asarray(com_mm[i]) * 1000).astype(int)
@@ -28,7 +31,8 @@ def write_log(path, com_mm, inst_us, keep=None, end="walk done: test", tick_hz=1
         log.add({"index": i, "time_us": T0_US + i * inst_us, "step": i // N, "instant": i % N, "flags": 1,
                  "zmp_ref_x_um": rz[0], "zmp_ref_y_um": rz[1], "zmp_before_x_um": 0, "zmp_before_y_um": 0,
                  "zmp_after_x_um": rz[0], "zmp_after_y_um": rz[1], "com_x_um": um[0], "com_y_um": um[1],
-                 "com_z_um": um[2], "fitness": 0, "generations": 0, "cycles": 1, "servo_errors": 0})
+                 "com_z_um": um[2], "fitness": 0, "generations": 0, "cycles": 1, "servo_errors": 0,
+                 "q_bam16": qb[i].tolist()})
     rec = {"received": len(list(keep)), "produced": n, "produced_known": True, "lost": n - len(list(keep)),
            "dropped": 0}
     log.close(end, rec)
@@ -54,7 +58,7 @@ def test_instants_at_the_tick_give_the_analytic_zmp_of_a_sinusoidal_com(tmp_path
     t = np.arange(n) * inst / 1e6
     com, zmp = sinusoid(t, period_s=1.2)
     log = write_log(tmp_path / "w.csv", com, inst)
-    pz = logs.played_zmp(log)
+    pz = logs.played_zmp(log, body="point mass")
     assert len(pz.t_s) == n and pz.valid.all()
     np.testing.assert_array_equal(pz.t_s, (T0_US + np.arange(n) * inst) / 1e6)
     dyn = np.abs(zmp - com[:, :2]).max()                      # the dynamic term: 20 * w^2 * 165 / g mm
@@ -75,7 +79,7 @@ def test_played_zmp_is_the_playback_models_at_the_firmware_timing(tmp_path):
     com, zmp = sinusoid(t, period_s=1.0, az=4.0)
     com = np.rint(com * 1000) / 1000                           # the log's um
     log = write_log(tmp_path / "w.csv", com, inst, zmp_ref_mm=zmp)
-    pz = logs.played_zmp(log)
+    pz = logs.played_zmp(log, body="point mass")
     tk = playback.ticks(n, N, inst)
     want = multibody_zmp(tk.at(com)[:, None, :], np.array([1.0]), playback.TICK_S)
     assert len(pz.t_s) == len(tk.t) == 300 and pz.valid.all()
@@ -97,13 +101,13 @@ def test_a_gap_is_not_differenced_across(tmp_path):
     t = np.arange(n) * inst / 1e6
     com, _ = sinusoid(t, period_s=1.0)
     com = np.rint(com * 1000) / 1000
-    full = logs.played_zmp(write_log(tmp_path / "full.csv", com, inst))
+    full = logs.played_zmp(write_log(tmp_path / "full.csv", com, inst), body="point mass")
     shifted = com.copy()
     shifted[105:, 0] += 50.0
     keep = [i for i in range(n) if not 100 <= i <= 104]
     log = write_log(tmp_path / "gap.csv", shifted, inst, keep=keep)
     assert log.notes == ["1 gap(s) in the record index (5 record(s) missing between them)"]
-    pz = logs.played_zmp(log)
+    pz = logs.played_zmp(log, body="point mass")
     t_gap0, t_gap1 = (T0_US + 99 * inst) / 1e6, (T0_US + 105 * inst) / 1e6
     assert not np.any((pz.t_s > t_gap0) & (pz.t_s < t_gap1))
     assert pz.runs == 2
@@ -130,19 +134,24 @@ def test_polygon_margin_and_the_summary_lines(tmp_path):
     log = write_log(tmp_path / "w.csv", com, inst)
     sq = np.array([[30.0, 30.0], [-30.0, 30.0], [-30.0, -30.0], [30.0, -30.0]])
     polys = [sq[[2, 0, 3, 1]]] * n                            # any vertex order
-    pz = logs.played_zmp(log, polys)
+    pz = logs.played_zmp(log, polys, body="point mass")
     np.testing.assert_allclose(pz.margin, 30.0 - np.abs(pz.zmp).max(axis=1), atol=1e-9)
     s = logs.summary(log, polys)
     assert s["played_inside"] == pytest.approx(float((pz.margin > 0).mean()))
     assert s["played_margin_min_mm"] == pytest.approx(float(pz.margin.min()))
     assert 0.5 < s["played_inside"] < 1.0 and s["played_margin_min_mm"] < 0  # x to 24 + 12 w^2 165 / g = 32 mm
+    # straight legs (angles 0): every link moves with the hip, so the multi-body headline is the point mass's
+    assert s["played_body"] == "multi-body" and s["played_mean_mm"] == pytest.approx(s["pm_mean_mm"], abs=1e-6)
     lines = logs.format_summary(s)
-    assert lines[1].startswith("played ZMP (the trajectory sent to the servos): error mean ")
+    assert lines[1].startswith("played ZMP (the trajectory sent to the servos, multi-body): error mean ")
     assert lines[2] == (f"played ZMP inside the support polygon: {100 * s['played_inside']:.1f} % of the ticks, "
                         f"smallest margin {s['played_margin_min_mm']:.2f} mm")
-    assert "10 ms servo ticks" in lines[3]
-    assert lines[4].startswith("planned acceleration (the optimizer's criterion), ZMP error before optimization:")
-    assert lines[5].startswith("planned acceleration (the optimizer's criterion), ZMP error after optimization:")
+    assert lines[3].startswith("  (from the logged joint angles at the 10 ms servo ticks")
+    assert lines[4] == (f"played ZMP, point mass at the logged CoM: error mean {s['pm_mean_mm']:.2f} mm, max "
+                        f"{s['pm_max_mm']:.2f} mm; inside {100 * s['pm_inside']:.1f} %, smallest margin "
+                        f"{s['pm_margin_min_mm']:.2f} mm")
+    assert lines[5].startswith("planned acceleration (the optimizer's criterion), ZMP error before optimization:")
+    assert lines[6].startswith("planned acceleration (the optimizer's criterion), ZMP error after optimization:")
 
 
 def test_a_log_too_short_or_cut_short(tmp_path):
@@ -150,7 +159,7 @@ def test_a_log_too_short_or_cut_short(tmp_path):
     hold the last pose: its last tick is left out."""
     com, _ = sinusoid(np.arange(2 * N) * 0.0125)
     one = write_log(tmp_path / "one.csv", com[:1], 12_500, end="link lost")
-    assert logs.played_zmp(one) is None
+    assert logs.played_zmp(one) is None and logs.played_zmp(one, body="point mass") is None
     assert "played ZMP: not computed (too few consecutive records)" in logs.format_summary(logs.summary(one))
     old = tmp_path / "old.csv"                   # a log of a firmware without the CoM fields
     write_log(old, com, 12_500)
@@ -162,7 +171,8 @@ def test_a_log_too_short_or_cut_short(tmp_path):
     legacy = logs.read_log(old)
     assert "com_x_um" not in legacy.columns and logs.played_zmp(legacy) is None
     assert "played ZMP: not computed (the log has no CoM columns)" in logs.format_summary(logs.summary(legacy))
-    cut = logs.played_zmp(write_log(tmp_path / "cut.csv", com, 12_500, keep=range(50), end="link lost after record 49"))
+    cut = logs.played_zmp(write_log(tmp_path / "cut.csv", com, 12_500, keep=range(50), end="link lost after record 49"),
+                          body="point mass")
     assert not cut.valid[-1] and cut.valid[:-1].all()
     assert cut.t_s[-1] <= (T0_US + 49 * 12_500) / 1e6
 
@@ -187,9 +197,120 @@ def test_the_logs_point_mass_zmp_is_near_the_multi_body_played_zmp_on_the_ik_wal
     com = np.concatenate([com, np.repeat(com[-1:], w - n, axis=0)])
     zr = np.concatenate([ref.zmp[:n], np.repeat(ref.zmp[n - 1:n], w - n, axis=0)])
     log = write_log(tmp_path / "ik.csv", com, playback.sample_period_us(ps.gait), zmp_ref_mm=zr)
-    pz = logs.played_zmp(log)
+    pz = logs.played_zmp(log, body="point mass")
     assert len(pz.t_s) == len(mb.t) and pz.valid.all()
     d = np.linalg.norm(pz.zmp - mb.zmp, axis=1)
     assert d.mean() < 2.0 and d.max() < 5.0, (d.mean(), d.max())
     s = logs.summary(log)
     assert abs(s["played_mean_mm"] - float(mb.error.mean())) < 1.5
+
+
+def ik_walk_log(path, keep=None, end="walk done: test", steps=None):
+    """The default gait's plain-IK walk (of `steps` steps: default k) logged as the firmware logs it:
+    each instant's angles (rounded to bam16) and the CoM of its pose, the final window filled with
+    the final sample."""
+    from marcha.gait import params as P
+    from marcha.gait.params import default_params
+    from marcha.model import kinematics as kin
+    from marcha.optimize.walks import walk_joints
+    d0 = default_params()
+    gp = d0.gait if steps is None else P.make("gait", {"k": steps})
+    ps = d0.__class__(gp, d0.ga.replace(correct=0))
+    ref, q, hip = walk_joints(ps, "ik")
+    n = len(q)
+    w = -(-n // N) * N
+    fill = lambda a: np.concatenate([a, np.repeat(a[-1:], w - n, axis=0)])
+    com = fill(np.array([kin.com(q[i, :5], q[i, 5:], hip[i]) for i in range(n)]))
+    log = write_log(path, com, playback.sample_period_us(ps.gait), keep=keep, end=end,
+                    zmp_ref_mm=fill(ref.zmp[:n]), q_rad=fill(q))
+    return log, ref, q, hip
+
+
+def test_the_logs_multi_body_zmp_is_marcha_optimize_played_on_the_ik_walk(tmp_path):
+    """The IK walk's log (angles in bam16, CoM in um): the hips recovered from it are the planned
+    ones within 5 um (measured 3.0), and its multi-body played ZMP is marcha.optimize.played's of the unrounded
+    walk at the same ticks within 0.3 mm mean, 1.5 mm max (measured 0.19 / 0.74 mm: the bam16 and
+    um rounding through the second difference), where the point mass is 1.4 / 4.2 mm off."""
+    from marcha.optimize import played
+    log, ref, q, hip = ik_walk_log(tmp_path / "ik.csv")
+    n = len(q)
+    assert np.degrees(np.abs(log.angles_rad()[:n] - q).max()) <= 180.0 / 65536 + 1e-12   # half a bam16
+    assert np.abs(logs.hips_mm(log)[:n] - hip).max() < 0.005
+    mb = played.played_figures(ref, q, hip)
+    pz = logs.played_zmp(log)
+    assert pz.body == "multi-body" and len(pz.t_s) == len(mb.t) and pz.valid.all()
+    d = np.linalg.norm(pz.zmp - mb.zmp, axis=1)
+    pm = np.linalg.norm(logs.played_zmp(log, body="point mass").zmp - mb.zmp, axis=1)
+    assert d.mean() < 0.3 and d.max() < 1.5, (d.mean(), d.max())
+    assert pm.mean() > 3 * d.mean() and pm.max() > 2 * d.max(), (pm.mean(), pm.max())
+    s = logs.summary(log)
+    assert s["played_body"] == "multi-body" and abs(s["played_mean_mm"] - float(mb.error.mean())) < 0.3
+    assert s["pm_mean_mm"] == pytest.approx(float(logs.played_zmp(log, body="point mass").error.mean()))
+
+
+def test_a_gap_is_not_differenced_across_by_the_multi_body_zmp(tmp_path):
+    """The IK walk's log with records 100..104 lost: no tick inside the gap, the tick on each side
+    of it left out (NaN), every other tick's multi-body ZMP the gap-free log's (the poses around
+    a gap are the same; only the second differences that would span it go)."""
+    full, *_ = ik_walk_log(tmp_path / "full.csv")
+    n = len(full)
+    gap, *_ = ik_walk_log(tmp_path / "gap.csv", keep=[i for i in range(n) if not 100 <= i <= 104])
+    a, b = logs.played_zmp(full), logs.played_zmp(gap)
+    t0, t1 = full.t_s[99], full.t_s[105]
+    assert b.runs == 2 and not np.any((b.t_s > t0) & (b.t_s < t1))
+    bad = np.flatnonzero(~b.valid)
+    assert len(bad) == 2 and b.t_s[bad[0]] <= t0 < t1 <= b.t_s[bad[1]]
+    on = np.searchsorted(np.round(a.t_s, 9), np.round(b.t_s, 9))
+    np.testing.assert_allclose(a.t_s[on], b.t_s, atol=1e-12)
+    ok = b.valid
+    np.testing.assert_allclose(b.zmp[ok], a.zmp[on][ok], rtol=0, atol=1e-9)
+    assert np.isfinite(a.zmp[on][~ok]).all()                   # the gap-free log has them
+    s = logs.summary(gap)
+    assert s["played_body"] == "multi-body" and s["played_gaps"] == 1
+    assert s["played_ticks"] == s["played_ticks_all"] - 2
+
+
+def test_the_sag_feed_forward_is_taken_off_the_logged_goals(tmp_path):
+    """[app] sag_ff = 100 in the log's app_c_values: the logged angles are the goals g = q + dq(q)
+    (marcha.optimize.sag.compensate of the 2-step IK walk, up to 2.8 deg off the plan); the host's removal
+    (marcha.cli.plot.planned_angles_for_log) gives back the planned angles within 0.005 deg (the bam16
+    rounding, 0.0027 deg, through the model; measured 0.0033) and, from them, the multi-body played ZMP of the plan (within 0.3 mm mean of the
+    unrounded plan's, as without the feed-forward); a late record (flag bit 2) stands as logged;
+    sag_ff 0 or no [app] values: the logged angles stand (None)."""
+    from marcha.cli.plot import planned_angles_for_log
+    from marcha.device.link import PROTOCOL
+    from marcha.gait import params as P
+    from marcha.optimize import played, sag
+    log, ref, q, hip = ik_walk_log(tmp_path / "ik.csv", steps=2)
+    n, w = len(q), len(log)
+    names = [a["name"] for a in PROTOCOL.app_params]
+    app = {a["name"]: a["default"] for a in PROTOCOL.app_params}
+    app["sag_ff"] = 100
+    fill = lambda a: np.concatenate([a, np.repeat(a[-1:], w - n, axis=0)])
+    g = fill(sag.compensate(ref, q, hip, app))
+    assert np.degrees(np.abs(g[:n] - q).max()) > 2.0
+    gp = ref.params
+    meta = {"gait_c_values": " ".join(str(s.to_c(getattr(gp, s.name))) for s in P.SPECS["gait"]),
+            "app_c_values": " ".join(str(app[k]) for k in names)}
+    log.meta.update(meta)
+    for j in range(10):
+        log.columns[f"q_bam16_{j}"] = np.rint(g[:, j] / logs.RAD_PER_BAM16).astype(np.int64)
+    qp, note = planned_angles_for_log(log)
+    assert note.startswith("[app] sag_ff 100 %: the feed-forward's offsets taken off")
+    assert np.degrees(np.abs(qp[:n] - q).max()) < 0.005
+    assert np.abs(logs.hips_mm(log, qp)[:n] - hip).max() < 0.01
+    mb = played.played_figures(ref, q, hip)
+    d = np.linalg.norm(logs.played_zmp(log, q_rad=qp).zmp - mb.zmp, axis=1)
+    left_on = np.linalg.norm(logs.played_zmp(log).zmp - mb.zmp, axis=1)
+    assert d.mean() < 0.3 and d.max() < 1.5 and left_on.max() > 10 * d.max(), (d.mean(), d.max(), left_on.max())
+    s = logs.summary(log, q_rad=qp, q_note=note)
+    assert any(l.endswith(f"; {note})") for l in logs.format_summary(s))
+    short = logs.WalkLog(log.path, log.meta, {k: v[:30].copy() for k, v in log.columns.items()}, log.end)
+    short.columns["flags"] |= np.where(np.arange(30) == 20, logs.FLAG_PLAN_LATE, 0)
+    late, _ = planned_angles_for_log(short)
+    np.testing.assert_array_equal(late[20], short.angles_rad()[20])
+    np.testing.assert_allclose(late[:20], qp[:20], rtol=0, atol=1e-4)
+    log.meta["app_c_values"] = " ".join(str(0 if k == "sag_ff" else app[k]) for k in names)
+    assert planned_angles_for_log(log) == (None, None)
+    del log.meta["app_c_values"]
+    assert planned_angles_for_log(log) == (None, None)
