@@ -949,8 +949,8 @@ static uint32_t max_step(int32_t join, const int32_t *y, uint16_t n)
 }
 
 /* Issue 16: the window's line is stepped without a division per sample; it must equal the
- * rounded division join + round((end - join) i / n) (halves away from zero) bit for bit. The
- * reference smoothing below is app_smooth_window as first written. */
+ * rounded division join + round((end - join) i / n) (halves away from zero) bit for bit: a window
+ * that is that line (zero residual) comes back unchanged, for every n and the extreme ends. */
 static int64_t ref_trend_at(int32_t join, int32_t end, uint16_t n, uint16_t i)
 {
     int64_t d = ((int64_t)end - (int64_t)join) * (int64_t)i;
@@ -965,7 +965,7 @@ static void test_smooth_window_trend_is_exact(void)
     uint32_t rng = 99u;
     for (uint16_t n = 3; n <= APP_MAX_INSTANTS; n++) {
         for (size_t e = 0; e < sizeof ends / sizeof ends[0] + 4u; e++) {
-            int32_t x[APP_MAX_INSTANTS], y[APP_MAX_INSTANTS], yr[APP_MAX_INSTANTS], r[APP_MAX_INSTANTS], f[APP_MAX_INSTANTS];
+            int32_t x[APP_MAX_INSTANTS], y[APP_MAX_INSTANTS];
             int32_t join, end;
             if (e < sizeof ends / sizeof ends[0]) {
                 join = ends[e][0];
@@ -976,50 +976,83 @@ static void test_smooth_window_trend_is_exact(void)
                 rng = rng * 1664525u + 1013904223u;
                 end = (int32_t)rng;
             }
-            for (uint16_t i = 0; i + 1u < n; i++) {
-                rng = rng * 1664525u + 1013904223u;
-                x[i] = (int32_t)(rng >> 4) - (1 << 27);
-            }
-            x[n - 1u] = end;
-            const uint16_t h = 1u;
-            TEST_ASSERT_EQUAL_INT(0, app_smooth_window(x, n, join, h, INT32_MIN, INT32_MAX, y));
-            r[0] = 0;
-            for (uint16_t i = 1; i < n; i++) {
-                int64_t v = (int64_t)x[i - 1u] - ref_trend_at(join, end, n, i);
-                r[i] = v > INT32_MAX ? INT32_MAX : v < INT32_MIN ? INT32_MIN : (int32_t)v;
-            }
-            TEST_ASSERT_EQUAL_INT(0, ga_smooth_fourier(r, n, h, f));
-            for (uint16_t i = 1; i <= n; i++) {
-                int64_t v = ref_trend_at(join, end, n, i) + (int64_t)f[i % n] - (int64_t)f[0];
-                yr[i - 1u] = v > INT32_MAX ? INT32_MAX : v < INT32_MIN ? INT32_MIN : (int32_t)v;
-            }
-            for (uint16_t i = 0; i < n; i++) TEST_ASSERT_EQUAL_INT32(yr[i], y[i]);
+            for (uint16_t i = 1; i <= n; i++) x[i - 1u] = (int32_t)ref_trend_at(join, end, n, i);
+            TEST_ASSERT_EQUAL_INT32(end, x[n - 1u]);
+            TEST_ASSERT_EQUAL_INT(0, app_smooth_window(x, n, join, 1u, INT32_MIN, INT32_MAX, y));
+            for (uint16_t i = 0; i < n; i++) TEST_ASSERT_EQUAL_INT32(x[i], y[i]);
         }
     }
 }
 
-static void test_smooth_window_reproduces_a_trend_plus_harmonics(void)
+/* amp sin(pi k i / n), bam: the half-period sines of the window's sine series */
+static int32_t half_sine_bam(int32_t amp, uint32_t k, uint32_t i, uint32_t n)
+{
+    uint32_t th = (uint32_t)(((uint64_t)((k * i) % (2u * n)) << 32) / (2u * n));
+    return (int32_t)(((int64_t)amp * fx_sin_q30(th)) >> 30);
+}
+
+static void test_smooth_window_reproduces_a_trend_plus_its_sine_terms(void)
 {
     int32_t x[SM_N], y[SM_N];
     const int32_t join = -20 * SM_DEG, slope = SM_DEG / 5;   /* 0.2 deg per sample */
     for (uint32_t i = 0; i < SM_N; i++) {   /* joined index i + 1 */
         uint32_t t = i + 1u;
-        x[i] = join + slope * (int32_t)t + harmonic_bam(8 * SM_DEG, 3, t, SM_N) + harmonic_bam(3 * SM_DEG, 7, t + 11u, SM_N) -
-               harmonic_bam(3 * SM_DEG, 7, 11u, SM_N);   /* zero residual at the join */
+        x[i] = join + slope * (int32_t)t + half_sine_bam(8 * SM_DEG, 3, t, SM_N) + half_sine_bam(3 * SM_DEG, 7, t, SM_N) +
+               half_sine_bam(2 * SM_DEG, 15, t, SM_N);
     }
     TEST_ASSERT_EQUAL_INT(0, app_smooth_window(x, SM_N, join, 10, INT32_MIN, INT32_MAX, y));
-    /* within the fixed-point sine's accuracy (fx_sin_q30 |error| < 5e-6, once in the fit and once in
-     * the synthesis, on 11 deg of amplitude): 2 x 5e-6 x 11 deg = 1312 bam = 1.1e-4 deg */
-    const int32_t tol = 2 * 11 * SM_DEG / 200000;
+    /* within the fixed-point sines' accuracy: the window's sines are stepped by the recurrence
+     * s(i + 1) = 2 cos(pi k / n) s(i) - s(i - 1) from fx_sin_q30 (|error| < 5e-6), the fit divides by
+     * the sines' own norm: measured 0.0004 deg on 13 deg of amplitude, held to 0.001 deg (the servo
+     * unit is 0.29 deg) */
+    const int32_t tol = SM_DEG / 1000;
     for (uint32_t i = 0; i < SM_N; i++) TEST_ASSERT_INT32_WITHIN(tol, x[i], y[i]);
     TEST_ASSERT_EQUAL_INT32(x[SM_N - 1u], y[SM_N - 1u]);                             /* the end is kept */
-    /* a harmonic above h is removed: with h = 5 the 7th goes, the 3rd and the trend stay */
+    /* a term above 2h is removed: with h = 5 (sines 1..10) the 15th goes, the 3rd, the 7th and the
+     * trend stay */
     TEST_ASSERT_EQUAL_INT(0, app_smooth_window(x, SM_N, join, 5, INT32_MIN, INT32_MAX, y));
     for (uint32_t i = 0; i < SM_N; i++) {
         uint32_t t = i + 1u;
-        int32_t want = join + slope * (int32_t)t + harmonic_bam(8 * SM_DEG, 3, t, SM_N);
+        int32_t want = join + slope * (int32_t)t + half_sine_bam(8 * SM_DEG, 3, t, SM_N) + half_sine_bam(3 * SM_DEG, 7, t, SM_N);
         TEST_ASSERT_INT32_WITHIN(tol, want, y[i]);
     }
+}
+
+/* A smooth window whose slopes at its two ends differ (a bend: the residual from the line is a
+ * parabola, 10 deg deep) is in the pass band and comes back within 0.05 deg. The periodic Fourier
+ * fit of period n that app_smooth_window used before saw a kink at the wrap, and subtracting its
+ * value at the join shifted the whole window by 0.73 deg (on the default walk: 0.8 deg of hip roll,
+ * alternating step by step). */
+static void test_smooth_window_keeps_a_bend_in_place(void)
+{
+    int32_t x[SM_N], y[SM_N];
+    const int32_t join = 5 * SM_DEG, slope = -SM_DEG / 4;
+    for (uint32_t i = 0; i < SM_N; i++) {
+        int64_t t = (int64_t)i + 1;
+        x[i] = join + slope * (int32_t)t + (int32_t)(40 * (int64_t)SM_DEG * t * ((int64_t)SM_N - t) / ((int64_t)SM_N * SM_N));
+    }
+    TEST_ASSERT_EQUAL_INT(0, app_smooth_window(x, SM_N, join, 5, INT32_MIN, INT32_MAX, y));
+    int64_t mean = 0;
+    for (uint32_t i = 0; i < SM_N; i++) {
+        TEST_ASSERT_INT32_WITHIN(SM_DEG / 20, x[i], y[i]);
+        mean += (int64_t)y[i] - x[i];
+    }
+    TEST_ASSERT_INT32_WITHIN(SM_DEG / 30, 0, (int32_t)(mean / (int64_t)SM_N));   /* no shift (measured -0.02 deg) */
+    TEST_ASSERT_EQUAL_INT32(x[SM_N - 1u], y[SM_N - 1u]);
+}
+
+/* roughness: the sum of squared second differences of (join, y[0..n-1]), bam^2 / 2^20 */
+static uint64_t roughness(int32_t join, const int32_t *y, uint16_t n)
+{
+    uint64_t s = 0;
+    int64_t p2 = join, p1 = y[0];
+    for (uint16_t i = 1; i < n; i++) {
+        int64_t d = (int64_t)y[i] - 2 * p1 + p2;
+        s += (uint64_t)((d >> 10) * (d >> 10));
+        p2 = p1;
+        p1 = y[i];
+    }
+    return s;
 }
 
 static void test_smooth_window_of_a_noisy_window_is_smoother_continuous_and_within_limits(void)
@@ -1036,8 +1069,12 @@ static void test_smooth_window_of_a_noisy_window_is_smoother_continuous_and_with
     }
     x[SM_N - 1u] = hi;
     TEST_ASSERT_EQUAL_INT(0, app_smooth_window(x, SM_N, join, 10, lo, hi, y));
-    uint32_t raw = max_step(join, x, SM_N), smooth = max_step(join, y, SM_N);
-    TEST_ASSERT_LESS_THAN_UINT32(raw / 2u, smooth);   /* at least halves the largest step */
+    /* the noise goes: the second differences' energy drops below a tenth (measured: 5.6 of 200 deg^2;
+     * the largest step that stays is the one into the kept end sample, 4.8 deg off the bend: 3.6
+     * deg), and the largest step does not grow */
+    uint64_t raw = roughness(join, x, SM_N), smooth = roughness(join, y, SM_N);
+    TEST_ASSERT_TRUE(smooth < raw / 10u);
+    TEST_ASSERT_LESS_OR_EQUAL_UINT32(max_step(join, x, SM_N), max_step(join, y, SM_N));
     int clamped = 0;
     for (uint32_t i = 0; i < SM_N; i++) {
         TEST_ASSERT_TRUE(y[i] >= lo && y[i] <= hi);
@@ -1956,7 +1993,8 @@ int main(void)
     RUN_TEST(test_real_planner_plans_a_window_of_the_gait_reference);
     RUN_TEST(test_real_planner_with_the_com_tracking_fitness_links_targets_and_deviations);
     RUN_TEST(test_real_bus_silent_servo_is_a_fault);
-    RUN_TEST(test_smooth_window_reproduces_a_trend_plus_harmonics);
+    RUN_TEST(test_smooth_window_reproduces_a_trend_plus_its_sine_terms);
+    RUN_TEST(test_smooth_window_keeps_a_bend_in_place);
     RUN_TEST(test_smooth_window_of_a_noisy_window_is_smoother_continuous_and_within_limits);
     RUN_TEST(test_smooth_window_rejects_bad_arguments);
     RUN_TEST(test_smooth_window_trend_is_exact);

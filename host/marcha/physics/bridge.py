@@ -55,6 +55,7 @@ STATE_RANGES = {"present_position": (0, 1023), "present_speed": (0, 2047), "pres
                 "voltage_dv": (0, 255), "temperature_c": (0, 255)}
 STATE_FIELDS = tuple(STATE_RANGES)
 I_TORQUE, I_GOAL, I_LIMIT = CMD_FIELDS.index("torque_enable"), CMD_FIELDS.index("goal"), CMD_FIELDS.index("torque_limit")
+I_SLOPE, I_MARGIN, I_PUNCH = (CMD_FIELDS.index(f) for f in ("cw_compliance_slope", "cw_compliance_margin", "punch"))
 REG_INDEX = tuple((r, CMD_FIELDS.index(r)) for r in REGISTERS)
 
 
@@ -295,14 +296,19 @@ def place_standing(world, q) -> None:
 
 
 def serve(make_world: Callable[[], object], rfile: BinaryIO, wfile: BinaryIO, name: str = "marcha.physics",
-          trace: BinaryIO | None = None, trace_every: int = 10, log=sys.stderr, stand: bool = True) -> int:
+          trace: BinaryIO | None = None, trace_every: int = 10, log=sys.stderr, stand: bool = True,
+          goals_trace: BinaryIO | None = None) -> int:
     """Answer one SITL until it closes the pipe. Returns the exit code: 0 at a clean end, 2 for a
     refused handshake, 3 for a bad frame (the reason goes to log).
 
     stand (a World, i.e. one with reset_standing): the robot starts on a stand, as a real one is
     held while its servos are limp: until every servo has had torque on with unchanged goals for
     SETTLE_FRAMES frames, the world is not stepped and the robot is placed standing at the goal
-    pose each frame (time still advances); then it is released and the physics runs."""
+    pose each frame (time still advances); then it is released and the physics runs.
+
+    goals_trace: a CSV of every servo's registers at each frame where one of them changed (the goals
+    the SITL sent, in AX units, firmware joint order; `marcha.physics.compare` holds them against
+    the Python plan's)."""
     line = rfile.readline(256)
     try:
         n, step_us = parse_handshake(line)
@@ -328,6 +334,11 @@ def serve(make_world: Callable[[], object], rfile: BinaryIO, wfile: BinaryIO, na
     steady, last_goals = 0, None
     if trace:
         trace.write(b"time_s,torso_x_m,torso_y_m,torso_z_m,roll_deg,pitch_deg,yaw_deg,on_stand\n")
+    if goals_trace:
+        goals_trace.write((",".join(["time_us", "on_stand"] + [f"goal{j}" for j in range(n)]
+                                    + [f"torque{j}" for j in range(n)] + [f"slope{j}" for j in range(n)]
+                                    + [f"margin{j}" for j in range(n)] + [f"punch{j}" for j in range(n)]) + "\n").encode())
+    last_rows = None
     while True:
         buf = rfile.read(size)
         if not buf:
@@ -341,6 +352,11 @@ def serve(make_world: Callable[[], object], rfile: BinaryIO, wfile: BinaryIO, na
             print(f"bridge: frame {frame}: {e.reason}", file=log)
             return 3
         time_us = frame * step_us
+        if goals_trace and rows != last_rows:
+            cols = [r[I_GOAL] for r in rows] + [r[I_TORQUE] for r in rows] + [r[I_SLOPE] for r in rows] \
+                + [r[I_MARGIN] for r in rows] + [r[I_PUNCH] for r in rows]
+            goals_trace.write((",".join(str(v) for v in [time_us, int(on_stand)] + cols) + "\n").encode())
+            last_rows = rows
         if on_stand:
             goals = [r[I_GOAL] for r in rows]
             powered = all(r[I_TORQUE] and r[I_LIMIT] for r in rows)
@@ -406,6 +422,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="compliance slope x factor (2: servos half as stiff; marcha.physics.world.Variant)")
     ap.add_argument("--friction", type=float, default=None, help="sole-floor friction (default robot.toml's)")
     ap.add_argument("--trace", default=None, help="CSV of the torso pose every --trace-every-ms")
+    ap.add_argument("--goals", default=None, help="CSV of the servos' registers (goals, torque, slope, margin, "
+                    "punch) at every frame where one changed: the goals the SITL sent")
     ap.add_argument("--trace-every-ms", type=int, default=10, help="trace period in lockstep frames (1 ms)")
     ap.add_argument("--bench", type=int, default=0, metavar="N",
                     help="no SITL: time N frames of a robot standing on the world in-process and print the cost")
@@ -423,11 +441,14 @@ def main(argv: list[str] | None = None) -> int:
         return World(variant=Variant(name="bridge", slope_factor=a.slope_factor, friction=a.friction))
 
     trace = open(a.trace, "wb") if a.trace else None
+    goals = open(a.goals, "wb") if a.goals else None
     try:
-        return serve(make_world, rfile, wfile, trace=trace, trace_every=max(1, a.trace_every_ms), stand=not a.no_stand)
+        return serve(make_world, rfile, wfile, trace=trace, trace_every=max(1, a.trace_every_ms), stand=not a.no_stand,
+                     goals_trace=goals)
     finally:
-        if trace:
-            trace.close()
+        for f in (trace, goals):
+            if f:
+                f.close()
 
 
 if __name__ == "__main__":

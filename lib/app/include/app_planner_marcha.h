@@ -49,13 +49,17 @@ extern "C" {
 /* units of the windowed hip correction per planner slice (one IK pose of a sample, or one kernel
  * sum of 2P + 1 taps; ga_correct_step) */
 #define APP_MARCHA_CORRECT_UNITS 1u
+/* fixed-point steps of the standing pose's hip (the CoM over the first sample's ZMP reference;
+ * the CoM follows the hip about 1:1, so each step leaves a few % of the last one's error) */
+#define APP_MARCHA_STAND_ITER 3u
 
 /* Smooth one joint's window x[0..n-1] (signed bam32) joined to join, the sample played just before
  * x[0]: on the n + 1 joined samples p = (join, x[0..n-1]) the line L from join to x[n-1] is removed,
- * the residual p - L over its period of n samples (it is 0 at both ends) gets the truncated Fourier
- * fit F of harmonics 0..h (ga_smooth_fourier), and y[i] = L(i + 1) + F(i + 1) - F(0), clamped to
- * [lo, hi]. So the join keeps its value (the residual is pinned to 0 there), y[n-1] = x[n-1]
- * (clamped), and a line plus harmonics of period n up to h comes back within rounding.
+ * the residual p - L (0 at both ends) gets the truncated sine series S of sin(pi k i / n),
+ * k = 1..2h (the cutoff of h harmonics of period n: the odd extension of a residual pinned at both
+ * ends is continuous with its slope, so the series follows it up to the ends; no value is
+ * subtracted afterwards), and y[i] = L(i + 1) + S(i + 1), clamped to [lo, hi]. So the join keeps
+ * its value, y[n-1] = x[n-1] (clamped), and a line plus sines up to 2h comes back within rounding.
  * n in 3..APP_MAX_INSTANTS, 1 <= h, 2h < n, lo <= hi; y must not overlap x. Returns 0 or -1. */
 int app_smooth_window(const int32_t *x, uint16_t n, int32_t join, uint16_t h, int32_t lo, int32_t hi, int32_t *y);
 

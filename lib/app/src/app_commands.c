@@ -157,6 +157,13 @@ static void cmd_plan(app_t *a, const hl_frame_t *f)
         app_send_nack_value(a, f->type, f->seq, HL_NACK_PARAM, 0);
         return;
     }
+    /* the standing pose of these parameters: the first window joins to it and the stop ramp ends in
+     * it; with torque off the goals take it too (with torque on they stay: no jump on a command) */
+    a->io.planner.stand(a->io.planner.ctx, a->stand);
+    if (!a->torque) {
+        for (uint8_t j = 0; j < APP_JOINTS; j++) a->goal[j] = a->stand[j];
+        app_clamp_joints(a->goal);
+    }
     a->steps = a->io.planner.steps(a->io.planner.ctx);
     a->n_inst = a->io.planner.instants(a->io.planner.ctx);
     a->inst_us = a->io.planner.instant_us(a->io.planner.ctx);

@@ -106,7 +106,7 @@ static int64_t trend_next(trend_t *t)
 int app_smooth_window(const int32_t *x, uint16_t n, int32_t join, uint16_t h, int32_t lo, int32_t hi, int32_t *y)
 {
     if (n < 3u || n > APP_MAX_INSTANTS || h < 1u || 2u * (uint32_t)h >= n || lo > hi) return -1;
-    int32_t r[APP_MAX_INSTANTS], f[APP_MAX_INSTANTS];
+    int32_t r[APP_MAX_INSTANTS];
     const int32_t end = x[n - 1u];
     trend_t t;
     trend_start(&t, join, end, n);
@@ -115,10 +115,52 @@ int app_smooth_window(const int32_t *x, uint16_t n, int32_t join, uint16_t h, in
         int64_t v = (int64_t)x[i - 1u] - trend_next(&t);
         r[i] = v > INT32_MAX ? INT32_MAX : v < INT32_MIN ? INT32_MIN : (int32_t)v;
     }
-    if (ga_smooth_fourier(r, n, h, f) != 0) return -1;
+    /* the residual's sine series over the window, sin(pi k i / n) for k = 1..2h (the same cutoff as
+     * h harmonics of period n): the odd extension of a residual pinned to 0 at both ends is
+     * continuous with its slope, so the truncated series follows it to the ends; a periodic fit
+     * of period n would see a kink there (the slopes at the two ends differ) and its value at the
+     * join, subtracted to keep the join, shifted the whole window (0.8 deg of hip roll per step on
+     * the default walk). sin(pi k i / n) along i by the recurrence s(i+1) = 2 cos(pi k / n) s(i) - s(i-1)
+     * (Q30); y accumulates the series (saturating), then the line */
+    for (uint16_t i = 0; i < n; i++) y[i] = 0;
+    const uint16_t m = (uint16_t)(2u * h);
+    for (uint16_t k = 1; k <= m; k++) {
+        /* pi k / n and its half in bam; cos = 1 - 2 sin^2(half): accurate for the small angles, whose
+         * cosine's rounding would put the recurrence's frequency off by that error / sin */
+        const uint32_t a = (uint32_t)((((uint64_t)k << 31) + n / 2u) / n);
+        int32_t s1, c0, sh;
+        fx_sincos_q30(a, &s1, &c0);
+        sh = fx_sin_q30(a / 2u + (a & 1u));
+        const int64_t c = ((int64_t)1 << 30) - ((2 * (int64_t)sh * sh + ((int64_t)1 << 29)) >> 30);
+        int64_t acc = 0, norm = 0;
+        int64_t sp = 0, sc = s1;   /* s(i - 1), s(i) */
+        for (uint16_t i = 1; i < n; i++) {
+            acc += ((int64_t)r[i] * sc + ((int64_t)1 << 29)) >> 30;
+            norm += (sc * sc + ((int64_t)1 << 29)) >> 30;
+            const int64_t sn = ((2 * c * sc + ((int64_t)1 << 29)) >> 30) - sp;
+            sp = sc;
+            sc = sn;
+        }
+        /* the coefficient (bam): the projection on this sine as the recurrence made it, acc / |s|^2
+         * (|s|^2 = n / 2 for exact sines; dividing by the sum made keeps the fit exact whatever the
+         * sines' rounding) */
+        const int64_t nd = norm >> 14;
+        if (nd <= 0) continue;
+        const int64_t num = acc * ((int64_t)1 << 16);
+        const int64_t b = num >= 0 ? (num + nd / 2) / nd : -((-num + nd / 2) / nd);
+        sp = 0;
+        sc = s1;
+        for (uint16_t i = 1; i < n; i++) {   /* joined index n: every sine is 0 there */
+            const int64_t v = (int64_t)y[i - 1u] + ((b * sc + ((int64_t)1 << 29)) >> 30);
+            y[i - 1u] = v > INT32_MAX ? INT32_MAX : v < INT32_MIN ? INT32_MIN : (int32_t)v;
+            const int64_t sn = ((2 * c * sc + ((int64_t)1 << 29)) >> 30) - sp;
+            sp = sc;
+            sc = sn;
+        }
+    }
     trend_start(&t, join, end, n);
     for (uint16_t i = 1; i <= n; i++) {
-        int64_t v = trend_next(&t) + (int64_t)f[i % n] - (int64_t)f[0];
+        int64_t v = trend_next(&t) + (i < n ? (int64_t)y[i - 1u] : 0);
         y[i - 1u] = v > hi ? hi : v < lo ? lo : (int32_t)v;
     }
     return 0;
@@ -581,15 +623,33 @@ static void p_reference(void *ctx, uint16_t step, uint16_t i, app_instant_t *out
     out->flags = 0;
 }
 
+/* the standing pose: the pose the plan plays at the walk's first sample from its reference genes
+ * (as p_reference of sample 0), in IK mode ([ga] ik) with the hip moved so that the pose's CoM is
+ * over the sample's ZMP reference (APP_MARCHA_STAND_ITER fixed-point steps): the legs placed by IK
+ * on the feet, soles level, the two legs mirrored, balanced as the corrected hip ([ga] correct) of
+ * the plan's first instant is (the start is standing: no acceleration). In joint mode the sample's
+ * reference joints. Not the sample's human-curve joints (gait_sample_t.q_bam) alone: in IK mode the
+ * plan never plays them, and at sample 0 the two legs' curves are half a gait cycle apart
+ * (phase_shift), an asymmetric pose with tilted soles that turned the robot by 9 deg when it was
+ * set down on the floor (docs/physics.md, "The firmware's walk against the Python plan") */
 static void p_stand(void *ctx, int32_t q[APP_JOINTS])
 {
     app_marcha_planner_t *pl = (app_marcha_planner_t *)ctx;
     gait_sample_t s;
-    gait_sample_at(&pl->gait, 0, &s);
-    for (uint8_t j = 0; j < MODEL_JOINTS; j++) {
-        q[j] = (int32_t)s.q_bam[MODEL_RIGHT][j];
-        q[MODEL_JOINTS + j] = (int32_t)s.q_bam[MODEL_LEFT][j];
+    ga_instant_ref_t r;
+    sample_of(pl, 0, 0, &s);
+    instant_ref(&s, &r);
+    int32_t lo[GA_GENES], hi[GA_GENES], genes[GA_GENES];
+    ga_gene_ranges(&r, &pl->ga, lo, hi);
+    ga_reference_genes(&r, lo, hi, genes);
+    app_instant_t out;
+    fill_pose(pl, &r, genes, &out);
+    for (uint8_t it = 0; (pl->ga.flags & GA_FLAG_IK) && it < APP_MARCHA_STAND_ITER; it++) {
+        genes[GA_GENE_HIP_X] += r.zmp_ref_um[0] - out.com_um[0];
+        genes[GA_GENE_HIP_Y] += r.zmp_ref_um[1] - out.com_um[1];
+        fill_pose(pl, &r, genes, &out);
     }
+    for (uint8_t j = 0; j < APP_JOINTS; j++) q[j] = out.q_bam[j];
 }
 
 void app_marcha_planner_init(app_marcha_planner_t *pl, app_planner_port_t *port)
