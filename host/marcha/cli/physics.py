@@ -206,3 +206,57 @@ def bench_cmd(params_file, source, repeat) -> None:
                f"(lower when other jobs share the cores); with the model build and set-up: {best_all:.3f} s = "
                f"{sim_s / best_all:.1f}x")
     click.echo(f"target >= 20x real time on one core: {'PASS' if sim_s / best_cpu >= 20 else 'FAIL'} (loop, CPU time)")
+
+
+def plan_tick_goals(pf, steps: int | None = None):
+    """The servo goals (K, 10) units at the 10 ms ticks of marcha.optimize's plan of a parameter file
+    (steps: its [gait] k instead), as lib/app plays them (the [app] sag feed-forward included), and
+    the plan's trajectory."""
+    from dataclasses import replace
+    from marcha.physics import walk
+    from marcha.physics.world import World
+    ps = pf.params
+    if steps is not None:
+        ps = replace(ps, gait=replace(ps.gait, k=steps))
+    traj, plan = _walks(ps, "optimized", "plan", pf.app)
+    return walk.tick_goals(traj, World()), plan
+
+
+@physics.command("compare")
+@click.argument("goals_path", metavar="GOALS.csv")
+@click.option("--params", "params_file", type=click.Path(dir_okay=False),
+              help="the parameter file the firmware walked (default: the defaults)")
+@click.option("--steps", type=click.IntRange(1, 200), default=None, help="the walk's steps ([gait] k of --params by default)")
+@click.option("--replay/--no-replay", default=True, show_default=True,
+              help="replay the trace in a fresh physics world and print the torso's pose at its end, beside "
+                   "the same with the plan's goals in place of the firmware's")
+def compare_cmd(goals_path, params_file, steps, replay) -> None:
+    """Hold the goals a SITL sent (`python -m marcha.physics.bridge --goals GOALS.csv`, e.g.
+    MARCHA_SITL_PHYSICS="python -m marcha.physics.bridge --goals g.csv" marcha demo) against
+    marcha.optimize's plan at the same 10 ms ticks, and replay both in physics."""
+    import numpy as np
+    from marcha.gait.paramfile import ParamFileRejected, defaults_param_file, load_param_file
+    from marcha.physics import compare
+    try:
+        pf = load_param_file(params_file) if params_file else defaults_param_file()
+    except ParamFileRejected as e:
+        raise CliError(str(e)) from None
+    try:
+        tr = compare.read_goals(goals_path)
+        goals, _ = plan_tick_goals(pf, steps)
+        c = compare.compare(tr, goals)
+    except compare.GoalTraceError as e:
+        raise CliError(str(e)) from None
+    for line in compare.format_compare(c):
+        click.echo(line)
+    if not replay:
+        return
+    end = int(tr.t_us[-1]) + 1_000_000
+    s = compare.stand_row(tr)
+    t_plan = np.concatenate([tr.t_us[:s + 1], c["start_us"] + compare.TICK_US * np.arange(len(goals))])
+    g_plan = np.concatenate([tr.goal[:s], goals[:1], goals])
+    for name, t in (("the firmware's goals", tr), ("the plan's goals (stand at its first tick)", tr.with_goals(t_plan, g_plan))):
+        a = compare.replay(t, end)
+        click.echo(f"replayed in physics, {name}: at {a['time_s'][-1]:.2f} s torso x {a['torso_x_m'][-1] * 1000:.1f} mm, "
+                   f"y {a['torso_y_m'][-1] * 1000:.1f} mm; yaw {a['yaw_deg'][-1]:.1f} deg (max |yaw| "
+                   f"{np.abs(a['yaw_deg']).max():.1f})")

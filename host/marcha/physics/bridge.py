@@ -9,7 +9,7 @@ stand in for this one; the codec below is the interface's reference (firmware/si
 SITL's copy).
 
     python -m marcha.physics.bridge [--slope-factor F] [--friction MU] [--trace FILE] [--trace-every-ms N]
-                                    [--no-stand]
+                                    [--goals FILE] [--no-stand]
 
 Frames (little-endian; CRC-32 as zlib.crc32 over every byte before it):
     command "MLCK": u32 frame, u64 time_us, u8 servos, u8 flags (0), u16 step_us,
@@ -55,7 +55,8 @@ STATE_RANGES = {"present_position": (0, 1023), "present_speed": (0, 2047), "pres
                 "voltage_dv": (0, 255), "temperature_c": (0, 255)}
 STATE_FIELDS = tuple(STATE_RANGES)
 I_TORQUE, I_GOAL, I_LIMIT = CMD_FIELDS.index("torque_enable"), CMD_FIELDS.index("goal"), CMD_FIELDS.index("torque_limit")
-I_SLOPE, I_MARGIN, I_PUNCH = (CMD_FIELDS.index(f) for f in ("cw_compliance_slope", "cw_compliance_margin", "punch"))
+I_SLOPE, I_MARGIN, I_PUNCH, I_SPEED = (CMD_FIELDS.index(f) for f in ("cw_compliance_slope", "cw_compliance_margin",
+                                                                       "punch", "moving_speed"))
 REG_INDEX = tuple((r, CMD_FIELDS.index(r)) for r in REGISTERS)
 
 
@@ -307,8 +308,8 @@ def serve(make_world: Callable[[], object], rfile: BinaryIO, wfile: BinaryIO, na
     pose each frame (time still advances); then it is released and the physics runs.
 
     goals_trace: a CSV of every servo's registers at each frame where one of them changed (the goals
-    the SITL sent, in AX units, firmware joint order; `marcha.physics.compare` holds them against
-    the Python plan's)."""
+    the SITL sent, in AX units, firmware joint order, with torque, slope, margin, punch, moving speed
+    and torque limit; CW = CCW as the firmware writes them; marcha.physics.compare reads it)."""
     line = rfile.readline(256)
     try:
         n, step_us = parse_handshake(line)
@@ -337,7 +338,8 @@ def serve(make_world: Callable[[], object], rfile: BinaryIO, wfile: BinaryIO, na
     if goals_trace:
         goals_trace.write((",".join(["time_us", "on_stand"] + [f"goal{j}" for j in range(n)]
                                     + [f"torque{j}" for j in range(n)] + [f"slope{j}" for j in range(n)]
-                                    + [f"margin{j}" for j in range(n)] + [f"punch{j}" for j in range(n)]) + "\n").encode())
+                                    + [f"margin{j}" for j in range(n)] + [f"punch{j}" for j in range(n)]
+                                    + [f"speed{j}" for j in range(n)] + [f"limit{j}" for j in range(n)]) + "\n").encode())
     last_rows = None
     while True:
         buf = rfile.read(size)
@@ -354,7 +356,8 @@ def serve(make_world: Callable[[], object], rfile: BinaryIO, wfile: BinaryIO, na
         time_us = frame * step_us
         if goals_trace and rows != last_rows:
             cols = [r[I_GOAL] for r in rows] + [r[I_TORQUE] for r in rows] + [r[I_SLOPE] for r in rows] \
-                + [r[I_MARGIN] for r in rows] + [r[I_PUNCH] for r in rows]
+                + [r[I_MARGIN] for r in rows] + [r[I_PUNCH] for r in rows] + [r[I_SPEED] for r in rows] \
+                + [r[I_LIMIT] for r in rows]
             goals_trace.write((",".join(str(v) for v in [time_us, int(on_stand)] + cols) + "\n").encode())
             last_rows = rows
         if on_stand:
@@ -423,7 +426,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--friction", type=float, default=None, help="sole-floor friction (default robot.toml's)")
     ap.add_argument("--trace", default=None, help="CSV of the torso pose every --trace-every-ms")
     ap.add_argument("--goals", default=None, help="CSV of the servos' registers (goals, torque, slope, margin, "
-                    "punch) at every frame where one changed: the goals the SITL sent")
+                    "punch, moving speed, torque limit) at every frame where one changed: the goals the SITL sent "
+                    "(marcha physics compare)")
     ap.add_argument("--trace-every-ms", type=int, default=10, help="trace period in lockstep frames (1 ms)")
     ap.add_argument("--bench", type=int, default=0, metavar="N",
                     help="no SITL: time N frames of a robot standing on the world in-process and print the cost")
