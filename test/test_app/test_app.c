@@ -1370,6 +1370,23 @@ static void test_real_planner_adds_the_sag_feed_forward_to_every_goal(void)
     TEST_ASSERT_NOT_EQUAL(plain0, got0);                                 /* window 0 compensated too */
 }
 
+/* The standing pose (the goals at boot, window 0's join, the stop ramp's end) is the plan's first
+ * pose: in IK mode (the defaults) the legs on the first sample's feet, mirrored (the left leg's
+ * angles the right's negated, within 0.1 deg: the IK's rounding and the hip's balance step). It
+ * was the first sample's human-curve joints, half a gait cycle apart between the legs: hip roll
+ * -1.2 / -0.6 deg, hip pitch +41.9 / -33.1 deg (8.8 deg apart), and the robot turned when set down. */
+static void test_real_planner_stands_in_its_first_pose_with_mirrored_legs(void)
+{
+    init_real();
+    int32_t q[APP_JOINTS];
+    app.io.planner.stand(app.io.planner.ctx, q);
+    for (uint8_t j = 0; j < MODEL_JOINTS; j++) {
+        TEST_ASSERT_INT32_WITHIN(SM_DEG / 10, 0, q[j] + q[MODEL_JOINTS + j]);
+        TEST_ASSERT_EQUAL_INT32(q[j], app.stand[j]);
+    }
+    TEST_ASSERT_TRUE(q[1] > 30 * SM_DEG && q[2] < -60 * SM_DEG);   /* knees bent (Hc 212 mm): hip pitch, knee */
+}
+
 static void test_real_planner_smooths_each_window_over_what_is_known(void)
 {
     static int32_t raw[2][APP_MAX_INSTANTS][APP_JOINTS];
@@ -1998,6 +2015,7 @@ int main(void)
     RUN_TEST(test_smooth_window_of_a_noisy_window_is_smoother_continuous_and_within_limits);
     RUN_TEST(test_smooth_window_rejects_bad_arguments);
     RUN_TEST(test_smooth_window_trend_is_exact);
+    RUN_TEST(test_real_planner_stands_in_its_first_pose_with_mirrored_legs);
     RUN_TEST(test_real_planner_smooths_each_window_over_what_is_known);
     RUN_TEST(test_real_planner_adds_the_sag_feed_forward_to_every_goal);
     RUN_TEST(test_junk_frames_do_not_keep_the_link_alive);
