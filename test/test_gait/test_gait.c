@@ -176,6 +176,56 @@ static void test_cart_table_hip_continuity(void)
     }
 }
 
+/* lib/gait keeps one walk's cart-table constants (its static memo: the kernel, the rest shifts, the
+ * end sums conv - zmp at the walk's two ends); the end sums and the rest shifts depend on the ZMP
+ * reference near the ends, which Zy and Zx move. A walk that differs from the memo's only in Zx
+ * (or only in Zy) is sampled exactly as from a fresh memo (one built after a walk of another Zc):
+ * every hip field of every sample. The variants' hips differ from the base walk's at the start (so
+ * a memo kept from the base walk would give other hips). */
+#define MEMO_TEST_MAX 400u
+/* every sample's hip, position, velocity, acceleration, of walk p, sampled after walk other and
+ * then walk before (at sample 0): the memo holds before's constants, built afresh, when p is sampled */
+static void sample_hips(const gait_params_t *other, const gait_params_t *before, const gait_params_t *p,
+                        vec3_um_t out[][3], uint32_t *count)
+{
+    gait_sample_t s;
+    TEST_ASSERT_EQUAL_INT(0, gait_sample_at(other, 0u, &s));
+    TEST_ASSERT_EQUAL_INT(0, gait_sample_at(before, 0u, &s));
+    *count = gait_sample_count(p);
+    TEST_ASSERT_TRUE(*count <= MEMO_TEST_MAX);
+    for (uint32_t n = 0; n < *count; n++) {
+        TEST_ASSERT_EQUAL_INT(0, gait_sample_at(p, n, &s));
+        out[n][0] = s.hip;
+        out[n][1] = s.hip_vel;
+        out[n][2] = s.hip_acc;
+    }
+}
+
+static void test_cart_table_memo_is_keyed_by_zy_and_zx(void)
+{
+    static vec3_um_t fresh[MEMO_TEST_MAX][3], kept[MEMO_TEST_MAX][3], base[MEMO_TEST_MAX][3];
+    const gait_params_t a = GAIT_VEC_PARAMS_CART2;                  /* Zy 7.5 mm, Zx 12 mm, tabled */
+    TEST_ASSERT_TRUE(a.zx_um > 0 && a.zy_um > 0);
+    gait_params_t other = a;
+    other.zc_um += 10000;                                            /* another memo key */
+    gait_params_t vs[3] = { a, a, a };
+    vs[0].zx_um = 0;
+    vs[1].zy_um = 0;
+    vs[2].zx_um = 2 * a.zx_um;
+    uint32_t nb, nf, nk;
+    sample_hips(&other, &a, &a, base, &nb);
+    for (int v = 0; v < 3; v++) {
+        TEST_ASSERT_EQUAL_INT(PARAM_OK, gait_params_check(&vs[v], NULL));
+        sample_hips(&other, &vs[v], &vs[v], fresh, &nf);
+        sample_hips(&other, &a, &vs[v], kept, &nk);
+        TEST_ASSERT_EQUAL_UINT32(nb, nf);
+        TEST_ASSERT_EQUAL_UINT32(nf, nk);
+        TEST_ASSERT_EQUAL_MEMORY(fresh, kept, nf * sizeof fresh[0]);
+        TEST_ASSERT_TRUE(memcmp(&fresh[0], &base[0], sizeof fresh[0]) != 0 ||
+                         memcmp(&fresh[nf - 1u], &base[nb - 1u], sizeof fresh[0]) != 0);
+    }
+}
+
 static void test_q5_values(void)
 {
     int64_t q[3];
@@ -388,6 +438,7 @@ int main(void)
     RUN_TEST(test_cart_table_hip_is_zmp_consistent);
     RUN_TEST(test_cart_table_hip_starts_and_ends_at_rest);
     RUN_TEST(test_cart_table_hip_continuity);
+    RUN_TEST(test_cart_table_memo_is_keyed_by_zy_and_zx);
     RUN_TEST(test_q5_values);
     RUN_TEST(test_hip_continuity);
     RUN_TEST(test_feet_support_still_swing_lands_on_footprint);

@@ -721,9 +721,10 @@ __attribute__((noinline)) static void cart_table_hip(const gait_params_t *p, uin
  * K + 4 <= GAIT_CT_MEMO_W. A fixed-size static table; its key is every parameter these depend on
  * (the ZMP reference's and the kernel's). */
 #define GAIT_CT_MEMO_W 128
+#define GAIT_CT_MEMO_KEYS 9
 typedef struct {
     uint8_t valid;
-    int32_t key[7];                                        /* t, N, Tsd, k, Lp, Lcp, Zc */
+    int32_t key[GAIT_CT_MEMO_KEYS];                        /* t, N, Tsd, k, Lp, Lcp, Zc, Zy, Zx */
     int32_t r;
     uint16_t K;
     uint32_t inv;
@@ -737,12 +738,14 @@ static ct_memo_t ct_memo;
 
 static const ct_memo_t *ct_constants(const gait_params_t *p, uint32_t s0, uint32_t last)
 {
-    const int32_t key[7] = { p->t_us, (int32_t)p->samples_per_step, p->tsd_us, (int32_t)p->k, p->lp_um,
-                             p->lcp_um, p->zc_um };
+    /* Zy, Zx: the ZMP reference near the walk's ends (the start phase runs to step 0's sole point,
+     * the last double support from its single support's end), hence the rest shifts and end sums */
+    const int32_t key[GAIT_CT_MEMO_KEYS] = { p->t_us, (int32_t)p->samples_per_step, p->tsd_us, (int32_t)p->k,
+                                             p->lp_um, p->lcp_um, p->zc_um, p->zy_um, p->zx_um };
     ct_memo_t *m = &ct_memo;
     if (m->valid) {
         int same = 1;
-        for (int i = 0; i < 7; i++) same &= m->key[i] == key[i];
+        for (int i = 0; i < GAIT_CT_MEMO_KEYS; i++) same &= m->key[i] == key[i];
         if (same) return m;
     }
     int64_t wsum;
@@ -764,7 +767,7 @@ static const ct_memo_t *ct_constants(const gait_params_t *p, uint32_t s0, uint32
             w = (int32_t)mulq30(w, m->r);
         }
     }
-    for (int i = 0; i < 7; i++) m->key[i] = key[i];
+    for (int i = 0; i < GAIT_CT_MEMO_KEYS; i++) m->key[i] = key[i];
     m->valid = 1u;
     return m;
 }
