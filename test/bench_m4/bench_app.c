@@ -87,12 +87,16 @@ void bench_plan_begin(uint32_t step)
 
 /* out: the slice's return (instants complete, -1 on error), the window's GA instants done, the
  * slice's kind (0 an instant's first GA slice with the gait sampling, 1 a later GA slice, 2 a
- * smoothing or CoM/ZMP slice), then the
+ * smoothing or CoM/ZMP slice, 3 a hip correction slice, 4 a sag slice), then the
  * last completed instant's joints, CoM and ZMP */
 void bench_plan_slice(uint32_t idx)
 {
     (void)idx;
-    const int32_t kind = bapl.done < bapl.n ? (bapl.in_ga ? 1 : 0) : 2;   /* GA first / GA / smoothing */
+    int32_t kind;
+    if (bapl.done < bapl.n)
+        kind = bapl.corr_active ? 3 : bapl.in_ga ? 1 : 0;   /* correction / GA first / GA */
+    else
+        kind = bapl.sag_pending ? 4 : 2;                    /* sag / smoothing */
     int done = bport.slice(bport.ctx, bwin);
     bench_out_n = 0u;
     bench_out[bench_out_n++] = done;

@@ -651,6 +651,16 @@ def verdict(ok: bool) -> str:
     return "PASS" if ok else "FAIL"
 
 
+# bench_plan_slice's kinds of planner slice (test/bench_m4/bench_app.c), by its out[2]
+SLICE_KINDS = ("instant's first GA slice (gait sampling)", "later GA slice", "smoothing or CoM/ZMP slice",
+               "hip correction slice", "sag feed-forward slice")
+
+
+def slice_kind(k: int) -> str:
+    """bench_plan_slice's kind k with its article ("an instant's first GA slice ...")."""
+    return ("an " if SLICE_KINDS[k][0] in "aeiou" else "a ") + SLICE_KINDS[k]
+
+
 def planner_window(tgt: Target, check, p) -> dict:
     """The firmware's planner (lib/app's planner port, default parameters) over every window of the
     default gait, slice by slice: each window's total (its sampling, GA instants, smoothing and
@@ -677,8 +687,7 @@ def planner_window(tgt: Target, check, p) -> dict:
             tot[0] += r.instructions
             tot[1] += r.cycles
             tot[2] += r.pess
-            kind = ("an instant's first GA slice (gait sampling)", "a GA slice",
-                    "a smoothing or CoM/ZMP slice")[r.out[2]]
+            kind = slice_kind(r.out[2])
             kinds.setdefault(r.out[2], [0, 0.0, 0.0, 0])
             if r.cycles > kinds[r.out[2]][1]:
                 kinds[r.out[2]][:3] = [r.instructions, r.cycles, r.pess]
@@ -699,8 +708,7 @@ def planner_window(tgt: Target, check, p) -> dict:
       f"a {step_s:.2f} s step), per window:")
     for i, ((a, b, c), m) in enumerate(per_window):
         p(f"    window {i}: {m:>3} slices {a:>12,} instr  {fmt_t(a, b, c)}")
-    for kd, label in ((0, "instant's first GA slice (gait sampling)"), (1, "later GA slice"),
-                      (2, "smoothing or CoM/ZMP slice")):
+    for kd, label in enumerate(SLICE_KINDS):
         if kd in kinds:
             a, b, c, m = kinds[kd]
             p(f"    longest {label:<41} {a:>10,} instr  {fmt_t(a, b, c)}  ({m:,} such slices)")

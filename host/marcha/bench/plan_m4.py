@@ -3,7 +3,7 @@
 bench-m4's planner window case (``bench_plan_begin`` / ``bench_plan_slice``, test/bench_m4/bench_app.c)
 runs on the default gait. Here the bench image is left as it is (its code layout, hence the flash
 model's figures, stay bench-m4's): after ``bench_plan_begin(0)`` has set the planner port up, the
-gait and GA groups' C values are written into the emulated RAM as a ``ps_record_t`` and the port's
+gait, GA and app groups' C values are written into the emulated RAM as a ``ps_record_t`` and the port's
 own ``configure`` is called through its function pointer (the firmware's validation, as SET_PARAMS
 does), then every window of that gait is begun through the port's ``begin`` and planned slice by
 slice with ``bench_plan_slice``. The figures and verdicts are bench-m4's: each window's total and the
@@ -14,7 +14,7 @@ from __future__ import annotations
 import struct
 from pathlib import Path
 
-from marcha.bench.m4 import BUDGET_SLICE_S, BUDGET_WINDOW_SHARE, F_CPU_HZ, HarnessError, Target
+from marcha.bench.m4 import BUDGET_SLICE_S, BUDGET_WINDOW_SHARE, F_CPU_HZ, HarnessError, Target, slice_kind
 
 # app_planner_port_t (lib/app/include/app_ports.h), 32-bit pointers in declaration order
 PORT_FIELDS = ("ctx", "validate", "group_count", "defaults", "configure", "steps", "instants", "instant_us",
@@ -39,7 +39,8 @@ def call_port(tgt: Target, name: str, *args):
 
 
 def configure(tgt: Target, pf) -> list[int]:
-    """Configure the bench image's planner with a ParamFile's gait and GA groups; returns what
+    """Configure the bench image's planner with a ParamFile's gait, GA and app groups (the app group's
+    servo compliance and sag_ff: the sag feed-forward slices); returns what
     bench_plan_begin(0) gives for the default gait (0, windows, instants a window, sample period us);
     raises HarnessError when the firmware's validation refuses the parameters."""
     if tgt.call("bench_plan_begin", 0).out[0] != 0:
@@ -47,7 +48,7 @@ def configure(tgt: Target, pf) -> list[int]:
     ctx = port(tgt)["ctx"]
     wire = pf.wire_values()
     rec = bytearray(4 + 4 * PS_GROUPS * PS_MAX_VALUES)
-    for g, vals in enumerate((wire["gait"], wire["ga"])):
+    for g, vals in enumerate((wire["gait"], wire["ga"], wire["app"])):   # HL_GROUP_GAIT, _GA, _APP
         if len(vals) > PS_MAX_VALUES:
             raise HarnessError(f"{len(vals)} values do not fit a ps_record_t group ({PS_MAX_VALUES})")
         rec[g] = len(vals)
@@ -76,7 +77,6 @@ def planner_figures(elf: Path, pf) -> dict:
     _, windows, n, period_us = configure(tgt, pf)
     step_s = n * period_us * 1e-6
     per_window, worst_slice, k = [], None, 0
-    kinds = ("an instant's first GA slice (gait sampling)", "a GA slice", "a smoothing or CoM/ZMP slice")
     for w in range(windows):
         begin(tgt, w)
         tot, slices = [0, 0.0], 0
@@ -87,7 +87,7 @@ def planner_figures(elf: Path, pf) -> dict:
             tot[0] += r.instructions
             tot[1] += r.cycles
             if worst_slice is None or r.cycles > worst_slice[1]:
-                worst_slice = (r.instructions, r.cycles, f"window {w}, slice {slices}: {kinds[r.out[2]]}")
+                worst_slice = (r.instructions, r.cycles, f"window {w}, slice {slices}: {slice_kind(r.out[2])}")
             if r.out[0] < 0:
                 raise HarnessError(f"planner window {w}: slice {slices} failed")
             if r.out[0] >= n:

@@ -772,10 +772,75 @@ static const ct_memo_t *ct_constants(const gait_params_t *p, uint32_t s0, uint32
     return m;
 }
 
+/* lerp_um(a, b, i, den) = a + sgn floor((|b - a| i + den/2) / den) walked one index at a time
+ * without a division (issue 14's moving ZMP: the cart-table sums over a single support with Zx > 0
+ * sample every point of its line): q, r the quotient and remainder at the walker's index */
+typedef struct {
+    int32_t a, sgn, q, r, dq, dr, den;
+} ct_lerp_t;
+
+static void lerp_init(ct_lerp_t *w, int32_t a_um, int32_t b_um, int32_t i, int32_t den)
+{
+    const int32_t d = b_um - a_um, ad = d < 0 ? -d : d;   /* |d| i < 2^28 as lerp_um's product */
+    const int32_t num = ad * i + den / 2;
+    w->a = a_um;
+    w->sgn = d < 0 ? -1 : 1;
+    w->den = den;
+    w->dq = ad / den;
+    w->dr = ad - w->dq * den;
+    w->q = num / den;
+    w->r = num - w->q * den;
+}
+
+__attribute__((always_inline)) static inline int32_t lerp_value(const ct_lerp_t *w) { return w->sgn < 0 ? w->a - w->q : w->a + w->q; }
+
+__attribute__((always_inline)) static inline void lerp_step(ct_lerp_t *w, int forward)
+{
+    if (forward) {
+        w->q += w->dq;
+        w->r += w->dr;
+        if (w->r >= w->den) {
+            w->r -= w->den;
+            w->q++;
+        }
+    } else {
+        w->q -= w->dq;
+        w->r -= w->dr;
+        if (w->r < 0) {
+            w->r += w->den;
+            w->q--;
+        }
+    }
+}
+
+/* The straight piece of the ZMP reference under the sole (zmp_ref_sole) that sample i of step j
+ * lies on: a single support (x moving when Zx > 0, y held) or the double support to the next
+ * step's start, as x and y walkers at i; returns its samples from i on in the direction walked
+ * (i included), 0 where the rest shifts add their bump (the start phase, the last double support). */
+static uint32_t sole_piece(const gait_params_t *p, int32_t j, uint32_t i, uint32_t s0, int forward, ct_lerp_t w[2])
+{
+    const uint32_t N = p->samples_per_step, nss = N - s0;
+    if (j < 0 || (j >= (int32_t)p->k - 1 && i >= nss)) return 0u;
+    int32_t a[2], b[2];
+    sole_zmp_end(p, j, 0, a);
+    if (i < nss) {
+        lerp_init(&w[0], a[0], a[0] + 2 * p->zx_um, (int32_t)i, (int32_t)nss);
+        lerp_init(&w[1], a[1], a[1], (int32_t)i, (int32_t)nss);
+        return forward ? nss - i : i + 1u;
+    }
+    a[0] += 2 * p->zx_um;                                  /* the single support's end */
+    sole_zmp_end(p, j + 1, 0, b);
+    lerp_init(&w[0], a[0], b[0], (int32_t)(i - nss), (int32_t)s0);
+    lerp_init(&w[1], a[1], b[1], (int32_t)(i - nss), (int32_t)s0);
+    return forward ? N - i : i - nss + 1u;
+}
+
 /* One side of the window around n (forward: n + d, else n - d, d = 1..K+1, held at the walk's
  * ends): acc[k][c] = sum_d w'(d + k - 1) (z[n +- d] - z[n]), k = 0..2. Where the ZMP reference
  * stays (the rest of a single support with Zx = 0, beyond the walk's end) a run of samples d1..d2 adds
- * (z - z[n]) (P(d2 + k) - P(d1 + k - 1)) at once: the same integer sum. */
+ * (z - z[n]) (P(d2 + k) - P(d1 + k - 1)) at once: the same integer sum. Under the sole (Zy or Zx
+ * > 0) a straight piece of the reference (sole_piece) is summed sample by sample from its two
+ * walkers and the weights w'(d) = P(d + 1) - P(d): the same integers as zmp_plan's, no division. */
 static void ct_side(const gait_params_t *p, const ct_cursor_t *from, int forward, uint32_t s0, uint32_t last,
                     const ct_memo_t *m, const int32_t zn[2], int64_t acc[3][2])
 {
@@ -784,8 +849,64 @@ static void ct_side(const gait_params_t *p, const ct_cursor_t *from, int forward
     int64_t x0 = 0, x1 = 0, x2 = 0, y0 = 0, y1 = 0, y2 = 0;
     const int32_t *ps = m->psum;
     const uint32_t dmax = (uint32_t)m->K + 1u, nss = p->samples_per_step - s0;
+    const int sole = (p->zx_um | p->zy_um) != 0;
     for (uint32_t d = 1; d <= dmax;) {
-        if (forward ? cur_next(p, s0, last, &c) : cur_prev(p, s0, &c)) zmp_plan(p, c.j, c.i, s0, &m->rest, z);
+        const uint32_t m0 = c.m;
+        const int moved_ref = forward ? cur_next(p, s0, last, &c) : cur_prev(p, s0, &c);
+        ct_lerp_t lw[2];
+        uint32_t len;
+        if (sole && c.m != m0 && (c.i >= nss || p->zx_um != 0) &&
+            (len = sole_piece(p, c.j, c.i, s0, forward, lw)) > 0u) {
+            /* samples d..e on the piece: e <= K + 1, so P(e + 2) is in the table (K + 4 <= its size) */
+            const uint32_t e = d + len - 1u < dmax ? d + len - 1u : dmax;
+            int32_t p0 = ps[d - 1u], p1 = ps[d], p2 = ps[d + 1u];
+            if (c.i < nss) {   /* single support: y held (a run as above), x on its line */
+                const int32_t dy = lw[1].a - zn[1];
+                y0 += (int64_t)(ps[e] - p0) * dy;
+                y1 += (int64_t)(ps[e + 1u] - p1) * dy;
+                y2 += (int64_t)(ps[e + 2u] - p2) * dy;
+                z[1] = lw[1].a;
+                for (uint32_t t = d;; t++) {
+                    const int32_t p3 = ps[t + 2u];
+                    z[0] = lerp_value(&lw[0]);
+                    const int32_t dx = z[0] - zn[0];
+                    x0 += (int64_t)(p1 - p0) * dx;
+                    x1 += (int64_t)(p2 - p1) * dx;
+                    x2 += (int64_t)(p3 - p2) * dx;
+                    if (t == e) break;
+                    p0 = p1;
+                    p1 = p2;
+                    p2 = p3;
+                    lerp_step(&lw[0], forward);
+                }
+            } else {
+                for (uint32_t t = d;; t++) {
+                    const int32_t p3 = ps[t + 2u];
+                    z[0] = lerp_value(&lw[0]);
+                    z[1] = lerp_value(&lw[1]);
+                    const int32_t dx = z[0] - zn[0], dy = z[1] - zn[1];
+                    const int32_t wa = p1 - p0, wb = p2 - p1, wc = p3 - p2;
+                    x0 += (int64_t)wa * dx;
+                    x1 += (int64_t)wb * dx;
+                    x2 += (int64_t)wc * dx;
+                    y0 += (int64_t)wa * dy;
+                    y1 += (int64_t)wb * dy;
+                    y2 += (int64_t)wc * dy;
+                    if (t == e) break;
+                    p0 = p1;
+                    p1 = p2;
+                    p2 = p3;
+                    lerp_step(&lw[0], forward);
+                    lerp_step(&lw[1], forward);
+                }
+            }
+            const uint32_t jump = e - d;                   /* inside the piece: j stays */
+            c.m = forward ? c.m + jump : c.m - jump;
+            c.i = forward ? c.i + jump : c.i - jump;
+            d = e + 1u;
+            continue;
+        }
+        if (moved_ref) zmp_plan(p, c.j, c.i, s0, &m->rest, z);
         /* samples after this one (outwards) with the same reference */
         uint32_t run = 0;
         if (forward ? c.m >= last : c.m == 0u)

@@ -235,23 +235,20 @@ static int64_t cw_pow(int32_t r_q30, uint32_t e)
 /* pose c into the ring at its hip H_{j-1} = hip + dc_{j-1}, which the work rows hold (issue 14:
  * the cart-table hip of a sample is computed once a window, by the first iteration, which writes
  * H_0 = hip; the later iterations take the feet and the ZMP reference from gait_sample_base_at).
- * The last iteration puts the gait hip of its output samples into the output rows (from its first
- * iteration's sample, else by sampling it again), so that dc_I = H_{I-1} + d - hip. */
+ * The first iteration also puts the gait hip of the output samples into the output rows (untouched
+ * until the last iteration), so that the last one writes dc_I = H_{I-1} + d - hip without sampling
+ * the cart-table hip again. */
 static void cw_pose(ga_correct_state_t *st, uint32_t c)
 {
     gait_sample_t s;
     const uint32_t k = c % 3u;
     int32_t *h = st->dc[c - st->base];
-    const int last = st->it + 1u >= st->iterations;
     const uint32_t f0 = st->s0 ? st->s0 - 1u : 0u, f1 = st->s1 < st->n ? st->s1 + 1u : st->n;
-    const int output = last && c >= f0 && c < f1;
-    if (st->it == 0u || output) {
+    if (st->it == 0u) {   /* the output samples lie inside the first iteration's range */
         (void)gait_sample_at(st->p, c, &s);
-        if (st->it == 0u) {
-            h[0] = s.hip.x;
-            h[1] = s.hip.y;
-        }
-        if (output) {
+        h[0] = s.hip.x;
+        h[1] = s.hip.y;
+        if (c >= f0 && c < f1) {
             st->out[c - f0][0] = s.hip.x;
             st->out[c - f0][1] = s.hip.y;
         }
