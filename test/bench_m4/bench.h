@@ -63,6 +63,9 @@ void bench_plan_slice(uint32_t idx);    /* counted: one planner slice */
 /* bench_servo.c: one servo tick's encoding (joint map + SYNC_WRITE of 10 goals) */
 void bench_servo_setup(uint32_t idx);   /* not counted: map, goals = default gait references at idx */
 void bench_servo_tick(uint32_t idx);    /* counted: encode the goals prepared by bench_servo_setup */
+/* bench_servo.c: the tick's sag feedback (sag_fb 100: duties, corrections, 10 present reads) */
+void bench_servo_fb_setup(uint32_t idx);   /* not counted: the estimate two ticks into the default walk at idx */
+void bench_servo_tick_fb(uint32_t idx);    /* counted: one tick's sag_fb work */
 
 /* bench_correct.c: one multi-body hip correction (ga_hip_correction) of the default gait on 2 steps */
 void bench_hip_correction(uint32_t idx);

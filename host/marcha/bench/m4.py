@@ -961,12 +961,15 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
                        ("bench_fourier", "Fourier smoothing (8 joints x 100 samples, 10 harm.)"),
                        ("bench_hip_correction", "hip correction, 1 iteration (185 samples, 2 steps)"),
                        ("bench_servo_tick", "servo tick encoding (SYNC_WRITE of 10 goals)"),
+                       ("bench_servo_tick_fb", "servo tick's sag feedback (sag_fb 100, 10 reads)"),
                        ("bench_sag_slice", "sag feed-forward slice (4 instants, sag_ff 100)")):
         if not tgt.has(sym):
             p(f"  {label:<52} {'not measured: its library is not in lib/ yet':>40}")
             continue
         if sym == "bench_servo_tick":
             tgt.call("bench_servo_setup", 0)
+        if sym == "bench_servo_tick_fb":
+            tgt.call("bench_servo_fb_setup", 0)
         if sym == "bench_sag_slice":
             tgt.call("bench_sag_setup", 0)
         r = tgt.call(sym, 0)
@@ -1027,7 +1030,8 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
                     "ga_instant_ik": "bench_ga_instant_ik", "replan_step": "bench_replan_step",
                     "replan_step_ik": "bench_replan_step_ik", "fourier": "bench_fourier",
                      "hip_correction": "bench_hip_correction",
-                     "servo_tick": "bench_servo_tick", "sag_slice": "bench_sag_slice"}
+                     "servo_tick": "bench_servo_tick", "servo_tick_fb": "bench_servo_tick_fb",
+                     "sag_slice": "bench_sag_slice"}
         entries = [entry_of[k] for k in figures["stack"] if k in entry_of]
         fw_entries = ["fw_poll", "fw_init"] if tgt.has("fw_poll") else []
         bounds = static_stack_bounds(obj_dir, entries, any_indirect=fw_entries)
@@ -1093,7 +1097,7 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
     if nat:
         n_checked = 3 * n_pose + (n_fit if ga else 0) + figures.get("n_checked_extra", 0) + sum(
             1 for k in ("ga_instant", "ga_instant_ik", "replan_step", "replan_step_ik", "fourier", "servo_tick",
-                      "hip_correction")
+                      "servo_tick_fb", "hip_correction")
             if k in figures)
         figures["n_checked"] = n_checked
         if figures["mismatches"]:
