@@ -182,7 +182,7 @@ def test_planner_window_slices_match_native(built):
         assert r.out == nat[("plan_slice", k)]
         assert r.cycles > r.instructions
         kinds.append(r.out[2])
-    assert kinds[0] == 0   # an instant's first slice samples the gait and begins its GA
+    assert kinds[0] == 3   # the defaults' hip correction (correct 2) comes before the window's first GA instant
 
 
 def test_planner_window_takes_a_given_gait(built):
@@ -205,7 +205,7 @@ def test_planner_window_takes_a_given_gait(built):
     assert (rc, n, period_us) == (0, 40, 15000) and windows > nat[("plan_begin", 0)][1]
     plan_m4.begin(tgt, 0)
     r = tgt.call("bench_plan_slice", 0)
-    assert r.out[0] >= 0 and r.out[2] == 0
+    assert r.out[0] >= 0 and r.out[2] == 3   # its hip correction first
     wire = d.wire_values()
     wire["gait"][[s.name for s in P.SPECS["gait"]].index("Tsd")] += 1    # Tss + Tsd != T
 
