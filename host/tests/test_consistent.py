@@ -17,7 +17,7 @@ from marcha.optimize.walks import walk_joints
 
 @pytest.fixture(scope="module")
 def ref():
-    return gait.reference(params.GaitParams())
+    return gait.reference(params.GaitParams(Zy=0.0, Zx=0.0))   # the ZMP at the footprint's centre
 
 
 def instant_error(r: gait.GaitRef) -> np.ndarray:
@@ -71,7 +71,8 @@ def test_corrected_ik_walk_plays_closer_to_the_reference():
     """The played trajectory (marcha.optimize.played, the firmware's timing) of the IK walk at the hip
     corrected twice has well under half the plain IK's mean ZMP error (the consistent-report table of
     docs/optimizer.md: 11.2 -> 1.6 mm)."""
-    base = params.default_params()       # the defaults correct the hip twice (correct = 2)
+    d = params.default_params()          # the defaults correct the hip twice (correct = 2)
+    base = params.ParamSet(d.gait.replace(Zy=0.0, Zx=0.0), d.ga)   # the ZMP at the footprint's centre
     plain = played_figures(*walk_joints(params.ParamSet(base.gait, base.ga.replace(correct=0)), "ik")).summary()
     ps = params.ParamSet(base.gait, base.ga.replace(correct=2))
     corr = played_figures(*walk_joints(ps, "ik")).summary()

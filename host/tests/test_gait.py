@@ -10,7 +10,9 @@ from marcha.codegen import gait as gait_vectors
 from marcha.gait import params
 from marcha.model.robot import ROBOT
 
-DEF = params.GaitParams()
+# the default gait with the ZMP at the footprint's centre (Zy = Zx = 0, the defaults before the ZMP
+# under the sole): docs/gait.md's figures are its; test_zmp_under_the_sole moves it
+DEF = params.GaitParams(Zy=0.0, Zx=0.0)
 # the spec's reference (section 2 as written: quintic hip, 50 samples per step, 20 mm foot lift):
 # the joint map is fitted on it and the baseline figures of docs/gait.md are its figures
 SPEC = DEF.replace(hip_mode=0, samples_per_step=50, Ep=20.0)

@@ -16,16 +16,19 @@ def test_defaults_are_valid_and_match_the_issue():
     assert 205.0 <= g.Hc <= 215.0 < 222.76
     ga = P.GaParams()
     # the source's pop, gens, Pc, Pm, lambda; W 4 with the IK mode; the played-consistent set: the
-    # hip corrected twice, the CoM-tracking fitness from the reference pose, a 2 deg rate limit
-    # (docs/optimizer/played.toml; the source's W 0.5, fitness 0, no correction stay in the faithful
-    # GA, marcha.optimize.ga.FAITHFUL)
+    # hip corrected twice, the CoM-tracking fitness from the reference pose, a 1 deg rate limit on
+    # the ZMP under the sole, Zy 10 / Zx 20 mm (docs/optimizer/played_sole.toml; played.toml keeps
+    # the former 2 deg and the centred ZMP; the source's W 0.5, fitness 0, no correction stay in the
+    # faithful GA, marcha.optimize.ga.FAITHFUL)
     assert (ga.pop, ga.gens, ga.W, ga.Pc, ga.Pm, ga.lam) == (12, 12, 4.0, 0.8, 0.1, 0.4)
-    assert (ga.correct, ga.fitness, ga.warm_start, ga.max_step) == (2, 1, 0, 2.0)
+    assert (ga.correct, ga.fitness, ga.warm_start, ga.max_step) == (2, 1, 0, 1.0)
+    assert (g.Zy, g.Zx) == (10.0, 20.0)
     import tomllib
     from pathlib import Path
-    played = tomllib.loads((Path(__file__).resolve().parents[2] / "docs/optimizer/played.toml")
-                           .read_text(encoding="utf-8"))["ga"]
-    assert all(getattr(ga, k) == v for k, v in played.items())
+    played = tomllib.loads((Path(__file__).resolve().parents[2] / "docs/optimizer/played_sole.toml")
+                           .read_text(encoding="utf-8"))
+    assert all(getattr(ga, k) == v for k, v in played["ga"].items())
+    assert all(getattr(g, k) == v for k, v in played["gait"].items())
     from marcha.optimize.ga import FAITHFUL
     assert FAITHFUL["W"] == 0.5 and FAITHFUL["max_step"] == 0.0
     assert FAITHFUL["fitness"] == 0 and FAITHFUL["correct"] == 0

@@ -92,7 +92,9 @@ def _metrics(tmp_path, name, text):
 
 
 def test_feed_forward_brings_the_physics_walk_closer_to_the_plan(tmp_path):
-    off, on = _metrics(tmp_path, "off", ""), _metrics(tmp_path, "on", "[app]\nsag_ff = 100\n")
+    # on the former defaults (the ZMP at the footprint's centre, 2 deg limit), sag_ff 0 / 100
+    off = _metrics(tmp_path, "off", "[gait]\nZy = 0.0\nZx = 0.0\n[ga]\nmax_step = 2.0\n[app]\nsag_ff = 0\nsag_fb = 0\n")
+    on = _metrics(tmp_path, "on", "[gait]\nZy = 0.0\nZx = 0.0\n[ga]\nmax_step = 2.0\n[app]\nsag_ff = 100\nsag_fb = 0\n")
     assert off["fell_at_s"] is None and on["fell_at_s"] is None
     assert off["swing_lift_mm"] < 6.0 < 8.5 < on["swing_lift_mm"]                 # of 10 mm planned
     assert on["forward_mm"] > off["forward_mm"] + 10.0
@@ -107,7 +109,7 @@ def _csv(path):
 
 def test_optimize_writes_the_goals_with_the_feed_forward(tmp_path):
     out = {}
-    for name, text in (("off", ""), ("on", "[app]\nsag_ff = 100\n")):
+    for name, text in (("off", "[app]\nsag_ff = 0\nsag_fb = 0\n"), ("on", "[app]\nsag_ff = 100\nsag_fb = 0\n")):
         p = tmp_path / f"{name}.toml"
         p.write_text(text, encoding="utf-8")
         r = CliRunner().invoke(main, ["optimize", "--params", str(p), "--out", str(tmp_path / name), "--no-plots"])
@@ -132,7 +134,7 @@ def _sitl_physics_walk(tmp_path, name: str, app: str) -> tuple[float, float, str
     torso's x and height at the end (mm) and the output."""
     import re
     p = tmp_path / f"{name}.toml"
-    p.write_text(f"[app]\n{app}\n", encoding="utf-8")
+    p.write_text(f"[gait]\nZy = 0.0\nZx = 0.0\n[ga]\nmax_step = 2.0\n[app]\nsag_fb = 0\n{app}\n", encoding="utf-8")   # the former defaults' gait and [ga]
     env = {"MARCHA_SITL_EEPROM": str(tmp_path / f"{name}.bin")}
     r = CliRunner(env=env).invoke(main, ["demo", "--physics", "--params", str(p), "--steps", "4",
                                          "--out", str(tmp_path / name)])
@@ -148,7 +150,7 @@ def test_firmware_compliance_and_feed_forward_reach_the_physics_world(tmp_path):
     with its sag_ff; the physics world behind lib/dxl_sim walks accordingly (4 steps: the hip's
     planned travel is 90 mm)."""
     walks = {name: _sitl_physics_walk(tmp_path, name, app) for name, app in (
-        ("plain", "sag_ff = 0"), ("ff", "sag_ff = 100"), ("soft", "servo_slope = 64"),
+        ("plain", "sag_ff = 0"), ("ff", "sag_ff = 100"), ("soft", "servo_slope = 64\nsag_ff = 0"),
         ("soft_ff", "servo_slope = 64\nsag_ff = 100"))}
     assert "[app] 8 values uploaded and verified" in walks["ff"][2]
     x = {k: v[0] for k, v in walks.items()}

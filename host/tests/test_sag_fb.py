@@ -14,7 +14,7 @@ from marcha.physics.world import Variant
 
 
 def test_sag_fb_is_an_app_parameter_with_its_range():
-    assert check_app_table({})["sag_fb"] == 0
+    assert check_app_table({})["sag_fb"] == 100   # the default: on, with sag_ff 100
     assert check_app_table({"sag_fb": 100})["sag_fb"] == 100
     with pytest.raises(ValueError, match="sag_fb"):
         check_app_table({"sag_fb": 101})
@@ -30,7 +30,8 @@ def test_feedback_inputs_only_when_both_gains_are_on():
 
 
 def _walk(slope_factor: float, fb: int):
-    ps = default_params()
+    d = default_params()   # the 6-step IK walk of the former defaults (the ZMP at the footprint's centre)
+    ps = d.__class__(d.gait.replace(Zy=0.0, Zx=0.0), d.ga)
     ref, q, hip = walk_joints(ps, "ik")
     app = check_app_table({"sag_ff": 100, "sag_fb": fb})
     traj = trajectory(ref, sag.compensate(ref, q, hip, app), hip, "ik", sag.feedback_inputs(ref, q, hip, app))

@@ -126,7 +126,7 @@ def test_the_planner_proxy_matches_bench_m4_on_the_default_gait():
     ps = default_params()
     ref, _, _, evals = planned_walk(ps, "optimized")
     cp = correction_poses(ref, ps.ga.correct, ps.ga.fitness)   # the defaults' hip correction and CoM targets
-    win = window_times_s(evals, ps.gait.samples_per_step, ps.ga.harmonics, cp)
+    win = window_times_s(evals, ps.gait.samples_per_step, ps.ga.harmonics, cp, sag=True)   # the defaults' sag_ff 100
     assert len(win) == int(m.group(1))
     assert win.max() == pytest.approx(float(m.group(2)), rel=0.10)
     # fewer samples per step, fewer instants to plan per window
@@ -260,6 +260,8 @@ steps = 2
 cases = ["nominal"]
 [fixed.gait]
 samples_per_step = 40
+Zy = 0.0               # the ZMP at the footprint's centre (the sag goals leave its polygon)
+Zx = 0.0
 [fixed.ga]
 pop = 6
 gens = 4

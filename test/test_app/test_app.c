@@ -1181,11 +1181,19 @@ static void set_harmonics(uint16_t h)
  * instant's target from ga_com_target at its reference hip and the deviations of the two instants
  * before), instant by instant: fitness, joints, and the CoM the planner logs within the lean pose's
  * 2 um of target + deviation. (Scratch: the planner's own workspace, idle once the window is READY.) */
+static void set_app_group(const int32_t *v);
 static void test_real_planner_with_the_com_tracking_fitness_links_targets_and_deviations(void)
 {
     init_real();
     hello();
     torque_on();
+    {   /* the GA's own joints: no sag feed-forward (the defaults add it) */
+        int32_t v[HL_APP_PARAM_COUNT];
+        for (uint8_t i = 0; i < HL_APP_PARAM_COUNT; i++) v[i] = app.params.values[HL_GROUP_APP][i];
+        v[HL_APP_SAG_FF] = 0;
+        v[HL_APP_SAG_FB] = 0;
+        set_app_group(v);
+    }
     hl_msg_t m;
     m.set_params.group = HL_GROUP_GA;
     m.set_params.count = app.params.count[HL_GROUP_GA];
@@ -1247,17 +1255,17 @@ static void test_real_planner_with_the_com_tracking_fitness_links_targets_and_de
 static int32_t win_q[2][APP_MAX_INSTANTS][APP_JOINTS];
 static uint8_t win_flags[2][APP_MAX_INSTANTS];
 static int32_t sag_gain_next;   /* the app group's sag_ff for plan_two_windows */
-static void set_app_group(const int32_t *v);
 static void plan_two_windows(uint16_t h)
 {
     init_real();
     hello();
     torque_on();
     set_harmonics(h);
-    if (sag_gain_next) {
+    {   /* sag_ff as asked (the defaults: 100), the feedback with it */
         int32_t v[HL_APP_PARAM_COUNT];
         for (uint8_t i = 0; i < HL_APP_PARAM_COUNT; i++) v[i] = app.params.values[HL_GROUP_APP][i];
         v[HL_APP_SAG_FF] = sag_gain_next;
+        if (sag_gain_next == 0) v[HL_APP_SAG_FB] = 0;
         set_app_group(v);
     }
     send_empty(HL_MSG_PLAN);

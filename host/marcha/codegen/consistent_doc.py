@@ -29,7 +29,8 @@ END = "<!-- consistent-report:end -->"
 SEEDS = (1, 2, 3, 4, 5)
 STEP1 = {"W": 20.0, "w_tilt": 30.0}     # the CoM-tracking GA held to the 1 deg joint-rate limit
 
-SOLE = {"Zy": 10.0, "Zx": 20.0}        # the ZMP under the sole of docs/optimizer/played_sole.toml
+SOLE = {"Zy": 10.0, "Zx": 20.0}        # the ZMP under the sole of docs/optimizer/played_sole.toml (the defaults)
+CENTRE = {"Zy": 0.0, "Zx": 0.0}        # the ZMP at the footprint's centre (the defaults before)
 
 # (title, overrides, source, seeds: the GA rows run every seed, the others are deterministic).
 # overrides: a [ga] dict over the planned-acceleration set (marcha.optimize.ga.PLANNED, the previous
@@ -43,11 +44,11 @@ ROWS = (
     ("leg IK at the hip corrected 3 times (`correct = 3`)", {"correct": 3}, "ik", False),
     ("GA, planned-acceleration fitness (the previous defaults)", {}, "optimized", True),
     ("GA, planned-acceleration fitness, hip corrected twice", {"correct": 2}, "optimized", True),
-    ("GA, CoM-tracking fitness (the defaults = `docs/optimizer/played.toml`: max_step 2)", "played", "optimized", True),
+    ("GA, CoM-tracking fitness (`docs/optimizer/played.toml`: max_step 2, the previous defaults)", "played", "optimized", True),
     ("GA, CoM-tracking fitness, max_step 1 (W 20, w_tilt 30)", ("played", {"max_step": 1.0, **STEP1}, {}), "optimized", True),
     ("ZMP under the sole (Zy 10, Zx 20): plain leg IK at the cart-table hip", (None, {}, SOLE), "ik", False),
     ("ZMP under the sole: leg IK at the hip corrected twice", (None, {"correct": 2}, SOLE), "ik", False),
-    ("ZMP under the sole: GA, CoM-tracking fitness (`docs/optimizer/played_sole.toml`: max_step 1)", "played_sole",
+    ("ZMP under the sole: GA, CoM-tracking fitness (the defaults = `docs/optimizer/played_sole.toml`: max_step 1)", "played_sole",
      "optimized", True),
 )
 # the joint-step breakdown (docs/optimizer.md "Joint step"): (title, overrides) of leg-IK walks
@@ -66,7 +67,9 @@ PHASES = {0: "start", 1: "single support", 2: "double support", 3: "end"}
 
 def _ps(over) -> params.ParamSet:
     d = params.default_params()
-    base, extra, gextra = params.ParamSet(d.gait, d.ga.replace(**op.PLANNED)), {}, {}
+    # the rows' gait: the default gait with the ZMP at the footprint's centre (CENTRE) unless a row
+    # sets Zy / Zx (the ZMP under the sole is the default now: docs/optimizer/played_sole.toml)
+    base, extra, gextra = params.ParamSet(d.gait.replace(**CENTRE), d.ga.replace(**op.PLANNED)), {}, {}
     if isinstance(over, tuple):
         name, extra, gextra = over
     else:
@@ -120,7 +123,7 @@ def rows() -> list[dict]:
 
 
 def table(rs: list[dict]) -> str:
-    lines = ["| walk (default gait) | seeds | played ZMP error mean / max mm | played inside % | played min margin mm "
+    lines = ["| walk (default gait, Zy = Zx = 0 where not noted) | seeds | played ZMP error mean / max mm | played inside % | played min margin mm "
              "| instant multi-body ZMP error mean / max mm | foot max mm | tilt max deg | joint step max deg "
              "| physics: fell | forward mm | CoP-ZMP mean mm | heading deg |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -134,7 +137,7 @@ def table(rs: list[dict]) -> str:
 
 
 def step_table() -> str:
-    lines = ["| leg IK walk (default gait but as noted) | joint step max deg | where | phase "
+    lines = ["| leg IK walk (default gait, Zy = Zx = 0 where not noted) | joint step max deg | where | phase "
              "| hip roll / hip pitch / knee / ankle pitch / ankle roll max deg | instants > 1 deg "
              "| hip speed max x / y mm/s |",
              "|---|---|---|---|---|---|---|"]

@@ -41,8 +41,12 @@ def _test_counts():
 REGIONS: list[Region] = [
     # ---------------------------------------------------------------- docs/usage.md
     Region("docs/usage.md", "demo-summary", D.DEMO, D.demo, measured=True, source="make demo"),
+    # x, y, yaw: with the defaults' sag feedback (sag_fb 100) the SITL walk varies from run to run
+    # (three runs: y 11.0 / 11.1 / 12.9 mm, x 88.1..89.2 mm, yaw 10.2..10.8 deg), likely as the
+    # present-position reads it fits follow the SITL's real-time scheduling
     Region("docs/usage.md", "demo-physics", D.DEMO_PHYSICS, D.demo_physics, measured=True,
-           tol={"t": Tol(abs=0.05), **{k: Tol(abs=1.0) for k in ("x", "y", "h", "roll", "pitch", "yaw")}},
+           tol={"t": Tol(abs=0.05), **{k: Tol(abs=1.0) for k in ("h", "roll", "pitch")},
+                **{k: Tol(abs=3.0) for k in ("x", "y", "yaw")}},
            source="make demo"),
     Region("docs/usage.md", "servo-table", D.SERVO_TABLE, D.servo_table, measured=True,
            tol={"p9": Tol(abs=2), "p14": Tol(abs=2)}, source="marcha info on the SITL"),
@@ -102,8 +106,8 @@ index,time_us,step,instant,flags,zmp_ref_x_um,zmp_ref_y_um,zmp_before_x_um,...
     Region("docs/optimizer.md", "test-counts", "`test/test_gait_optimizer` ({c} C tests), `host/tests/test_optimizer.py`\n"
            "({py}) and `host/tests/test_optimizer_newton.py` ({newton}, the Newton hip measurement tool)", _test_counts),
     Region("docs/optimizer.md", "current-defaults", """**Current defaults** (`data/params.toml`: cart-table hip,
-{sps} samples per step, Ep 10 mm, `[ga]` W 4, w_tilt 10, track 1 and the played-consistent set: correct 2,
-fitness 1, warm_start 0, max_step 2; {n} instants), `marcha optimize`: ZMP error {cur_zmp_mean_mm:.2f} / {cur_zmp_max_mm:.2f} mm,
+{sps} samples per step, Ep 10 mm, the ZMP under the sole Zy 10, Zx 20 mm, `[ga]` W 4, w_tilt 10, track 1 and the
+played-consistent set: correct 2, fitness 1, warm_start 0, max_step 1; {n} instants), `marcha optimize`: ZMP error {cur_zmp_mean_mm:.2f} / {cur_zmp_max_mm:.2f} mm,
 {cur_inside_pct:.0f} % inside (min margin {cur_margin_min_mm:+.2f} mm), foot error {cur_foot_mean_mm:.2f} / {cur_foot_max_mm:.2f} mm, tilt
 {cur_tilt_mean_deg:.2f} / {cur_tilt_max_deg:.2f}°, **joint step {cur_jump_max_deg:.2f}°**, {cur_evals_mean:.1f} / {cur_evals_max} evaluations per instant.""",
            _opt),

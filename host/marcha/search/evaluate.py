@@ -44,12 +44,18 @@ PENALTY = 1000.0
 # GA, and with [ga] fitness 1 each instant's CoM target (the IK pose at the corrected hip): their
 # cost is the IK poses and multi-body ZMPs they compute (consistent.correction_window: each
 # iteration's range and a neighbour each side; one pose an instant for the targets; the
-# convolutions are a few multiply-adds a tap). Per pose, by the flash model: 0.50 ms, from bench-m4's
-# default-gait window with lib/gait's cart-table memo (0.430 s worst of 7 windows, of which 0.135 s GA
-# and instants by the figures above and 598 poses; docs/performance.md, which
-# test_the_planner_proxy_matches_bench_m4_on_the_default_gait holds the proxy to within 10 %).
-# Before the memo a pose took 1.07 ms (fast_walk.toml's bench: 0.266 s, 0.073 s + 180 poses).
-CORRECT_POSE_S = 0.50e-3
+# convolutions are a few multiply-adds a tap). Per pose, by the flash model: 0.37 ms, from bench-m4's
+# default-gait window on the ZMP under the sole (Zy 10, Zx 20; lib/gait summing the moving reference
+# from its line walkers): 0.368 s worst of 7 windows, of which 0.135 s GA and instants by the figures
+# above, 0.032 s sag slices and 598 poses (0.336 ms each; docs/performance.md, which
+# test_the_planner_proxy_matches_bench_m4_on_the_default_gait holds the proxy to within 10 %). On
+# the ZMP at the footprint's centre a pose costs more (0.407 s: about 0.45 ms), so there the proxy
+# reads low by about a tenth. Before the cart-table memo a pose took 1.07 ms.
+CORRECT_POSE_S = 0.37e-3
+# [app] sag_ff > 0: the window's sag slices (lib/app APP_MARCHA_SAG_BATCH instants each, 1.60 ms
+# by the flash model: bench-m4's "sag feed-forward slice")
+SAG_BATCH = 4
+SAG_SLICE_S = 1.60e-3
 
 
 def correction_poses(ref, iterations: int, fitness: int = 0) -> np.ndarray:
@@ -68,11 +74,13 @@ def correction_poses(ref, iterations: int, fitness: int = 0) -> np.ndarray:
                      for s0 in range(0, n, w)]) + targets
 
 
-def window_times_s(evals: np.ndarray, n: int, harmonics: int, poses=None) -> np.ndarray:
+def window_times_s(evals: np.ndarray, n: int, harmonics: int, poses=None, sag: bool = False) -> np.ndarray:
     """The planner's time per window (windows of n instants) on the chip, by the proxy above; poses:
-    the correction's poses per window (correction_poses; None: no correction)."""
+    the correction's poses per window (correction_poses; None: no correction); sag: the sag
+    feed-forward's slices ([app] sag_ff > 0)."""
     w = -(-len(evals) // n)
     smooth = (10 + -(-n // POSE_BATCH)) * SMOOTH_SLICE_S if harmonics > 0 else 0.0
+    smooth += -(-n // SAG_BATCH) * SAG_SLICE_S if sag else 0.0
     pz = np.zeros(w) if poses is None else np.asarray(poses, dtype=float)
     return np.array([float(evals[i * n:(i + 1) * n].sum()) * EVAL_S + n * INSTANT_S + smooth + pz[i] * CORRECT_POSE_S
                      for i in range(w)])
@@ -151,7 +159,8 @@ def evaluate(task: dict) -> dict:
     ps, app = _params(task["values"])
     ref, q, hip, evals = planned_walk(ps, task["source"])
     n = ps.gait.samples_per_step
-    win = window_times_s(np.asarray(evals), n, ps.ga.harmonics, correction_poses(ref, ps.ga.correct, ps.ga.fitness))
+    win = window_times_s(np.asarray(evals), n, ps.ga.harmonics, correction_poses(ref, ps.ga.correct, ps.ga.fitness),
+                         sag=app["sag_ff"] > 0)
     budget = task["targets"]["window_share"] * ps.gait.T
     res["window_s"] = float(win.max())
     res["window_budget_s"] = float(budget)

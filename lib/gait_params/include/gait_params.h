@@ -135,8 +135,8 @@ enum {
     GAIT_GA_P_COUNT = 28
 };
 
-#define GAIT_PARAMS_DEFAULT_INIT { 60000, 10000, 6u, 1000000, 700000, 300000, 212000, 0, 30000, 35360, 40000, -8000, 80u, 50000, 45416, -19, 13894, 34366, 13500, 72549, -2949, 38993, 1u, 166000, 0, 0 }
-#define GAIT_GA_PARAMS_DEFAULT_INIT { 12u, 12u, 262144, 393216, 1000, 8000, 52429, 6554, 26214, 1000, 20261213u, 10u, 3277, 0u, 2u, 1u, 0u, 0u, 10000, 1u, 0, 0, 1u, 1000, 2000, 1u, 0, 2u }
+#define GAIT_PARAMS_DEFAULT_INIT { 60000, 10000, 6u, 1000000, 700000, 300000, 212000, 0, 30000, 35360, 40000, -8000, 80u, 50000, 45416, -19, 13894, 34366, 13500, 72549, -2949, 38993, 1u, 166000, 10000, 20000 }
+#define GAIT_GA_PARAMS_DEFAULT_INIT { 12u, 12u, 262144, 393216, 1000, 8000, 52429, 6554, 26214, 1000, 20261213u, 10u, 3277, 0u, 2u, 1u, 0u, 0u, 10000, 1u, 0, 0, 1u, 1000, 1000, 1u, 0, 2u }
 /* the firmware's own limits (firmware_max of data/params.toml; below max: the host's offline
  * commands may go further, `marcha upload` may not) */
 #define GAIT_P_SAMPLES_PER_STEP_FIRMWARE_MAX 80u  /* samples_per_step, samples */
