@@ -71,12 +71,16 @@ def test_timing_figures_pass_within_their_stated_tolerance_only():
     assert D.check_body(r, body, near) == []
     assert any("figure ticks" in p for p in D.check_body(r, body, far))
     assert any("figure records" in p for p in D.check_body(r, body, dict(now, records=str(int(now["records"]) + 80))))
-    phys = _region("demo-physics")                 # the physics torso after a pty-driven walk: 1 mm / 1 deg
+    # the physics torso after a pty-driven walk: 1 mm / 1 deg, x, y and yaw 3 (the sag feedback's
+    # run-to-run spread, doc_regions.py)
+    phys = _region("demo-physics")
     pbody = D.region_body((REPO / phys.doc).read_text(encoding="utf-8"), phys)
     pnow = D.parse(phys.template, pbody)
-    x = float(pnow["x"])
-    assert D.check_body(phys, pbody, dict(pnow, x=f"{x + 0.6:.1f}")) == []
-    assert any("figure x" in p for p in D.check_body(phys, pbody, dict(pnow, x=f"{x + 1.6:.1f}")))
+    x, h = float(pnow["x"]), float(pnow["h"])
+    assert D.check_body(phys, pbody, dict(pnow, x=f"{x + 2.6:.1f}")) == []
+    assert any("figure x" in p for p in D.check_body(phys, pbody, dict(pnow, x=f"{x + 3.6:.1f}")))
+    assert D.check_body(phys, pbody, dict(pnow, h=f"{h + 0.6:.1f}")) == []
+    assert any("figure h" in p for p in D.check_body(phys, pbody, dict(pnow, h=f"{h + 1.6:.1f}")))
     demo = _region("demo-summary")                 # modelled Cortex-M4 cycles: exact
     dbody = D.region_body((REPO / demo.doc).read_text(encoding="utf-8"), demo)
     dnow = D.parse(demo.template, dbody)
