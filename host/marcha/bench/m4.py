@@ -651,6 +651,16 @@ def verdict(ok: bool) -> str:
     return "PASS" if ok else "FAIL"
 
 
+# bench_plan_slice's kinds of planner slice (test/bench_m4/bench_app.c), by its out[2]
+SLICE_KINDS = ("instant's first GA slice (gait sampling)", "later GA slice", "smoothing or CoM/ZMP slice",
+               "hip correction slice", "sag feed-forward slice")
+
+
+def slice_kind(k: int) -> str:
+    """bench_plan_slice's kind k with its article ("an instant's first GA slice ...")."""
+    return ("an " if SLICE_KINDS[k][0] in "aeiou" else "a ") + SLICE_KINDS[k]
+
+
 def planner_window(tgt: Target, check, p) -> dict:
     """The firmware's planner (lib/app's planner port, default parameters) over every window of the
     default gait, slice by slice: each window's total (its sampling, GA instants, smoothing and
@@ -677,8 +687,7 @@ def planner_window(tgt: Target, check, p) -> dict:
             tot[0] += r.instructions
             tot[1] += r.cycles
             tot[2] += r.pess
-            kind = ("an instant's first GA slice (gait sampling)", "a GA slice",
-                    "a smoothing or CoM/ZMP slice")[r.out[2]]
+            kind = slice_kind(r.out[2])
             kinds.setdefault(r.out[2], [0, 0.0, 0.0, 0])
             if r.cycles > kinds[r.out[2]][1]:
                 kinds[r.out[2]][:3] = [r.instructions, r.cycles, r.pess]
@@ -699,8 +708,7 @@ def planner_window(tgt: Target, check, p) -> dict:
       f"a {step_s:.2f} s step), per window:")
     for i, ((a, b, c), m) in enumerate(per_window):
         p(f"    window {i}: {m:>3} slices {a:>12,} instr  {fmt_t(a, b, c)}")
-    for kd, label in ((0, "instant's first GA slice (gait sampling)"), (1, "later GA slice"),
-                      (2, "smoothing or CoM/ZMP slice")):
+    for kd, label in enumerate(SLICE_KINDS):
         if kd in kinds:
             a, b, c, m = kinds[kd]
             p(f"    longest {label:<41} {a:>10,} instr  {fmt_t(a, b, c)}  ({m:,} such slices)")
@@ -953,12 +961,15 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
                        ("bench_fourier", "Fourier smoothing (8 joints x 100 samples, 10 harm.)"),
                        ("bench_hip_correction", "hip correction, 1 iteration (185 samples, 2 steps)"),
                        ("bench_servo_tick", "servo tick encoding (SYNC_WRITE of 10 goals)"),
+                       ("bench_servo_tick_fb", "servo tick's sag feedback (sag_fb 100, 10 reads)"),
                        ("bench_sag_slice", "sag feed-forward slice (4 instants, sag_ff 100)")):
         if not tgt.has(sym):
             p(f"  {label:<52} {'not measured: its library is not in lib/ yet':>40}")
             continue
         if sym == "bench_servo_tick":
             tgt.call("bench_servo_setup", 0)
+        if sym == "bench_servo_tick_fb":
+            tgt.call("bench_servo_fb_setup", 0)
         if sym == "bench_sag_slice":
             tgt.call("bench_sag_setup", 0)
         r = tgt.call(sym, 0)
@@ -1019,7 +1030,8 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
                     "ga_instant_ik": "bench_ga_instant_ik", "replan_step": "bench_replan_step",
                     "replan_step_ik": "bench_replan_step_ik", "fourier": "bench_fourier",
                      "hip_correction": "bench_hip_correction",
-                     "servo_tick": "bench_servo_tick", "sag_slice": "bench_sag_slice"}
+                     "servo_tick": "bench_servo_tick", "servo_tick_fb": "bench_servo_tick_fb",
+                     "sag_slice": "bench_sag_slice"}
         entries = [entry_of[k] for k in figures["stack"] if k in entry_of]
         fw_entries = ["fw_poll", "fw_init"] if tgt.has("fw_poll") else []
         bounds = static_stack_bounds(obj_dir, entries, any_indirect=fw_entries)
@@ -1085,7 +1097,7 @@ def run_benchmark(elf: Path, native: Path | None, map_path: Path | None, obj_dir
     if nat:
         n_checked = 3 * n_pose + (n_fit if ga else 0) + figures.get("n_checked_extra", 0) + sum(
             1 for k in ("ga_instant", "ga_instant_ik", "replan_step", "replan_step_ik", "fourier", "servo_tick",
-                      "hip_correction")
+                      "servo_tick_fb", "hip_correction")
             if k in figures)
         figures["n_checked"] = n_checked
         if figures["mismatches"]:
