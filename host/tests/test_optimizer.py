@@ -112,6 +112,17 @@ def test_smoothing_preserves_a_pure_harmonic():
         op.smooth_fourier(x, 50)
 
 
+def test_zero_harmonics_is_no_smoothing_as_the_firmware():
+    # the firmware's planner runs no smoothing slice at harmonics 0 (test_sitl
+    # test_smoothing_is_switched_off_by_zero_harmonics); the Python plan plays the poses as they are
+    n = 160
+    i = np.arange(n)
+    q = np.stack([5.0 * np.sin(2 * np.pi * 7 * i / n) + 0.01 * i, np.where(i > 80, 2.0, -1.0)], 1)
+    assert np.array_equal(op.smooth_joints(q, 0, 160), q)
+    one = op.smooth_joints(q, 1, 160)   # one harmonic a cycle: the fast sine is gone
+    assert np.abs(one - q).max() > 4.0
+
+
 def test_bad_ga_parameters_are_rejected_with_field_and_range():
     with pytest.raises(params.ParamError) as e:
         op.ga_params(pop=40)

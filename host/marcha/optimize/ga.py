@@ -786,7 +786,10 @@ def summary(refs: list[InstantRef], qr, ql, hip, evals=None) -> dict:
 
 def smooth_joints(q: np.ndarray, harmonics: int, samples_per_cycle: float) -> np.ndarray:
     """Fourier-smooth each column of a walk's joint trajectories (n, k). The walk starts and ends
-    standing, so it is one period; ``harmonics`` per gait cycle (two steps) scale with its length."""
+    standing, so it is one period; ``harmonics`` per gait cycle (two steps) scale with its length.
+    ``harmonics`` 0 is no smoothing (as the firmware's planner: no smoothing slices), not the mean."""
+    if harmonics == 0:
+        return np.array(q, dtype=float, copy=True)
     n = q.shape[0]
     h = int(round(harmonics * n / samples_per_cycle))
     h = min(max(h, 0), (n - 1) // 2)
