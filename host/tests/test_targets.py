@@ -79,10 +79,10 @@ def _row(case, **kw):
 
 
 def test_a_physics_verdict_names_the_worst_case_and_flips_at_the_bound():
-    rows = [_row("nominal"), _row("slope 64", forward_mm=0.86 * 570), _row("all combined", swing_achieved_mean_mm=8.1)]
+    rows = [_row("nominal"), _row("slope x2", forward_mm=0.86 * 570), _row("all combined", swing_achieved_mean_mm=8.1)]
     vs = {v.target.label: v for v in tg.verdicts(tg.load().physics, [(r["case"], r) for r in rows])}
     assert all(v.passed for v in vs.values())
-    assert vs["forward travel, other cases"].where == "slope 64"
+    assert vs["forward travel, other cases"].where == "slope x2"
     assert vs["forward travel, other cases"].value == pytest.approx(86.0)
     assert vs["swing clearance (lowest corner)"].where == "all combined"
     # the nominal case's forward travel is held to 95 %, the others' to 85 %

@@ -106,7 +106,7 @@ def physics() -> None:
 @click.option("--source", type=click.Choice(SOURCES), default="optimized",
               show_default=True, help=SOURCE_HELP)
 @click.option("--case", "case_name", default="nominal", show_default=True,
-              help="a robustness case of `marcha physics robustness` (e.g. 'slope 64')")
+              help="a robustness case of `marcha physics robustness` (e.g. 'slope x2')")
 @click.option("--out", "out_dir", default="out/physics", show_default=True, type=click.Path(file_okay=False),
               help="folder for the metrics, plots and the GIF")
 @click.option("--gif/--no-gif", default=True, show_default=True, help="render the walk as a GIF (MuJoCo offscreen renderer, headless EGL)")
@@ -179,7 +179,7 @@ def versus_lines(rows: list[dict], other: list[dict], name: str, other_name: str
               help="folder for robustness.csv, robustness.md and targets.json")
 @click.option("--jobs", default=2, show_default=True, type=click.IntRange(1, 16), help="worker processes")
 def robustness_cmd(params_file, source, versus, out_dir, jobs) -> None:
-    """The robustness set on a parameter file: nominal, slope 64, friction 0.5 / 1.0, links +-10 %,
+    """The robustness set on a parameter file: nominal, slope x2, friction 0.5 / 1.0, links +-10 %,
     torso +10 %, 10 ms latency, all combined; one table, one row a case, then the targets
     (host/marcha/data/targets.toml) with the worst case."""
     from marcha.physics import robustness, walk

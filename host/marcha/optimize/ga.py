@@ -73,11 +73,12 @@ def q16(x: float) -> int:
 # as the params file's first defaults (1 deg and 1 mm per unit of depth), a 5 mm gate.
 FAITHFUL = {"ik": 0, "elitism": 0, "warm_start": 0, "predict": 0, "track": 0.0, "flat_ankle": 0,
             "nonuniform": 0, "w_tilt": 0.0, "w_smooth": 0.0, "band_hip": 1.0, "band_hip_z": 1.0,
-            "threshold": 5.0, "W": 0.5, "max_step": 0.0, "fitness": 0, "correct": 0}
+            "threshold": 5.0, "W": 0.5, "max_step": 0.0, "fitness": 0, "correct": 0, "harmonics": 10}
 # The planned-acceleration set: the [ga] defaults before the played-consistent ones (the source's
-# fitness on the uncorrected cart-table hip, a warm start, the 1 deg joint-rate limit), which
+# fitness on the uncorrected cart-table hip, a warm start, the 1 deg joint-rate limit, the Fourier
+# smoothing of 10 harmonics a gait cycle), which
 # docs/optimizer.md's defaults table and consistent table compare with
-PLANNED = {"fitness": 0, "correct": 0, "warm_start": 1, "max_step": 1.0}
+PLANNED = {"fitness": 0, "correct": 0, "warm_start": 1, "max_step": 1.0, "harmonics": 10}
 
 
 def faithful_params(**kw):

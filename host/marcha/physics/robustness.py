@@ -1,8 +1,9 @@
 """The robustness set: one walk played in the nominal world and in perturbed ones.
 
-Cases: nominal; servos half as stiff (compliance slope 64 for the factory 32 the firmware keeps);
+Cases: nominal; servos half as stiff as set ("slope x2": the compliance slope the firmware writes,
+[app] servo_slope, acts as twice that);
 sole friction 0.5 and 1.0; leg link masses +10 % and -10 %; torso +10 %; 10 ms command latency;
-all combined (slope 64, friction 0.5, links +10 %, torso +10 %, latency 10 ms: each case's adverse
+all combined (slope x2, friction 0.5, links +10 %, torso +10 %, latency 10 ms: each case's adverse
 side). Each case is an independent World, so the cases run in a process pool.
 """
 from __future__ import annotations
@@ -14,7 +15,7 @@ from marcha.physics.world import Variant
 
 CASES = (
     Variant("nominal"),
-    Variant("slope 64", slope_factor=2.0),
+    Variant("slope x2", slope_factor=2.0),
     Variant("friction 0.5", friction=0.5),
     Variant("friction 1.0", friction=1.0),
     Variant("links +10 %", link_mass_scale=1.1),

@@ -28,7 +28,7 @@ SOLE_GEOMS = ("r_sole", "l_sole")
 class Variant:
     """A robustness perturbation of the nominal world (1.0 / None / 0 = nominal)."""
     name: str = "nominal"
-    slope_factor: float = 1.0          # compliance slope x factor (2.0: slope 64 for 32, servos half as stiff)
+    slope_factor: float = 1.0          # compliance slope x factor (2.0: servos half as stiff, e.g. 32 acting as 64)
     friction: float | None = None      # sole-floor friction (None: robot.toml [physics] friction)
     link_mass_scale: float = 1.0       # every leg link's mass (and inertia) x scale
     torso_mass_scale: float = 1.0      # the torso's mass (and inertia) x scale
