@@ -16,17 +16,20 @@ static app_instant_t bwin[APP_MAX_INSTANTS];
 void bench_app_setup(uint32_t idx)
 {
     app_marcha_planner_init(&bapl, &bport);
-    if (idx == 1u) {
+    {   /* the defaults with smoothing on (their harmonics are 0: no smoothing slice) */
         ps_record_t rec;
         int32_t *g = rec.values[HL_GROUP_GAIT], *a = rec.values[HL_GROUP_GA];
         bport.defaults(bport.ctx, HL_GROUP_GAIT, g);
         bport.defaults(bport.ctx, HL_GROUP_GA, a);
         for (uint8_t i = 0; i < HL_APP_PARAM_COUNT; i++) rec.values[HL_GROUP_APP][i] = hl_app_param_default[i];
-        g[GAIT_P_SAMPLES_PER_STEP] = 64;   /* T = 1 s: 15.625 ms samples, Tsd on that grid */
-        g[GAIT_P_T] = 1000000;
-        g[GAIT_P_TSD] = 12 * 15625;
-        g[GAIT_P_TSS] = 1000000 - 12 * 15625;
-        a[GAIT_GA_P_HARMONICS] = 16;
+        a[GAIT_GA_P_HARMONICS] = 10;   /* the source's 10 a gait cycle: h = 5 a window */
+        if (idx == 1u) {
+            g[GAIT_P_SAMPLES_PER_STEP] = 64;   /* T = 1 s: 15.625 ms samples, Tsd on that grid */
+            g[GAIT_P_T] = 1000000;
+            g[GAIT_P_TSD] = 12 * 15625;
+            g[GAIT_P_TSS] = 1000000 - 12 * 15625;
+            a[GAIT_GA_P_HARMONICS] = 16;
+        }
         if (bport.configure(bport.ctx, &rec) != 0) bapl.n = 0;   /* shows as n = 0: the case is void */
     }
     bport.begin(bport.ctx, 0u);

@@ -13,7 +13,7 @@ import click
 
 from marcha.bench.m4 import Target, fmt_t
 
-CASES = ((0, "the default window"),
+CASES = ((0, "the default window with smoothing on (harmonics 10; the defaults' 0 runs no smoothing slice)"),
          (1, "a window at the work bound (n x h = 512)"))
 
 

@@ -42,7 +42,7 @@ REGIONS: list[Region] = [
     # ---------------------------------------------------------------- docs/usage.md
     Region("docs/usage.md", "demo-summary", D.DEMO, D.demo, measured=True, source="make demo"),
     # x, y, yaw: with the defaults' sag feedback (sag_fb 100) the SITL walk varies from run to run
-    # (three runs: y 11.0 / 11.1 / 12.9 mm, x 88.1..89.2 mm, yaw 10.2..10.8 deg), likely as the
+    # (three runs before the planner's standing-pose fix: y 11.0 / 11.1 / 12.9 mm, x 88.1..89.2 mm), likely as the
     # present-position reads it fits follow the SITL's real-time scheduling
     Region("docs/usage.md", "demo-physics", D.DEMO_PHYSICS, D.demo_physics, measured=True,
            tol={"t": Tol(abs=0.05), **{k: Tol(abs=1.0) for k in ("h", "roll", "pitch")},

@@ -459,7 +459,7 @@ summary:
   records {records} over {steps} steps ({windows} planning windows); {optimized} instants optimized, {late} played late (reference pose)
   played ZMP (the trajectory sent to the servos, multi-body): error mean {p_mean} mm, max {p_max} mm over {p_ticks} servo ticks
   played ZMP inside the support polygon: {p_in} % of the ticks, smallest margin {p_margin} mm
-    (from the logged joint angles at the 10 ms servo ticks, interpolated as the firmware plays its goals, at the hip the logged CoM gives; the link centres' second differences, none across a record gap)
+    (from the logged joint angles at the 10 ms servo ticks, interpolated as the firmware plays its goals, at the hip the logged CoM gives; the link centres' second differences, none across a record gap; [app] sag_ff {sag_ff} %: the feed-forward's offsets taken off the logged goals (marcha.optimize.sag))
   played ZMP, point mass at the logged CoM: error mean {pm_mean} mm, max {pm_max} mm; inside {pm_in} %, smallest margin {pm_margin} mm
   planned acceleration (the optimizer's criterion), ZMP error before optimization: mean {b_mean} mm, max {b_max} mm
   planned acceleration (the optimizer's criterion), ZMP error after optimization:  mean {a_mean} mm, max {a_max} mm

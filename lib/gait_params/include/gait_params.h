@@ -53,7 +53,7 @@ typedef struct {
     int32_t lambda_q16;  /* lam: arithmetic crossover weight lambda (c1 = lambda p1 + (1 - lambda) p2) [0..1 1, x65536] */
     int32_t threshold_um;  /* threshold: stability gate: instants whose unoptimized ZMP is within this distance of the reference are kept [0..50 mm, x1000] */
     uint32_t seed;  /* seed: seed of the optimizer's random generator [0..4294967295 1, x1] */
-    uint16_t harmonics;  /* harmonics: harmonics of the truncated Fourier series that smooths each optimized joint trajectory [0..50 1, x1] */
+    uint16_t harmonics;  /* harmonics: harmonics of the truncated Fourier series that smooths each optimized joint trajectory (0: no smoothing, the optimized poses are played as they are) [0..50 1, x1] */
     int32_t conv_q16;  /* conv: convergence rule: stop when the population's fitness std is below conv * its mean (0: never) [0..1 1, x65536] */
     uint16_t nonuniform;  /* nonuniform: mutation: 0 = uniform redraw in the band (source), 1 = non-uniform c +- span*r*(1-g/gmax)^b [0..1 switch, x1] */
     uint16_t nonuniform_b;  /* nonuniform_b: exponent b of the non-uniform mutation [0..16 1, x1] */
@@ -136,7 +136,7 @@ enum {
 };
 
 #define GAIT_PARAMS_DEFAULT_INIT { 60000, 10000, 6u, 1000000, 700000, 300000, 212000, 0, 30000, 35360, 40000, -8000, 80u, 50000, 45416, -19, 13894, 34366, 13500, 72549, -2949, 38993, 1u, 166000, 10000, 20000 }
-#define GAIT_GA_PARAMS_DEFAULT_INIT { 12u, 12u, 262144, 393216, 1000, 8000, 52429, 6554, 26214, 1000, 20261213u, 10u, 3277, 0u, 2u, 1u, 0u, 0u, 10000, 1u, 0, 0, 1u, 1000, 1000, 1u, 0, 2u }
+#define GAIT_GA_PARAMS_DEFAULT_INIT { 12u, 12u, 262144, 393216, 1000, 8000, 52429, 6554, 26214, 1000, 20261213u, 0u, 3277, 0u, 2u, 1u, 0u, 0u, 10000, 1u, 0, 0, 1u, 1000, 1000, 1u, 0, 2u }
 /* the firmware's own limits (firmware_max of data/params.toml; below max: the host's offline
  * commands may go further, `marcha upload` may not) */
 #define GAIT_P_SAMPLES_PER_STEP_FIRMWARE_MAX 80u  /* samples_per_step, samples */
