@@ -51,7 +51,7 @@ def test_partial_file_fills_defaults_and_converts_units(tmp_path):
     assert w["gait"][names.index("Lp")] == 50000                     # mm -> um
     assert w["gait"][names.index("T")] == 1_000_000                  # default 1 s -> us
     assert w["ga"][[s.name for s in P.SPECS["ga"]].index("pop")] == 16
-    assert w["app"] == [1000, 500, 2, 1, 32, 32, 100, 100]                # link, ramp, log; servo margin, slope, punch; sag_ff, sag_fb
+    assert w["app"] == [1000, 500, 2, 1, 16, 32, 100, 100]                # link, ramp, log; servo margin, slope, punch; sag_ff, sag_fb
 
 
 @pytest.mark.parametrize("text, suffix, msg", [

@@ -176,8 +176,11 @@ def test_walk_logs_every_record_and_plots(sitl, tmp_path):
     # mass's beside it, the firmware's planned-acceleration figures after them, labelled; the played
     # ZMP is the playback model's at the firmware's ticks
     app = dict(zip([a["name"] for a in PROTOCOL.app_params], map(int, wl.meta["app_c_values"].split())))
-    assert len(app) == len(PROTOCOL.app_params) and app["sag_ff"] == 0     # the walk's [app] values, logged
-    s = summary(wl, polygons_for_log(wl))
+    sag_default = next(a["default"] for a in PROTOCOL.app_params if a["name"] == "sag_ff")
+    assert len(app) == len(PROTOCOL.app_params) and app["sag_ff"] == sag_default   # the walk's [app] values, logged
+    from marcha.cli.plot import planned_angles_for_log
+    q0, note = planned_angles_for_log(wl)        # as the CLI: the sag feed-forward's offsets taken off
+    s = summary(wl, polygons_for_log(wl), q_rad=q0, q_note=note)
     lines = r.output.splitlines()
     head = next(i for i, l in enumerate(lines) if l.startswith("played ZMP (the trajectory sent to the servos"))
     assert lines[head] == (f"played ZMP (the trajectory sent to the servos, multi-body): error mean "

@@ -286,6 +286,7 @@ def test_the_sag_feed_forward_is_taken_off_the_logged_goals(tmp_path):
     names = [a["name"] for a in PROTOCOL.app_params]
     app = {a["name"]: a["default"] for a in PROTOCOL.app_params}
     app["sag_ff"] = 100
+    app["servo_slope"] = 32          # the factory slope (the defaults' 16 halves the offsets)
     fill = lambda a: np.concatenate([a, np.repeat(a[-1:], w - n, axis=0)])
     g = fill(sag.compensate(ref, q, hip, app))
     assert np.degrees(np.abs(g[:n] - q).max()) > 2.0

@@ -93,8 +93,8 @@ def _metrics(tmp_path, name, text):
 
 def test_feed_forward_brings_the_physics_walk_closer_to_the_plan(tmp_path):
     # on the former defaults (the ZMP at the footprint's centre, 2 deg limit), sag_ff 0 / 100
-    off = _metrics(tmp_path, "off", "[gait]\nZy = 0.0\nZx = 0.0\n[ga]\nmax_step = 2.0\n[app]\nsag_ff = 0\nsag_fb = 0\n")
-    on = _metrics(tmp_path, "on", "[gait]\nZy = 0.0\nZx = 0.0\n[ga]\nmax_step = 2.0\n[app]\nsag_ff = 100\nsag_fb = 0\n")
+    off = _metrics(tmp_path, "off", "[gait]\nZy = 0.0\nZx = 0.0\n[ga]\nmax_step = 2.0\n[app]\nservo_slope = 32\nsag_ff = 0\nsag_fb = 0\n")
+    on = _metrics(tmp_path, "on", "[gait]\nZy = 0.0\nZx = 0.0\n[ga]\nmax_step = 2.0\n[app]\nservo_slope = 32\nsag_ff = 100\nsag_fb = 0\n")
     assert off["fell_at_s"] is None and on["fell_at_s"] is None
     assert off["swing_lift_mm"] < 6.0 < 8.5 < on["swing_lift_mm"]                 # of 10 mm planned
     assert on["forward_mm"] > off["forward_mm"] + 10.0
@@ -109,7 +109,7 @@ def _csv(path):
 
 def test_optimize_writes_the_goals_with_the_feed_forward(tmp_path):
     out = {}
-    for name, text in (("off", "[app]\nsag_ff = 0\nsag_fb = 0\n"), ("on", "[app]\nsag_ff = 100\nsag_fb = 0\n")):
+    for name, text in (("off", "[app]\nservo_slope = 32\nsag_ff = 0\nsag_fb = 0\n"), ("on", "[app]\nservo_slope = 32\nsag_ff = 100\nsag_fb = 0\n")):
         p = tmp_path / f"{name}.toml"
         p.write_text(text, encoding="utf-8")
         r = CliRunner().invoke(main, ["optimize", "--params", str(p), "--out", str(tmp_path / name), "--no-plots"])
@@ -124,7 +124,7 @@ def test_optimize_writes_the_goals_with_the_feed_forward(tmp_path):
     ps = default_params()
     ref = gait.reference(ps.gait)
     q = np.radians(a[:, jc])
-    want = np.degrees(sag.compensate(ref, q, a[:, 1:4], {"sag_ff": 100}))
+    want = np.degrees(sag.compensate(ref, q, a[:, 1:4], {"sag_ff": 100, "servo_slope": 32}))
     assert np.allclose(b[:, jc], want, atol=2e-3)                              # the CSV's 3 decimals
     assert np.abs(b[:, jc] - a[:, jc]).max() > 1.0                              # deg
 
@@ -150,7 +150,7 @@ def test_firmware_compliance_and_feed_forward_reach_the_physics_world(tmp_path):
     with its sag_ff; the physics world behind lib/dxl_sim walks accordingly (4 steps: the hip's
     planned travel is 90 mm)."""
     walks = {name: _sitl_physics_walk(tmp_path, name, app) for name, app in (
-        ("plain", "sag_ff = 0"), ("ff", "sag_ff = 100"), ("soft", "servo_slope = 64\nsag_ff = 0"),
+        ("plain", "servo_slope = 32\nsag_ff = 0"), ("ff", "servo_slope = 32\nsag_ff = 100"), ("soft", "servo_slope = 64\nsag_ff = 0"),
         ("soft_ff", "servo_slope = 64\nsag_ff = 100"))}
     assert "[app] 8 values uploaded and verified" in walks["ff"][2]
     x = {k: v[0] for k, v in walks.items()}

@@ -33,7 +33,7 @@ def _walk(slope_factor: float, fb: int):
     d = default_params()   # the 6-step IK walk of the former defaults (the ZMP at the footprint's centre)
     ps = d.__class__(d.gait.replace(Zy=0.0, Zx=0.0), d.ga)
     ref, q, hip = walk_joints(ps, "ik")
-    app = check_app_table({"sag_ff": 100, "sag_fb": fb})
+    app = check_app_table({"servo_slope": 32, "sag_ff": 100, "sag_fb": fb})   # the factory slope, as the world below
     traj = trajectory(ref, sag.compensate(ref, q, hip, app), hip, "ik", sag.feedback_inputs(ref, q, hip, app))
     v = Variant("soft", slope_factor=slope_factor, compliance=(1, 32, 32))
     pb = play(traj, v, stop_on_fall=False)

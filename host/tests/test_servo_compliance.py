@@ -15,15 +15,17 @@ from marcha.physics.servo import load_servo_params
 STEPS = [2, 4, 8, 16, 32, 64, 128]
 
 
-def test_defaults_are_the_ax18a_factory_values():
+def test_defaults_are_the_factory_margin_and_punch_and_one_slope_step_stiffer():
     spec = {a["name"]: a for a in app_param_specs()}
     fac = load_servo_params().factory
     assert spec["servo_margin"]["default"] == fac["cw_compliance_margin"] == fac["ccw_compliance_margin"] == 1
-    assert spec["servo_slope"]["default"] == fac["cw_compliance_slope"] == fac["ccw_compliance_slope"] == 32
+    assert fac["cw_compliance_slope"] == fac["ccw_compliance_slope"] == 32
+    # docs/physics.md "The defaults": one of the e-manual's steps stiffer than the factory slope
+    assert STEPS.index(spec["servo_slope"]["default"]) == STEPS.index(32) - 1
     assert spec["servo_punch"]["default"] == fac["punch"] == 32
     assert spec["servo_slope"]["values"] == STEPS
     app = check_app_table({})
-    assert (app["servo_margin"], app["servo_slope"], app["servo_punch"]) == (1, 32, 32)
+    assert (app["servo_margin"], app["servo_slope"], app["servo_punch"]) == (1, 16, 32)
 
 
 @pytest.mark.parametrize("field,value,words", [
@@ -95,7 +97,7 @@ def test_physics_play_takes_the_compliance_of_the_parameter_file(tmp_path):
         r = CliRunner().invoke(main, args)
         assert r.exit_code == 0, r.output
         out[name] = json.loads((tmp_path / name / "metrics.json").read_text(encoding="utf-8"))
-    assert out["default"]["servo_compliance"] == {"margin": 1, "slope": 32, "punch": 32}
+    assert out["default"]["servo_compliance"] == {"margin": 1, "slope": 16, "punch": 32}
     assert out["soft"]["servo_compliance"] == {"margin": 1, "slope": 128, "punch": 0}
     assert "slope 128, punch 0" in (tmp_path / "soft" / "metrics.txt").read_text(encoding="utf-8")
     # four times softer servos sag and lag more

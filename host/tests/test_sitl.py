@@ -68,7 +68,8 @@ def test_handshake_upload_plan_walk_logs_complete_and_in_order(sitl):
     fields = {f.name for f in PROTOCOL.by_name["LOG"].fields}
     assert all(set(l) == fields for l in logs)
     assert all(l["flags"] & 0x03 for l in logs)            # optimized or kept by the gate, never late
-    assert all(l["flags"] & SMOOTHED for l in logs)        # every window smoothed over what is known
+    smoothing = c.get_params(GA)[HARMONICS_INDEX] > 0       # the defaults: 0, no smoothing (docs/optimizer.md)
+    assert all(bool(l["flags"] & SMOOTHED) == smoothing for l in logs)   # each window smoothed, or none
     # the played-consistent defaults' gate keeps every reference pose (no generation run): the cycles only
     assert all(l["cycles"] > 0 for l in logs)
     # the walk goes forward: the ZMP reference ends ahead of where it started

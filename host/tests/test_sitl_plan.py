@@ -84,7 +84,9 @@ def test_sitl_sends_the_plans_goals(walked, plan_goals):
     tr, _ = walked
     c = compare.compare(tr, plan_goals)
     assert c["ticks"] == len(plan_goals) > 400
-    assert max(abs(v) for v in c["stand_diff"]) <= 1, c["stand_diff"]
+    # the stand carries no sag feed-forward, the plan's first tick does ([app] sag_ff 100 by default:
+    # up to 2 units at slope 16; 1 unit with sag_ff 0)
+    assert max(abs(v) for v in c["stand_diff"]) <= 2, c["stand_diff"]
     assert max(c["max_abs"]) <= 2, c["max_abs"]
     assert max(c["mean_abs"]) <= 0.3, c["mean_abs"]
 

@@ -176,7 +176,8 @@ def test_optimize_without_seeds_holds_the_ga_seed_against_the_targets(tmp_path):
 
 def test_slow_robustness_targets_on_a_short_walk_warn_and_name_the_worst_case(tmp_path):
     pf = tmp_path / "two.toml"
-    pf.write_text((REPO / "host/examples/walks_in_physics.toml").read_text(encoding="utf-8") + "\n[gait]\nk = 2\n")
+    text = (REPO / "host/examples/walks_in_physics.toml").read_text(encoding="utf-8")
+    pf.write_text(text.replace("[gait]\n", "[gait]\nk = 2\n", 1) if "[gait]\n" in text else text + "\n[gait]\nk = 2\n")
     r = CliRunner().invoke(main, ["physics", "robustness", str(pf), "--versus", "ik", "--out", str(tmp_path / "o")])
     assert r.exit_code == 0, r.output
     out = r.output
