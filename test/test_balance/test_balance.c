@@ -59,6 +59,14 @@ static bal_in_t single(int16_t step, uint8_t stance, uint32_t t_us, int32_t ex, 
     return i;
 }
 
+/* the default configuration, switched on, and the law's state at its start */
+static void started(bal_t *b, bal_config_t *c)
+{
+    bal_config_default(c);
+    c->on = 1;
+    bal_init(b, c);
+}
+
 static void test_off_is_nothing(void)
 {
     bal_config_t c;
@@ -78,10 +86,8 @@ static void test_off_is_nothing(void)
 static void test_a_forward_error_steps_forward_within_reach_and_hurries(void)
 {
     bal_config_t c;
-    bal_config_default(&c);
-    c.on = 1;
     bal_t b;
-    bal_init(&b, &c);
+    started(&b, &c);
     bal_out_t o;
     /* right stance, left swing: a 90 mm forward error over the whole swing */
     for (uint32_t t = 0; t <= 700000; t += 10000) {
@@ -103,10 +109,8 @@ static void test_a_forward_error_steps_forward_within_reach_and_hurries(void)
 static void test_the_swing_foot_never_comes_closer_than_sep_min(void)
 {
     bal_config_t c;
-    bal_config_default(&c);
-    c.on = 1;
     bal_t b;
-    bal_init(&b, &c);
+    started(&b, &c);
     bal_out_t o;
     /* right stance, left swing, an error towards the right (-y): the left foot would move inward */
     for (uint32_t t = 0; t <= 700000; t += 10000) {
@@ -120,10 +124,8 @@ static void test_the_swing_foot_never_comes_closer_than_sep_min(void)
 static void test_double_support_holds_while_the_com_lags(void)
 {
     bal_config_t c;
-    bal_config_default(&c);
-    c.on = 1;
     bal_t b;
-    bal_init(&b, &c);
+    started(&b, &c);
     bal_out_t o;
     bal_in_t i = single(2, 0, 0, 0, 0);
     i.phase = BAL_PHASE_DOUBLE;
