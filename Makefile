@@ -159,9 +159,10 @@ m4-tests: $(M4T_ELFS)
 # firmware itself on the emulated chip and prints PASS/FAIL per budget line (exit 2 when the harness
 # is broken, 1 when a budget line of a shipped configuration fails).
 BENCH_M4 := $(BUILD)/bench_m4
-# the SITL's sensor room (lib/sensor_sim) is no part of the firmware: left out of the bench image, so that the
-# static stack walk does not resolve the firmware's indirect calls to its functions
-BENCH_M4_SRCS := $(filter-out test/bench_m4/bench_native.c,$(wildcard test/bench_m4/*.c)) $(filter-out lib/sensor_sim/%,$(LIB_SRCS)) firmware/marcha_fw.c
+# the SITL's sensor room (lib/sensor_sim) is no part of the firmware: it is the bench board's plant in the
+# closed-loop walk (test/bench_m4/bench_fw.c), its cycles left out of the firmware's and its functions out of
+# the static stack walk's pointer targets (host/marcha/bench/memory.py), as lib/dxl_sim's servos are
+BENCH_M4_SRCS := $(filter-out test/bench_m4/bench_native.c,$(wildcard test/bench_m4/*.c)) $(LIB_SRCS) firmware/marcha_fw.c
 BENCH_M4_OBJS := $(patsubst %.c,$(BENCH_M4)/obj/%.o,$(BENCH_M4_SRCS))
 BENCH_M4_LDFLAGS := -mcpu=cortex-m4 -mthumb -mfloat-abi=soft -nostartfiles --specs=nano.specs \
                     -Wl,--gc-sections -Wl,-T,test/bench_m4/mk20dx256.ld -Wl,-Map,$(BENCH_M4)/bench.map

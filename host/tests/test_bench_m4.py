@@ -308,3 +308,48 @@ def test_ram_line_counts_every_static(built):
     assert ram["statics"] == 1648 + 76 + budgets.TEENSY_CORE_RAM + budgets.TEENSY_NEWLIB_RAM + budgets.TEENSY_WIRE_RAM
     assert ram["stack"] == 2100 + budgets.CORE_CALL_FRAMES and ram["irq"] == 3 * (36 + 96)
     assert ram["total"] == ram["statics"] + ram["stack"] + ram["irq"] and ram["budget"] == 49_152
+
+
+def test_closed_loop_walk_runs_the_sensors_and_the_balance_layer(built):
+    """The bench's closed-loop walk (bench_fw_boot(1): the IMU and soles ports on lib/sensor_sim) runs
+    the whole closed loop at the firmware's servo tick: SET_PARAMS queued before a poll build on each
+    other (balance 1 and bal_dead_mm 0 both reach the firmware), the gyro calibrates while the robot
+    stands, and once walking every tick has a valid estimate and the balance layer moves the goals
+    (its active flag; the leg IK of its offsets, the estimator and the law in the tick's profile)."""
+    from marcha.bench import fw_m4
+    elf, _ = built
+    tgt = bench_m4.Target(elf)
+    tgt.start_clock("bench_fw_cpu_cycles", ("bench_fw_cycles",), set())
+    tgt.call("bench_fw_boot", 1, counted=False)
+    tgt.call("bench_fw_init", 0)
+    bal, dead = fw_m4.app_field("balance"), fw_m4.app_field("bal_dead_mm")
+    for c in (fw_m4.CMD_HELLO, fw_m4.CMD_TORQUE, fw_m4.CMD_SET_APP | (bal << 24) | (1 << 8),
+              fw_m4.CMD_SET_APP | (dead << 24), fw_m4.CMD_PLAN):
+        tgt.call("bench_fw_send", c, counted=False)
+    started, planned, walking, profiles, sim_us, keepalive = False, False, [], [], 0, fw_m4.KEEPALIVE_US
+    for n in range(30_000):
+        r = tgt.call("bench_fw_poll", n)
+        state, ready, wait_us, active, est_flags, calibrated = r.out[0], r.out[6], r.out[7], r.out[14], r.out[15], r.out[16]
+        planned = planned or state != fw_m4.STATE_IDLE
+        assert state in (fw_m4.STATE_PLANNING, fw_m4.STATE_READY, fw_m4.STATE_WALKING) or not planned, (n, state)
+        tick = bool(r.by_function.get("app_servo_tick"))
+        busy = tick or r.by_function.get("app_plan_slice")
+        dt = max(1, int(r.cycles // 72) if busy else wait_us)
+        tgt.call("bench_fw_advance", dt, counted=False)
+        tgt.call("bench_fw_drain", 0, counted=False)
+        sim_us += dt
+        if sim_us >= keepalive:   # the host's keep-alive (the link times out after 1 s)
+            tgt.call("bench_fw_send", fw_m4.CMD_STATUS, counted=False)
+            keepalive += fw_m4.KEEPALIVE_US
+        if not started and state == fw_m4.STATE_READY and ready and calibrated:
+            tgt.call("bench_fw_send", fw_m4.CMD_START, counted=False)
+            started = True
+        if tick and state == fw_m4.STATE_WALKING:
+            walking.append((active, est_flags))
+            profiles.append(r.by_function)
+            if len(walking) == 20:
+                break
+    else:
+        raise AssertionError(f"the closed-loop walk did not reach 20 walking ticks (started {started})")
+    assert all(a == 1 and f & fw_m4.EST_ATTITUDE_COM == fw_m4.EST_ATTITUDE_COM for a, f in walking), walking
+    assert all(p.get("est_update") and p.get("bal_step") and p.get("ga_leg_ik") for p in profiles)

@@ -6,7 +6,14 @@
  * the CPU time of the poll in progress (bench_fw_cpu_cycles, written by the emulator when the board
  * reads the clock; the flash model's cycles of the firmware's own code, the simulated servos' and the
  * board's left out). What the firmware sends is decoded here (not counted): LOG records, their flags,
- * the late events. */
+ * the late events.
+ *
+ * The closed-loop walk (bench_fw_boot(1)): the board also wires the sensors' ports, the IMU's I2C and the
+ * soles' ADC, to lib/sensor_sim (the SITL's MPU-6050 register file and ADC, its synthetic signals from
+ * the joint goals the firmware last sent: the torso level and still, the soles carrying the weight the
+ * CoM's projection gives). Their bus time (a 14-byte I2C burst at 400 kHz, 390 us; the ADC's
+ * conversions) passes on the simulated clock, as the Teensy's blocking Wire transfer spends it; the
+ * register file's and the ADC's own code is the plant's, not counted. */
 #include "bench.h"
 
 #include "app_planner_marcha.h"
@@ -14,6 +21,8 @@
 #include "host_link.h"
 #include "marcha_fw.h"
 #include "robot_model.h"
+#include "robot_sensor_constants.h"
+#include "sensor_sim.h"
 
 static dxl_sim_t bench_fw_sim;
 static fw_board_t bench_fw_board;
@@ -23,6 +32,11 @@ static uint16_t bench_fw_rx_head, bench_fw_rx_tail;
 static uint8_t bench_fw_seq;
 static hl_decoder_t bench_fw_dec;
 static hl_frame_t bench_fw_frame;
+static sensor_sim_t bench_fw_sensors;
+/* the values the queued SET_PARAMS carry, per group (taken from the firmware at a group's first
+ * queued command after boot: the commands queued before a poll build on each other) */
+static int32_t bench_fw_staged[PS_GROUPS][PS_MAX_VALUES];
+static uint8_t bench_fw_staged_from_fw[PS_GROUPS];
 
 /* written by the emulator (host/marcha/bench/fw_m4.py) each time the board reads its clock: the
  * cycles the firmware's own code has run in the fw_poll in progress; 0 natively */
@@ -88,11 +102,22 @@ static void bench_fw_ee_update(uint16_t addr, uint8_t v)
     if (addr < FW_EEPROM_SIZE) bench_fw_ee[addr] = v;
 }
 
-/* not counted: the simulated servos, a blank EEPROM, the board, then fw_init (counted separately by
- * bench_fw_init) */
+/* the sensors' bus time on the simulated clock; their synthetic signals from the firmware's goals */
+static void bench_fw_sensor_advance(void *ctx, uint32_t us)
+{
+    (void)ctx;
+    dxl_sim_advance(&bench_fw_sim, us);
+}
+static void bench_fw_sensor_refresh(void *ctx, sensor_sim_t *s)
+{
+    (void)ctx;
+    sensor_sim_synth(s, fw_app()->goal, dxl_sim_now_us(&bench_fw_sim));
+}
+
+/* not counted: the simulated servos, a blank EEPROM, the board (idx 1: with the sensors), then
+ * fw_init (counted separately by bench_fw_init) */
 void bench_fw_boot(uint32_t idx)
 {
-    (void)idx;
     dxl_sim_init(&bench_fw_sim, FW_DXL_BAUD);
     for (uint8_t j = 0; j < MODEL_JOINTS; j++) {
         dxl_sim_add_servo(&bench_fw_sim, MODEL_SERVO_ID_RIGHT[j]);
@@ -103,6 +128,7 @@ void bench_fw_boot(uint32_t idx)
     bench_fw_tx_n = 0;
     bench_fw_seq = 0;
     bench_fw_cpu_cycles = 0;
+    for (uint32_t g = 0; g < PS_GROUPS; g++) bench_fw_staged_from_fw[g] = 0;
     hl_decoder_init(&bench_fw_dec);
     uint8_t *s = (uint8_t *)&bench_fw_seen;
     for (uint32_t i = 0; i < sizeof bench_fw_seen; i++) s[i] = 0;
@@ -116,6 +142,16 @@ void bench_fw_boot(uint32_t idx)
     bench_fw_board.led = 0;
     bench_fw_board.dxl = dxl_sim_port(&bench_fw_sim);
     bench_fw_board.estop_pin = 0;
+    bench_fw_board.imu = 0;
+    bench_fw_board.soles = 0;
+    if (idx == 1u) {
+        sensor_sim_init(&bench_fw_sensors, (uint8_t)MODEL_ADC_BITS, (uint8_t)MODEL_ADC_AVERAGING);
+        bench_fw_sensors.synth.seed = 1u;
+        bench_fw_sensors.advance = bench_fw_sensor_advance;
+        bench_fw_sensors.refresh = bench_fw_sensor_refresh;
+        bench_fw_board.imu = sensor_sim_i2c(&bench_fw_sensors);
+        bench_fw_board.soles = sensor_sim_adc(&bench_fw_sensors);
+    }
 }
 
 /* counted: the firmware's start-up (setup()'s fw_init) */
@@ -139,7 +175,8 @@ static void bench_fw_queue(uint8_t type, const hl_msg_t *m)
  * set to (int16_t)arg, the other fields as the firmware holds them; 7 the stability gate off in the
  * planner the firmware configured at PLAN (gate_um -1: no instant is kept, the GA searches at every
  * instant, as when replanning from a measured state that is off the reference; [ga] threshold's
- * range has no such value, so it is set in the planner's state, not sent) */
+ * range has no such value, so it is set in the planner's state, not sent); 8 SET_PARAMS of the app group
+ * with field (arg >> 16) set to (int16_t)arg */
 void bench_fw_send(uint32_t cmd_arg)
 {
     hl_msg_t m;
@@ -153,14 +190,19 @@ void bench_fw_send(uint32_t cmd_arg)
     case 3: bench_fw_queue(HL_MSG_START, &m); break;
     case 4: bench_fw_queue(HL_MSG_GET_STATUS, &m); break;
     case 5:
-    case 6: {
+    case 6:
+    case 8: {
         const app_t *a = fw_app();
-        const uint8_t g = cmd == 5u ? HL_GROUP_GA : HL_GROUP_GAIT;
+        const uint8_t g = cmd == 5u ? HL_GROUP_GA : cmd == 6u ? HL_GROUP_GAIT : HL_GROUP_APP;
+        if (!bench_fw_staged_from_fw[g]) {
+            for (uint8_t i = 0; i < a->params.count[g]; i++) bench_fw_staged[g][i] = a->params.values[g][i];
+            bench_fw_staged_from_fw[g] = 1;
+        }
         m.set_params.group = g;
         m.set_params.count = a->params.count[g];
-        for (uint8_t i = 0; i < m.set_params.count; i++) m.set_params.values[i] = a->params.values[g][i];
         const uint8_t field = (uint8_t)(arg >> 16);
-        if (field < m.set_params.count) m.set_params.values[field] = (int16_t)(arg & 0xFFFFu);
+        if (field < m.set_params.count) bench_fw_staged[g][field] = (int16_t)(arg & 0xFFFFu);
+        for (uint8_t i = 0; i < m.set_params.count; i++) m.set_params.values[i] = bench_fw_staged[g][i];
         bench_fw_queue(HL_MSG_SET_PARAMS, &m);
         break;
     }
@@ -178,12 +220,17 @@ void bench_fw_advance(uint32_t us)
 
 /* counted: one fw_poll (the firmware's loop()). out: state, ticks, the step played, the plan's step,
  * instants of it done, plan active, plan ready, us to the next tick (0 if due), the latest tick
- * lateness (us), plans late, steps, instants a step, host bytes the poll read, the sample period (us) */
+ * lateness (us), plans late, steps, instants a step, host bytes the poll read, the sample period (us),
+ * the balance layer's correction of the last tick (1: it moved the goals), the state estimate's flags,
+ * the IMU's gyro calibrated (the host starts a closed-loop walk once it is), the bus time the poll
+ * spent (us on the simulated clock: the servo bus's transfers, the sensors' I2C and ADC) */
 void bench_fw_poll(uint32_t idx)
 {
     (void)idx;
     const uint16_t tail0 = bench_fw_rx_tail;
+    const uint32_t bus0 = dxl_sim_now_us(&bench_fw_sim);
     fw_poll();
+    const uint32_t bus_us = dxl_sim_now_us(&bench_fw_sim) - bus0;
     const app_t *a = fw_app();
     const uint32_t now = bench_fw_micros();
     bench_out_n = 0u;
@@ -201,6 +248,10 @@ void bench_fw_poll(uint32_t idx)
     bench_out[bench_out_n++] = a->n_inst;
     bench_out[bench_out_n++] = (uint16_t)(bench_fw_rx_tail - tail0);   /* host bytes this poll read */
     bench_out[bench_out_n++] = (int32_t)a->inst_us;
+    bench_out[bench_out_n++] = a->balance.active;
+    bench_out[bench_out_n++] = (int32_t)a->sense.est.flags;
+    bench_out[bench_out_n++] = a->sense.imu.calibrated;
+    bench_out[bench_out_n++] = (int32_t)bus_us;
 }
 
 /* not counted: what the firmware sent so far (bench_fw_seen, in its order), then the walk's

@@ -15,7 +15,7 @@ from pathlib import Path
 from marcha.bench.fw_m4 import MODEL_NAMES, MODELS
 from marcha.bench.harness import F_CPU_HZ, RAM_BASE, RAM_SIZE
 from marcha.bench.report import (BUDGET_ACCURACY_UM, BUDGET_FITNESS_INSTR, BUDGET_SLICE_S, BUDGET_STEP_S,
-                                 BUDGET_WINDOW_SHARE, fmt_budget_s, fmt_t, verdict)
+                                 BUDGET_TICK_S, BUDGET_WINDOW_SHARE, fmt_budget_s, fmt_t, verdict)
 
 # The whole image's RAM: within 75 % of the MK20DX256's 64 KB (the closed loop's line: a 16 KB reserve
 # for what the measurement cannot see, the host link's and the sensors' buffers still to come)
@@ -128,6 +128,13 @@ def budgets(res, p, glue: tuple[int, int], pio_elf: Path | None = PIO_ELF) -> No
               f"records late, {seen['degraded_logs']} degraded; ticks at most {w['tick_late_max_us']} us behind; the "
               f"servo tick {t['instr']:,} instr, {t['s']['flash'] * 1e3:.2f} ms on the flash model "
               f"({t['s']['pess'] * 1e3:.2f} ms pessimistic)", ok)
+    for name, w in walks.items():
+        t = w["worst_tick"]
+        _line(figures, p, f"servo tick, {w['label']}: CPU (flash model) + bus time <= {BUDGET_TICK_S * 1e3:.0f} ms "
+              f"(the tick less a planner slice): worst {w['tick_total_ms']:.2f} ms ({w['tick_total_bus_us']} us on the "
+              f"buses; margin {100 * (1 - w['tick_total_ms'] * 1e-3 / BUDGET_TICK_S):+.0f} %); the tick's CPU at most "
+              f"{t['instr']:,} instr: {t['s']['cpi1.25'] * 1e3:.2f} ms at CPI 1.25, {t['s']['flash'] * 1e3:.2f} ms flash "
+              f"model, {t['s']['pess'] * 1e3:.2f} ms pessimistic", w["tick_total_ms"] * 1e-3 <= BUDGET_TICK_S)
     ram = image_ram(figures, glue, pio_elf)
     figures["image_ram"] = ram
     parts = (f"statics {ram['statics']:,} (portable core {ram['portable']:,} incl. lib/gait's cart-table memo "
@@ -152,7 +159,7 @@ def budgets(res, p, glue: tuple[int, int], pio_elf: Path | None = PIO_ELF) -> No
 def doc_figures(figures: dict) -> dict:
     """Flat figures for the docs' regions (marcha.codegen.docs reads them from figures.json)."""
     v: dict = {}
-    for key, p in (("defaults", "d"), ("full_search", "f")):
+    for key, p in (("defaults", "d"), ("full_search", "f"), ("closed_loop", "c")):
         w = figures.get("walks", {}).get(key)
         if not w:
             continue
@@ -170,6 +177,15 @@ def doc_figures(figures: dict) -> dict:
         v[f"{p}_tick_flash_ms"] = w["worst_tick"]["s"]["flash"] * 1e3
         v[f"{p}_tick_pess_ms"] = w["worst_tick"]["s"]["pess"] * 1e3
         v[f"{p}_tick_median_ms"] = w["tick_median_cycles"] / F_CPU_HZ * 1e3
+        v[f"{p}_tick_cpi125_ms"] = w["worst_tick"]["s"]["cpi1.25"] * 1e3
+        v[f"{p}_tick_total_ms"] = w["tick_total_ms"]
+        v[f"{p}_tick_bus_us"] = w["tick_total_bus_us"]
+        v[f"{p}_tick_ok"] = verdict(w["tick_total_ms"] * 1e-3 <= BUDGET_TICK_S)
+        v[f"{p}_walk_ticks"], v[f"{p}_balance_ticks"] = w["walk_ticks"], w["balance_ticks"]
+        v[f"{p}_estimate_ticks"] = w["estimate_ticks"]
+        v[f"{p}_closed_instr"] = w["closed_tick"]["instr"]
+        v[f"{p}_closed_flash_ms"] = w["closed_tick"]["s"]["flash"] * 1e3
+        v[f"{p}_closed_cpi125_ms"] = w["closed_tick"]["s"]["cpi1.25"] * 1e3
         for s in ("logs", "optimized_logs", "late_logs", "degraded_logs", "tick_late", "plan_late"):
             v[f"{p}_{s}"] = w["seen"][s]
         v[f"{p}_behind_us"] = w["tick_late_max_us"]
@@ -181,6 +197,11 @@ def doc_figures(figures: dict) -> dict:
         v[f"{p}_slice_ok"] = verdict(w["worst_slice"]["s"]["flash"] <= BUDGET_SLICE_S)
         v[f"{p}_late_ok"] = verdict(w["seen"]["tick_late"] == 0 and w["seen"]["plan_late"] == 0
                                     and w["seen"]["late_logs"] == 0)
+    d, c = figures.get("walks", {}).get("defaults"), figures.get("walks", {}).get("closed_loop")
+    if d and c:   # what the closed loop adds to the servo tick: its code, the divisions and the model's pose it calls
+        v["c_tick_growth_instr"] = c["worst_tick"]["instr"] - d["worst_tick"]["instr"]
+        v["c_tick_growth_flash_ms"] = (c["worst_tick"]["s"]["flash"] - d["worst_tick"]["s"]["flash"]) * 1e3
+        v["c_tick_growth_median_ms"] = (c["tick_median_cycles"] - d["tick_median_cycles"]) / F_CPU_HZ * 1e3
     ram = figures.get("image_ram")
     if ram:
         for k in ("statics", "portable", "glue", "core", "wire", "newlib", "gait_memo", "stack", "stack_painted", "irq",

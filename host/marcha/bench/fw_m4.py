@@ -19,12 +19,20 @@ from pathlib import Path
 
 from marcha.bench.harness import F_CPU_HZ, HarnessError, Run, Target
 from marcha.bench.memory import functions_in
+from marcha.device.logs import EST_ATTITUDE, EST_COM
 
 KEEPALIVE_US = 200_000          # the host's GET_STATUS period (link_timeout_ms 1000 by default)
 MAX_POLLS = 400_000
-CMD_HELLO, CMD_TORQUE, CMD_PLAN, CMD_START, CMD_STATUS, CMD_SET_GA, CMD_SET_GAIT, CMD_GATE_OFF = range(8)
+CMD_HELLO, CMD_TORQUE, CMD_PLAN, CMD_START, CMD_STATUS, CMD_SET_GA, CMD_SET_GAIT, CMD_GATE_OFF, CMD_SET_APP = range(9)
 STATE_IDLE, STATE_PLANNING, STATE_READY, STATE_WALKING = 0, 1, 2, 3
 STATE_NAMES = {0: "IDLE", 1: "PLANNING", 2: "READY", 3: "WALKING"}
+EST_ATTITUDE_COM = EST_ATTITUDE | EST_COM   # the estimate the balance layer acts on
+# the closed loop's own code at the servo tick (objects of the link map): the sensors' drivers, the
+# estimator, lib/app's sensing, balance and fall detection, lib/balance's law and the leg IK they call
+# (the servo tick calls ga_ik for nothing else); the model's pose that the balance layer and the sag
+# feedback both use is counted with the rest of the tick
+CLOSED_LOOP_CODE = ("lib/mpu6050/", "lib/soles/", "lib/estimator/", "lib/balance/", "app_sense.o", "app_balance.o",
+                    "app_fall.o", "ga_ik.o")
 # bench_fw_seen_out's order (bench_fw.c, bench_fw_seen)
 SEEN = ("logs", "flags_or", "late_logs", "optimized_logs", "degraded_logs", "tick_late", "plan_late", "walk_done",
         "max_log_cycles", "nacks", "bytes")
@@ -68,6 +76,12 @@ class Walk:
     tick_cycles: list = field(default_factory=list)
     worst_command_at: str = ""
     ticks: int = 0
+    walk_ticks: int = 0                             # ticks while WALKING
+    balance_ticks: int = 0                          # ... of them, ticks the balance layer moved the goals in
+    estimate_ticks: int = 0                         # ... ticks with the estimate's attitude and CoM valid
+    worst_closed: Work = field(default_factory=Work)   # the closed loop's own code in a tick, its worst
+    worst_tick_total_s: float = 0.0                 # a tick's CPU (flash model) + its bus time, the worst
+    worst_tick_total_bus_us: int = 0
     stack: int = 0                                  # deepest painted stack of fw_init and every poll
     stack_at: str = ""
     seen: dict = field(default_factory=dict)
@@ -101,20 +115,26 @@ def _firmware_work(r: Run, exclude: set[str]) -> Work:
 
 
 def walk(tgt: Target, map_path: Path, label: str = "defaults", ga: tuple[tuple[int, int], ...] = (),
-         gait: tuple[tuple[int, int], ...] = (), gate_off: bool = False) -> Walk:
-    """Boot the firmware, plan and walk the default gait (with the [ga] and [gait] fields in ga, gait
-    set by SET_PARAMS first, as (field index, C value); gate_off: the stability gate off once PLAN
-    has configured the planner), poll by poll until WALK_DONE."""
+         gait: tuple[tuple[int, int], ...] = (), gate_off: bool = False, app: tuple[tuple[int, int], ...] = (),
+         sensors: bool = False) -> Walk:
+    """Boot the firmware, plan and walk the default gait (with the [ga], [gait] and [app] fields in ga,
+    gait, app set by SET_PARAMS first, as (field index, C value); gate_off: the stability gate off once
+    PLAN has configured the planner; sensors: the board's IMU and soles wired to lib/sensor_sim), poll
+    by poll until WALK_DONE."""
     if not tgt.has("bench_fw_poll"):
         raise HarnessError("the bench image has no bench_fw_poll (test/bench_m4/bench_fw.c)")
-    exclude = functions_in(map_path, "lib/dxl_sim/") | {"bench_fw_micros", "bench_fw_cycles"}
+    # the plant's code (the simulated servos, the sensors' register file and ADC) is not the firmware's
+    exclude = (functions_in(map_path, "lib/dxl_sim/") | functions_in(map_path, "lib/sensor_sim/")
+               | {"bench_fw_micros", "bench_fw_cycles"})
     tgt.start_clock("bench_fw_cpu_cycles", ("bench_fw_cycles",), exclude)
+    closed = set().union(*(functions_in(map_path, part) for part in CLOSED_LOOP_CODE))
     w = Walk(label)
-    tgt.call("bench_fw_boot", 0, counted=False)
+    tgt.call("bench_fw_boot", 1 if sensors else 0, counted=False)
     r = tgt.call("bench_fw_init", 0)
     w.stack, w.stack_at = r.stack_bytes, "fw_init"
     queue = ([CMD_HELLO, CMD_TORQUE] + [CMD_SET_GA | (f << 24) | ((v & 0xFFFF) << 8) for f, v in ga]
-             + [CMD_SET_GAIT | (f << 24) | ((v & 0xFFFF) << 8) for f, v in gait] + [CMD_PLAN])
+             + [CMD_SET_GAIT | (f << 24) | ((v & 0xFFFF) << 8) for f, v in gait]
+             + [CMD_SET_APP | (f << 24) | ((v & 0xFFFF) << 8) for f, v in app] + [CMD_PLAN])
     for c in queue:
         tgt.call("bench_fw_send", c, counted=False)
     started = gate_done = False
@@ -123,7 +143,8 @@ def walk(tgt: Target, map_path: Path, label: str = "defaults", ga: tuple[tuple[i
     plan_step = 0
     for n in range(MAX_POLLS):
         r = tgt.call("bench_fw_poll", n)
-        state, ticks, _step, pstep, _done, _active, ready, wait_us, late_max, plans_late, steps, n_inst, rx, inst_us = r.out
+        (state, ticks, _step, pstep, _done, _active, ready, wait_us, late_max, plans_late, steps, n_inst, rx, inst_us,
+         bal_active, est_flags, imu_calibrated, bus_us) = r.out
         work = _firmware_work(r, exclude)
         if r.stack_bytes > w.stack:
             w.stack, w.stack_at = r.stack_bytes, f"poll {n}"
@@ -137,7 +158,17 @@ def walk(tgt: Target, map_path: Path, label: str = "defaults", ga: tuple[tuple[i
             kind += "+command"
         if kind.startswith("tick"):
             w.ticks += 1
+        if kind.startswith("tick") and state == STATE_WALKING:
+            w.walk_ticks += 1
+            w.balance_ticks += bal_active
+            w.estimate_ticks += (est_flags & EST_ATTITUDE_COM) == EST_ATTITUDE_COM
         if kind == "tick":
+            own = Work(sum(r.by_function.get(f, 0) for f in closed), sum(r.cycles_by_function.get(f, 0) for f in closed),
+                       sum(r.pess_by_function.get(f, 0) for f in closed))
+            if own.cycles > w.worst_closed.cycles:
+                w.worst_closed = own
+            if work.seconds("flash") + bus_us * 1e-6 > w.worst_tick_total_s:
+                w.worst_tick_total_s, w.worst_tick_total_bus_us = work.seconds("flash") + bus_us * 1e-6, bus_us
             w.tick_cycles.append(work.cycles)
             if work.cycles > w.worst_tick.cycles:
                 w.worst_tick = work
@@ -163,7 +194,7 @@ def walk(tgt: Target, map_path: Path, label: str = "defaults", ga: tuple[tuple[i
         if sim_us >= next_keepalive:
             tgt.call("bench_fw_send", CMD_STATUS, counted=False)
             next_keepalive += KEEPALIVE_US
-        if not started and state == STATE_READY and ready:
+        if not started and state == STATE_READY and ready and (imu_calibrated or not sensors):
             tgt.call("bench_fw_send", CMD_START, counted=False)
             started = True
         if started and state == STATE_IDLE:
@@ -178,6 +209,9 @@ def walk(tgt: Target, map_path: Path, label: str = "defaults", ga: tuple[tuple[i
     w.sim_s = sim_us / 1e6
     if not w.seen["walk_done"]:
         raise HarnessError(f"firmware walk ({label}): it ended without WALK_DONE ({w.seen})")
+    if sensors and (w.estimate_ticks < w.walk_ticks or (app_on(app) and w.balance_ticks == 0)):
+        raise HarnessError(f"firmware walk ({label}): the closed loop did not run: the estimate valid in "
+                           f"{w.estimate_ticks} and the balance layer active in {w.balance_ticks} of {w.walk_ticks} ticks")
     if w.seen["nacks"]:
         raise HarnessError(f"firmware walk ({label}): the firmware refused {w.seen['nacks']} command(s)")
     return w
@@ -196,17 +230,41 @@ def as_figures(w: Walk) -> dict:
     return {"label": w.label, "windows": windows, "worst": worst, "step_s": w.n_inst * w.inst_us * 1e-6,
             "worst_slice": {**_priced(w.worst_slice), "at": w.worst_slice_at},
             "worst_tick": _priced(w.worst_tick), "tick_median_cycles": ticks[len(ticks) // 2],
-            "tick_profile": w.worst_tick_profile, "ticks": w.ticks,
+            "tick_profile": w.worst_tick_profile, "ticks": w.ticks, "walk_ticks": w.walk_ticks,
+            "balance_ticks": w.balance_ticks, "estimate_ticks": w.estimate_ticks,
+            "closed_tick": _priced(w.worst_closed), "tick_total_ms": w.worst_tick_total_s * 1e3,
+            "tick_total_bus_us": w.worst_tick_total_bus_us,
             "worst_command": {**_priced(w.worst_command), "at": w.worst_command_at},
             "stack": w.stack, "stack_at": w.stack_at, "seen": w.seen, "tick_late_max_us": w.tick_late_max_us,
             "plans_late": w.plans_late, "steps": w.steps, "n_inst": w.n_inst, "sim_s": w.sim_s}
 
 
-# the walks bench-m4 runs: the defaults, and a full search (the gate off: the GA at every instant)
-# on a shorter walk of the default gait ([gait] k 3: 4 windows, the two middle ones whole steps)
+def app_field(name: str) -> int:
+    """The index of an [app] field in the app group (protocol.toml's order)."""
+    from marcha.gait.paramfile import app_param_specs
+
+    return [a["name"] for a in app_param_specs()].index(name)
+
+
+def app_on(app: tuple[tuple[int, int], ...]) -> bool:
+    return any(f == app_field("balance") and v for f, v in app)
+
+
+# the walks bench-m4 runs: the defaults, a full search (the gate off: the GA at every instant) on a
+# shorter walk of the default gait ([gait] k 3: 4 windows, the two middle ones whole steps), and the
+# closed loop: the sensors wired, the balance layer on with its dead band 0, so that it corrects at
+# every tick (the hip and both feet through the leg IK), the defaults' gait
 WALKS = (("defaults", "the defaults", {}),
          ("full_search", "full search (the stability gate failing at every instant; [gait] k 3)",
-          {"gait": ((2, 3),), "gate_off": True}))
+          {"gait": ((2, 3),), "gate_off": True}),
+         ("closed_loop", "the closed loop (IMU and soles, the estimate, [app] balance 1 with bal_dead_mm 0)",
+          {"sensors": True, "app": "closed"}))
+
+
+def _walk_kw(kw: dict) -> dict:
+    if kw.get("app") == "closed":
+        kw = {**kw, "app": ((app_field("balance"), 1), (app_field("bal_dead_mm"), 0))}
+    return kw
 
 
 def run_walks(tgt: Target, map_path: Path, p) -> dict:
@@ -215,7 +273,7 @@ def run_walks(tgt: Target, map_path: Path, p) -> dict:
 
     out = {}
     for key, label, kw in WALKS:
-        w = as_figures(walk(tgt, map_path, label, **kw))
+        w = as_figures(walk(tgt, map_path, label, **_walk_kw(kw)))
         out[key] = w
         p("")
         p(f"  the firmware on the chip, {label}: {w['steps']} steps of {w['n_inst']} instants, {w['ticks']} ticks, "
@@ -229,6 +287,13 @@ def run_walks(tgt: Target, map_path: Path, p) -> dict:
         p(f"    longest servo tick (lib/app's tick: interpolation, sag feedback, bus, LOG): {t['instr']:,} instr  "
           f"{fmt_t(t['instr'], t['cycles'], t['pess'])}; median {w['tick_median_cycles'] / F_CPU_HZ * 1e3:.2f} ms")
         p("      by function: " + ", ".join(f"{f} {n:,}" for f, n in w["tick_profile"]))
+        if w["walk_ticks"] and w["estimate_ticks"]:
+            cl = w["closed_tick"]
+            p(f"    the closed loop: the estimate valid in {w['estimate_ticks']} and the balance layer correcting in "
+              f"{w['balance_ticks']} of {w['walk_ticks']} walking ticks; its own code in a tick at most {cl['instr']:,} "
+              f"instr  {fmt_t(cl['instr'], cl['cycles'], cl['pess'])}")
+        p(f"    worst servo tick, CPU (flash model) + bus time: {w['tick_total_ms']:.2f} ms "
+          f"({w['tick_total_bus_us']} us of it on the buses)")
         p(f"    longest poll with a host command: {c['instr']:,} instr  {fmt_t(c['instr'], c['cycles'], c['pess'])}  ({c['at']})")
         p(f"    deepest stack (painted): {w['stack']:,} B ({w['stack_at']})")
     return out

@@ -129,8 +129,8 @@ def static_stack_bounds(obj_dir: Path, entries, any_indirect=()) -> dict[str, tu
     # possible targets of a function-pointer call
     taken_short: set = set()
     for obj in sorted(obj_dir.rglob("*.o")):
-        if "bench_m4" in str(obj.relative_to(obj_dir)):
-            continue  # the harness takes addresses only to keep code linked
+        if "bench_m4" in str(obj.relative_to(obj_dir)) or "lib/sensor_sim" in str(obj.relative_to(obj_dir)):
+            continue  # the harness takes addresses only to keep code linked; lib/sensor_sim is its plant
         rel = subprocess.run(["arm-none-eabi-objdump", "-r", str(obj)], capture_output=True, text=True).stdout
         for line in rel.splitlines():
             parts = line.split()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from marcha.bench.harness import (CPI, CPI_PESSIMISTIC, F_CPU_HZ, FLASH_HZ, FLASH_SIZE, FMC_MISS_STALL,
                                   FMC_MISS_STALL_WORST, FMC_RATIO, FMC_SETS, FMC_WAYS, REFILL, Target)
+from marcha.gait.playback import TICK_S
 from marcha.bench.memory import (INDIRECT_TARGETS, largest_symbols, map_groups, section_sizes,
                                  stack_usage_files, static_stack_bounds)
 
@@ -12,6 +13,9 @@ BUDGET_STEP_S = 0.5            # within 50 % of a 1 s step
 BUDGET_WINDOW_SHARE = 0.5      # the firmware's planner window within 50 % of the default step
 BUDGET_SLICE_S = 0.002         # one planner slice (issue 16: the servo tick and the link never wait)
 BUDGET_ACCURACY_UM = 100       # 0.1 mm on sole points, CoM and ZMP
+# a servo tick, its CPU (flash model) and its bus time (the servo bus; with the sensors their I2C
+# burst and ADC reads) within the tick period less one planner slice: a slice still fits between ticks
+BUDGET_TICK_S = TICK_S - BUDGET_SLICE_S
 
 
 def fmt_n(n: int) -> str:

@@ -273,21 +273,23 @@ ends is {vend:.4f} mm/s, its acceleration 0; the baseline is {b_mean:.2f} mm mea
 | servo tick encoding (joint map + SYNC_WRITE of 10 goals, 38 bytes) | {servo_tick:,} | {servo_tick_us:.1f} us | {servo_tick_cm_us:.1f} us |
 """, _bench, measured=True, source="make bench-m4"),
     Region("docs/performance.md", "walks", """
-| the firmware on the chip | the defaults | full search (the gate failing at every instant) |
-|---|---:|---:|
-| windows (steps planned), worst | {d_win_n}, window {d_win_worst} ({d_win_instr:,} instructions) | {f_win_n}, window {f_win_worst} ({f_win_instr:,} instructions) |
-| worst window at CPI 1.0 (margin to 0.5 s) | {d_win_cpi1_s:.3f} s ({d_win_cpi1_margin:+.0f} %) | {f_win_cpi1_s:.3f} s ({f_win_cpi1_margin:+.0f} %) |
-| at CPI 1.25 | {d_win_cpi125_s:.3f} s ({d_win_cpi125_margin:+.0f} %) | {f_win_cpi125_s:.3f} s ({f_win_cpi125_margin:+.0f} %) |
-| **by the flash model** | **{d_win_flash_s:.3f} s ({d_win_flash_margin:+.0f} %)** | **{f_win_flash_s:.3f} s ({f_win_flash_margin:+.0f} %)** |
-| at the pessimistic end | {d_win_pess_s:.3f} s ({d_win_pess_margin:+.0f} %) | {f_win_pess_s:.3f} s ({f_win_pess_margin:+.0f} %) |
-| worst slice at CPI 1.0 / 1.25 (margin to 2 ms) | {d_slice_cpi1_ms:.2f} / {d_slice_cpi125_ms:.2f} ms ({d_slice_cpi125_margin:+.0f} %) | {f_slice_cpi1_ms:.2f} / {f_slice_cpi125_ms:.2f} ms ({f_slice_cpi125_margin:+.0f} %) |
-| **worst slice by the flash model** | **{d_slice_flash_ms:.2f} ms ({d_slice_flash_margin:+.0f} %)**: {d_slice_at} | **{f_slice_flash_ms:.2f} ms ({f_slice_flash_margin:+.0f} %)**: {f_slice_at} |
-| worst slice at the pessimistic end | {d_slice_pess_ms:.2f} ms ({d_slice_pess_margin:+.0f} %) | {f_slice_pess_ms:.2f} ms ({f_slice_pess_margin:+.0f} %) |
-| servo tick (lib/app's: interpolation, sag feedback, bus, LOG), worst / median, flash model | {d_tick_instr:,} instructions, {d_tick_flash_ms:.2f} / {d_tick_median_ms:.2f} ms | {f_tick_instr:,} instructions, {f_tick_flash_ms:.2f} / {f_tick_median_ms:.2f} ms |
-| LOG records: optimized, degraded, late | {d_logs} records: {d_optimized_logs}, {d_degraded_logs}, {d_late_logs} | {f_logs} records: {f_optimized_logs}, {f_degraded_logs}, {f_late_logs} |
-| longest poll with a host command (flash model) | {d_cmd_flash_ms:.2f} ms: {d_cmd_at} | {f_cmd_flash_ms:.2f} ms: {f_cmd_at} |
-| TICK_LATE, PLAN_LATE events; ticks at most ... behind | {d_tick_late}, {d_plan_late}; {d_behind_us} us | {f_tick_late}, {f_plan_late}; {f_behind_us} us |
-| deepest stack (painted, fw_init and every fw_poll) | {d_stack:,} B | {f_stack:,} B |
+| the firmware on the chip | the defaults | full search (the gate failing at every instant) | the closed loop (sensors, balance at every tick) |
+|---|---:|---:|---:|
+| windows (steps planned), worst | {d_win_n}, window {d_win_worst} ({d_win_instr:,} instructions) | {f_win_n}, window {f_win_worst} ({f_win_instr:,} instructions) | {c_win_n}, window {c_win_worst} ({c_win_instr:,} instructions) |
+| worst window at CPI 1.0 (margin to 0.5 s) | {d_win_cpi1_s:.3f} s ({d_win_cpi1_margin:+.0f} %) | {f_win_cpi1_s:.3f} s ({f_win_cpi1_margin:+.0f} %) | {c_win_cpi1_s:.3f} s ({c_win_cpi1_margin:+.0f} %) |
+| at CPI 1.25 | {d_win_cpi125_s:.3f} s ({d_win_cpi125_margin:+.0f} %) | {f_win_cpi125_s:.3f} s ({f_win_cpi125_margin:+.0f} %) | {c_win_cpi125_s:.3f} s ({c_win_cpi125_margin:+.0f} %) |
+| **by the flash model** | **{d_win_flash_s:.3f} s ({d_win_flash_margin:+.0f} %)** | **{f_win_flash_s:.3f} s ({f_win_flash_margin:+.0f} %)** | **{c_win_flash_s:.3f} s ({c_win_flash_margin:+.0f} %)** |
+| at the pessimistic end | {d_win_pess_s:.3f} s ({d_win_pess_margin:+.0f} %) | {f_win_pess_s:.3f} s ({f_win_pess_margin:+.0f} %) | {c_win_pess_s:.3f} s ({c_win_pess_margin:+.0f} %) |
+| worst slice at CPI 1.0 / 1.25 (margin to 2 ms) | {d_slice_cpi1_ms:.2f} / {d_slice_cpi125_ms:.2f} ms ({d_slice_cpi125_margin:+.0f} %) | {f_slice_cpi1_ms:.2f} / {f_slice_cpi125_ms:.2f} ms ({f_slice_cpi125_margin:+.0f} %) | {c_slice_cpi1_ms:.2f} / {c_slice_cpi125_ms:.2f} ms ({c_slice_cpi125_margin:+.0f} %) |
+| **worst slice by the flash model** | **{d_slice_flash_ms:.2f} ms ({d_slice_flash_margin:+.0f} %)**: {d_slice_at} | **{f_slice_flash_ms:.2f} ms ({f_slice_flash_margin:+.0f} %)**: {f_slice_at} | **{c_slice_flash_ms:.2f} ms ({c_slice_flash_margin:+.0f} %)**: {c_slice_at} |
+| worst slice at the pessimistic end | {d_slice_pess_ms:.2f} ms ({d_slice_pess_margin:+.0f} %) | {f_slice_pess_ms:.2f} ms ({f_slice_pess_margin:+.0f} %) | {c_slice_pess_ms:.2f} ms ({c_slice_pess_margin:+.0f} %) |
+| servo tick (lib/app's: interpolation, sag feedback, bus, LOG), worst / median, flash model | {d_tick_instr:,} instructions, {d_tick_flash_ms:.2f} / {d_tick_median_ms:.2f} ms | {f_tick_instr:,} instructions, {f_tick_flash_ms:.2f} / {f_tick_median_ms:.2f} ms | {c_tick_instr:,} instructions, {c_tick_flash_ms:.2f} / {c_tick_median_ms:.2f} ms |
+| LOG records: optimized, degraded, late | {d_logs} records: {d_optimized_logs}, {d_degraded_logs}, {d_late_logs} | {f_logs} records: {f_optimized_logs}, {f_degraded_logs}, {f_late_logs} | {c_logs} records: {c_optimized_logs}, {c_degraded_logs}, {c_late_logs} |
+| longest poll with a host command (flash model) | {d_cmd_flash_ms:.2f} ms: {d_cmd_at} | {f_cmd_flash_ms:.2f} ms: {f_cmd_at} | {c_cmd_flash_ms:.2f} ms: {c_cmd_at} |
+| servo tick, CPU (flash model) + bus time, worst (margin to 8 ms: the tick less a slice) | {d_tick_total_ms:.2f} ms ({d_tick_bus_us} us bus) | {f_tick_total_ms:.2f} ms ({f_tick_bus_us} us bus) | {c_tick_total_ms:.2f} ms ({c_tick_bus_us} us bus) |
+| what the closed loop adds to the servo tick: the worst tick over the defaults' worst (the median's growth); of it, its own code (sensors' drivers, estimator, balance, fall check, leg IK; the rest is the 64-bit divisions and the model's pose it calls), worst, CPI 1.25 / flash model | | | +{c_tick_growth_instr:,} instructions, +{c_tick_growth_flash_ms:.2f} ms by the flash model (median +{c_tick_growth_median_ms:.2f} ms); own code {c_closed_instr:,} instructions, {c_closed_cpi125_ms:.2f} / {c_closed_flash_ms:.2f} ms; the balance layer correcting in {c_balance_ticks} of {c_walk_ticks} walking ticks |
+| TICK_LATE, PLAN_LATE events; ticks at most ... behind | {d_tick_late}, {d_plan_late}; {d_behind_us} us | {f_tick_late}, {f_plan_late}; {f_behind_us} us | {c_tick_late}, {c_plan_late}; {c_behind_us} us |
+| deepest stack (painted, fw_init and every fw_poll) | {d_stack:,} B | {f_stack:,} B | {c_stack:,} B |
 """, _bench, measured=True, source="make bench-m4"),
     Region("docs/performance.md", "budgets", """
 | budget | measured | verdict |
@@ -297,8 +299,10 @@ ends is {vend:.4f} mm/s, its acceleration 0; the baseline is {b_mean:.2f} mm mea
 | replanning of one step (50 instants, gate and early stop off) within 0.5 s | joint genes {replan_step_s:.3f} s at CPI 1.25, {replan_step_cm_s:.3f} s by the flash model, {replan_step_pess_s:.3f} s at the pessimistic end; IK mode {replan_step_ik_s:.3f} / {replan_step_ik_cm_s:.3f} / {replan_step_ik_pess_s:.3f} s | {v_step} on the flash model |
 | the firmware's planner window, the defaults, within 50 % of its step | worst of {d_win_n} windows: {d_win_cpi125_s:.3f} s at CPI 1.25, {d_win_flash_s:.3f} s by the flash model | {d_win_ok} |
 | the firmware's planner window, full search, within 50 % of its step | worst of {f_win_n} windows: {f_win_cpi125_s:.3f} s at CPI 1.25, {f_win_flash_s:.3f} s by the flash model | {f_win_ok} |
-| every planner slice <= 2 ms | the defaults {d_slice_flash_ms:.2f} ms, full search {f_slice_flash_ms:.2f} ms by the flash model | {d_slice_ok}, {f_slice_ok} |
-| the walk on the chip: no tick a whole tick late, no plan late | the defaults {d_tick_late} / {d_plan_late}; full search {f_tick_late} / {f_plan_late}, {f_degraded_logs} of {f_logs} instants degraded | {d_late_ok}, {f_late_ok} |
+| the firmware's planner window, the closed loop, within 50 % of its step | worst of {c_win_n} windows: {c_win_cpi125_s:.3f} s at CPI 1.25, {c_win_flash_s:.3f} s by the flash model | {c_win_ok} |
+| every planner slice <= 2 ms | the defaults {d_slice_flash_ms:.2f} ms, full search {f_slice_flash_ms:.2f} ms, the closed loop {c_slice_flash_ms:.2f} ms by the flash model | {d_slice_ok}, {f_slice_ok}, {c_slice_ok} |
+| a servo tick's CPU (flash model) and bus time <= 8 ms (the 10 ms tick less a slice) | the defaults {d_tick_total_ms:.2f} ms, full search {f_tick_total_ms:.2f} ms, the closed loop {c_tick_total_ms:.2f} ms (its CPU {c_tick_cpi125_ms:.2f} ms at CPI 1.25, {c_tick_flash_ms:.2f} ms by the flash model) | {d_tick_ok}, {f_tick_ok}, {c_tick_ok} |
+| the walk on the chip: no tick a whole tick late, no plan late | the defaults {d_tick_late} / {d_plan_late}; full search {f_tick_late} / {f_plan_late}, {f_degraded_logs} of {f_logs} instants degraded; the closed loop {c_tick_late} / {c_plan_late} | {d_late_ok}, {f_late_ok}, {c_late_ok} |
 | the whole image's RAM <= 75 % of 64 KB ({ram_budget:,} B) | statics {ram_statics:,} B + stack {ram_stack:,} B + interrupt frames {ram_irq:,} B = {ram_total:,} B ({ram_pct:.0f} % of 64 KB) | {ram_ok} |
 | accuracy vs the double model <= 0.1 mm on soles, CoM, ZMP | default gait ({n_gait} samples) and {n_pose} model poses: worst {acc_sole:.1f} um sole, {acc_com:.1f} um CoM, {acc_zmp:.1f} um ZMP | {v_acc} |
 
@@ -326,7 +330,7 @@ ends is {vend:.4f} mm/s, its acceleration 0; the baseline is {b_mean:.2f} mm mea
 | the Teensy core (USB buffers and descriptors, Serial1's buffers) | {ram_core:,} | the real `pio run -e teensy31` link (platform teensy 5.2.0, core 1.62), a stated constant |
 | the Wire library (`Wire`, `Wire1`: 188 B each) | {ram_wire:,} | its source compiled for the MK20DX256, a stated constant |
 | newlib (the C library the core links) | {ram_newlib:,} | the same link, a stated constant |
-| the stack: the deepest painted path ({ram_stack_painted:,} B over `fw_init` and every `fw_poll` of both walks) + the core's `main`/`loop` frames ({ram_core_frames} B, taken) | {ram_stack:,} | the firmware on the chip |
+| the stack: the deepest painted path ({ram_stack_painted:,} B over `fw_init` and every `fw_poll` of the three walks) + the core's `main`/`loop` frames ({ram_core_frames} B, taken) | {ram_stack:,} | the firmware on the chip |
 | interrupt frames: {ram_irq_levels} nested levels (USB, Serial1, SysTick) x (36 B exception frame + 96 B handler, taken) | {ram_irq:,} | the Teensy core's priorities |
 | **total** | **{ram_total:,}** | of {ram_budget:,} B (75 % of 64 KB): {ram_ok} |
 
