@@ -1,6 +1,6 @@
 """Host commands over the link against a scripted fake firmware on a pty.
 
-The fake (FakeFirmware below) speaks marcha.device.link's frames and exists only for the host-side
+The fake (FakeFirmware below) speaks marcha.device.codec's frames and exists only for the host-side
 paths that need exact control: a link that drops after record N, a device that never answers,
 a NACK on a chosen request. The happy paths and the firmware's own NACKs are tested against the
 real SITL firmware in test_cli_sitl.py.
@@ -13,10 +13,11 @@ import threading
 import time
 import tty
 
-from marcha.device import link
+from marcha.device import codec
+from marcha.device.protocol import PROTOCOL
 from marcha.gait import params as P
 
-PR = link.PROTOCOL
+PR = PROTOCOL
 ST = PR.state
 
 
@@ -50,7 +51,7 @@ class FakeFirmware:
             return
         with self._wlock:
             try:
-                os.write(self.master, link.encode_frame(PR.by_name[name].id, seq, link.pack(name, **fields)))
+                os.write(self.master, codec.encode_frame(PR.by_name[name].id, seq, codec.pack(name, **fields)))
             except OSError:
                 pass
 
@@ -65,7 +66,7 @@ class FakeFirmware:
                     pass
 
     def _run(self):
-        dec = link.FrameDecoder()
+        dec = codec.FrameDecoder()
         while self._alive:
             try:
                 r, _, _ = select.select([self.master], [], [], 0.02)
@@ -73,9 +74,9 @@ class FakeFirmware:
             except OSError:
                 return
             for fr in dec.feed(data):
-                if isinstance(fr, link.ProtocolError):
+                if isinstance(fr, codec.ProtocolError):
                     continue
-                name, f = link.unpack(fr.type, fr.payload)
+                name, f = codec.unpack(fr.type, fr.payload)
                 self.received.append(name)
                 self.frames.append((name, fr.seq))
                 if not self.silent and name not in self.ignore:

@@ -10,7 +10,7 @@ from marcha.gait import paramfile
 from marcha.gait import params as P
 from marcha.cli import main
 from marcha.gait.paramfile import ParamFileRejected, defaults_toml, load_param_file
-from marcha.device.link import PROTOCOL
+from marcha.device.protocol import PROTOCOL
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
@@ -135,7 +135,7 @@ def test_seed_travels_as_its_uint32_bit_pattern(tmp_path):
     i = [s.name for s in P.SPECS["ga"]].index("seed")
     wire = pf.wire_values()["ga"][i]
     assert wire == -1                                          # fits SET_PARAMS's int32 (no struct.error)
-    from marcha.device.link import pack
+    from marcha.device.codec import pack
     pack("STAGE_PARAMS", group=1, values=pf.wire_values()["ga"])
     assert paramfile.c_int("ga", i, wire) == 4294967295       # what `marcha info` shows
     assert paramfile.c_int("ga", i, 2 ** 31 - 1) == 2 ** 31 - 1

@@ -8,7 +8,8 @@ import pytest
 from click.testing import CliRunner
 
 from marcha.cli import main
-from marcha.device.link import PROTOCOL, Client
+from marcha.device.link import Client
+from marcha.device.protocol import PROTOCOL
 from marcha.device.sitl import Sitl, build
 
 APP = PROTOCOL.param_groups.index("app")

@@ -16,7 +16,7 @@ from click.testing import CliRunner
 from marcha.gait import params as P
 from marcha.gait import paramfile
 from marcha.cli import main
-from marcha.device.link import PROTOCOL
+from marcha.device.protocol import PROTOCOL
 from marcha.cli.plot import polygons_for_log
 from marcha.device.logs import played_zmp, read_log
 from marcha.device.log_report import summary

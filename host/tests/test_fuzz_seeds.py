@@ -6,7 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from marcha.device.link import PROTOCOL, FrameDecoder, ProtocolError
+from marcha.device.codec import FrameDecoder, ProtocolError
+from marcha.device.protocol import PROTOCOL
 
 REPO = Path(__file__).resolve().parents[2]
 APP = REPO / "test" / "fuzz" / "corpus_app"

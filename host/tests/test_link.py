@@ -7,11 +7,13 @@ from cobs import cobs
 
 from marcha.codegen import protocol_c, protocol_vectors
 from marcha.device import link
-from marcha.device.link import PROTOCOL, FrameDecoder, ProtocolError, encode_frame, pack, unpack
+from marcha.device import codec
+from marcha.device.codec import FrameDecoder, ProtocolError, encode_frame, pack, unpack
+from marcha.device.protocol import PROTOCOL, PROTOCOL_FILE, load_protocol
 
 
 def test_crc_is_ccitt_false_check_value():
-    assert link.crc16(b"123456789") == 0x29B1
+    assert codec.crc16(b"123456789") == 0x29B1
 
 
 def test_frame_layout_by_hand():
@@ -19,14 +21,14 @@ def test_frame_layout_by_hand():
     raw = cobs.decode(wire[:-1])
     assert wire[-1] == 0 and 0 not in wire[:-1]
     assert raw[:4] == bytes([0x08, 5, 1, 1])
-    assert int.from_bytes(raw[4:], "big") == link.crc16(bytes([0x08, 5, 1, 1]))
+    assert int.from_bytes(raw[4:], "big") == codec.crc16(bytes([0x08, 5, 1, 1]))
 
 
 @pytest.mark.parametrize("name,seq,fields", protocol_vectors.vector_messages(), ids=lambda v: str(v) if isinstance(v, str) else None)
 def test_good_vectors_round_trip(name, seq, fields):
     payload = pack(name, **fields)
     frames = list(FrameDecoder().feed(encode_frame(PROTOCOL.by_name[name].id, seq, payload)))
-    assert len(frames) == 1 and isinstance(frames[0], link.Frame)
+    assert len(frames) == 1 and isinstance(frames[0], codec.Frame)
     f = frames[0]
     assert (f.type, f.seq, f.payload) == (PROTOCOL.by_name[name].id, seq, payload)
     got_name, got = unpack(f.type, f.payload)
@@ -134,12 +136,12 @@ def test_client_alive_follows_the_reader_thread():
 
 def test_fixed_arrays_pack_unpack_and_range_check(tmp_path):
     """`type[N]` fields: always N elements on the wire, each checked against min/max."""
-    text = link.PROTOCOL_FILE.read_text().replace(
+    text = PROTOCOL_FILE.read_text().replace(
         '{ name = "on", type = "u8", min = 0, max = 1 },',
         '{ name = "on", type = "u8", min = 0, max = 1 },\n  { name = "pair", type = "i16[2]", min = -5, max = 5 },')
     p = tmp_path / "proto.toml"
     p.write_text(text)
-    proto = link.load_protocol(p)
+    proto = load_protocol(p)
     m = proto.by_name["TORQUE"]
     assert (m.fixed_size, m.max_size) == (5, 5)
     b = pack("TORQUE", proto=proto, on=1, pair=[-5, 4])
@@ -161,12 +163,12 @@ def test_fixed_arrays_generate_c_that_round_trips(tmp_path):
     import shutil
     import subprocess
     from marcha.codegen.protocol_c import gen_c_header, gen_c_source
-    text = link.PROTOCOL_FILE.read_text().replace(
+    text = PROTOCOL_FILE.read_text().replace(
         '{ name = "on", type = "u8", min = 0, max = 1 },',
         '{ name = "on", type = "u8", min = 0, max = 1 },\n  { name = "pair", type = "i16[2]", min = -5, max = 5 },')
     p = tmp_path / "proto.toml"
     p.write_text(text)
-    proto = link.load_protocol(p)
+    proto = load_protocol(p)
     (tmp_path / "host_link_msgs.h").write_text(gen_c_header(proto))
     (tmp_path / "host_link_msgs.c").write_text(gen_c_source(proto))
     (tmp_path / "main.c").write_text("""#include "host_link_msgs.h"
@@ -186,7 +188,7 @@ int main(void)
 """)
     cc = shutil.which("gcc") or shutil.which("cc")
     exe = tmp_path / "t"
-    repo = link.PROTOCOL_FILE.parents[3]
+    repo = PROTOCOL_FILE.parents[3]
     subprocess.run([cc, "-std=c11", "-Wall", "-Wextra", "-Werror", "-I", str(tmp_path),
                     "-I", str(repo / "lib/host_link/include"), "-o", str(exe),
                     str(tmp_path / "main.c"), str(tmp_path / "host_link_msgs.c")], check=True)
@@ -304,7 +306,7 @@ def test_a_short_or_hostile_log_record_is_rejected_with_a_reason():
         assert f"LOG: payload of {size} bytes, expected {n}..{n}" in str(e.value)
     lying = bytearray(cobs.decode(encode_frame(m.id, 3, payload)[:-1])[:-2])
     lying[2] = 60                                              # the length field says 60
-    lying += link.crc16(bytes(lying)).to_bytes(2, "big")
+    lying += codec.crc16(bytes(lying)).to_bytes(2, "big")
     stream = (encode_frame(m.id, 1, payload[:61]) + cobs.encode(bytes(lying)) + b"\x00"
               + encode_frame(m.id, 2, payload) + encode_frame(m.id, 4, payload + b"\x01"))
     c = link.Client(_BytesPort(stream))

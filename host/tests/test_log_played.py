@@ -278,7 +278,7 @@ def test_the_sag_feed_forward_is_taken_off_the_logged_goals(tmp_path):
     unrounded plan's, as without the feed-forward); a late record (flag bit 2) stands as logged;
     sag_ff 0 or no [app] values: the logged angles stand (None)."""
     from marcha.cli.plot import planned_angles_for_log
-    from marcha.device.link import PROTOCOL
+    from marcha.device.protocol import PROTOCOL
     from marcha.gait import params as P
     from marcha.optimize import played, sag
     log, ref, q, hip = ik_walk_log(tmp_path / "ik.csv", steps=2)

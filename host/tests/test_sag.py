@@ -8,7 +8,7 @@ import pytest
 from click.testing import CliRunner
 
 from marcha.cli import main
-from marcha.device.link import PROTOCOL
+from marcha.device.protocol import PROTOCOL
 from marcha.gait import reference as gait
 from marcha.gait.params import default_params
 from marcha.model import kinematics as kin

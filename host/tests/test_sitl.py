@@ -7,8 +7,9 @@ import time
 import pytest
 from cobs import cobs
 
-from marcha.device import link
-from marcha.device.link import PROTOCOL, Nack, encode_frame, pack
+from marcha.device.codec import encode_frame, pack
+from marcha.device.link import Nack
+from marcha.device.protocol import PROTOCOL
 
 S = PROTOCOL.state
 E = PROTOCOL.event
@@ -248,7 +249,7 @@ def test_firmware_sources_link_for_cortex_m4_without_soft_float(tmp_path):
 
 def test_stdio_mode_answers_the_handshake(binary, tmp_path):
     import subprocess
-    from marcha.device.link import FrameDecoder, unpack
+    from marcha.device.codec import FrameDecoder, unpack
     hello = encode_frame(PROTOCOL.by_name["HELLO"].id, 1, pack("HELLO", protocol_version=PROTOCOL.version))
     p = subprocess.Popen([str(binary), "--stdio", "--speed", "0", "--eeprom", str(tmp_path / "e.bin")],
                          stdin=subprocess.PIPE, stdout=subprocess.PIPE)
@@ -356,7 +357,7 @@ def test_the_logs_multi_body_played_zmp_is_marcha_optimize_played_of_the_same_pl
     qp, note = planned_angles_for_log(wl)
     if sag_ff:
         g = wl.angles_rad()
-        want_g = sag.compensate(ref, q, hip, dict(zip([a["name"] for a in link.PROTOCOL.app_params], app)))
+        want_g = sag.compensate(ref, q, hip, dict(zip([a["name"] for a in PROTOCOL.app_params], app)))
         assert np.degrees(np.abs(want_g - q).max()) > 1.0       # the offsets are there
         assert np.degrees(np.abs(g[:n] - want_g).max()) < 0.01
         assert note.startswith("[app] sag_ff 100 %") and np.abs(L.hips_mm(wl)[:n] - hip).max() > 0.3

@@ -412,7 +412,7 @@ def _trace(path: Path) -> list[dict]:
 
 
 def _logs(out: bytes) -> tuple[list[dict], list[str]]:
-    from marcha.device.link import PROTOCOL
+    from marcha.device.protocol import PROTOCOL
     msgs = sitl.decode_output(out)
     assert not [m for n, m in msgs if n == "NACK"], msgs
     return [m for n, m in msgs if n == "LOG"], [PROTOCOL.event_name(m["code"]) for n, m in msgs if n == "EVENT"]

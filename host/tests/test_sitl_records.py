@@ -14,7 +14,8 @@ from click.testing import CliRunner
 
 from marcha.cli import main
 from marcha.cli.common import EXIT_LINK_LOST, EXIT_RECORDS_LOST, CliError
-from marcha.device.link import PROTOCOL, FrameDecoder, encode_frame, pack, unpack
+from marcha.device.codec import FrameDecoder, encode_frame, pack, unpack
+from marcha.device.protocol import PROTOCOL
 from marcha.device.logs import read_log
 from marcha.gait import params as P
 

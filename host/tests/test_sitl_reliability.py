@@ -12,7 +12,7 @@ import time
 import pytest
 
 from marcha.device import link
-from marcha.device.link import PROTOCOL
+from marcha.device.protocol import PROTOCOL
 from marcha.device.logs import read_log
 from marcha.gait.paramfile import defaults_param_file, field_names
 

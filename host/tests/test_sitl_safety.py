@@ -11,8 +11,9 @@ import pytest
 from click.testing import CliRunner
 
 from marcha.cli import main
-from marcha.device import link
-from marcha.device.link import PROTOCOL, Nack, encode_frame
+from marcha.device.codec import encode_frame
+from marcha.device.link import Nack
+from marcha.device.protocol import PROTOCOL
 from marcha.gait import params as P
 from test_sitl import connect
 

@@ -18,6 +18,8 @@ from marcha.cli.common import EXIT_CODES_DOC, EXIT_FAILURE, EXIT_LINK_LOST, EXIT
 from marcha.cli.session import (PortBusy, Session, fw_version, holder_status, port_options, read_params, session,
                                 sitl_process, user_values)
 from marcha.device import link
+from marcha.device import codec
+from marcha.device.protocol import PROTOCOL, cycles_unit
 from marcha.device.portlock import PortLock, describe_holder
 from marcha.gait.paramfile import GROUP_ORDER, ParamFile, c_int, defaults_param_file, field_names, load_param_file
 
@@ -78,14 +80,14 @@ def _info(s: Session) -> None:
     h = s.hello
     click.echo(f"port {s.port_name if not s.sitl else f'sitl ({s.sitl.path})'}: marcha firmware "
                f"{fw_version(h['firmware_version'])}, protocol {h['protocol_version']} "
-               f"(host speaks {link.PROTOCOL.version}), servo tick {h['tick_hz']} Hz, "
+               f"(host speaks {PROTOCOL.version}), servo tick {h['tick_hz']} Hz, "
                f"max payload {h['max_payload']} B")
     seq = h.get("store_seq", 0)
-    click.echo(f"parameter store: {link.PROTOCOL.store_status_name(h['store_status'])}"
+    click.echo(f"parameter store: {PROTOCOL.store_status_name(h['store_status'])}"
                + (f" (save number {seq})" if seq and h["store_status"] in (0, 3) else ""))
-    click.echo(f"LOG.cycles count {link.cycles_unit(h)[1]}: {h['cycles_hz']} per second")
+    click.echo(f"LOG.cycles count {cycles_unit(h)[1]}: {h['cycles_hz']} per second")
     st = s.request("GET_STATUS")[1]
-    click.echo(f"state {link.PROTOCOL.state_name(st['state'])}, torque {'on' if st['torque'] else 'off'}, "
+    click.echo(f"state {PROTOCOL.state_name(st['state'])}, torque {'on' if st['torque'] else 'off'}, "
                f"step {st['step']}, steps planned {st['steps_planned']}, plans late {st['plans_late']}, "
                f"ticks {st['ticks']}, worst tick lateness {st['tick_late_max_us']} us, "
                f"bad frames received {st['rx_errors']}, LOG records of the last walk {st['log_seq']} "
@@ -137,9 +139,9 @@ def set_group(s: Session, group: int, vals: list[int], what: str, msg: str = "SE
         return
     except link.Nack as e:
         f = e.fields
-        reason = link.PROTOCOL.reason_name(f["reason"])
+        reason = PROTOCOL.reason_name(f["reason"])
         names = field_names(g)
-        if f["reason"] in (link.PROTOCOL.nack["RANGE"], link.PROTOCOL.nack["PARAM"]) and f["field"] < len(names):
+        if f["reason"] in (PROTOCOL.nack["RANGE"], PROTOCOL.nack["PARAM"]) and f["field"] < len(names):
             name = names[f["field"]]
             v, lo, hi, unit = _user(g, f["field"], f["value"]), _user(g, f["field"], f["min"]), \
                 _user(g, f["field"], f["max"]), _unit(g, f["field"])
@@ -163,7 +165,7 @@ def _user(group: str, index: int, c: int) -> str:
 
 def _unit(group: str, index: int) -> str:
     if group == "app":
-        u = link.PROTOCOL.app_params[index].get("unit", "")
+        u = PROTOCOL.app_params[index].get("unit", "")
     else:
         from marcha.gait import params as P
         u = P.SPECS[group][index].unit
@@ -181,7 +183,7 @@ def set_all(s: Session, wire: dict[str, list[int]], what: str) -> None:
     except link.Nack as e:
         f = e.fields
         g = GROUP_ORDER[f["field"] - 248] if 248 <= f["field"] < 248 + len(GROUP_ORDER) else "?"
-        raise CliError(f"{what}: NACK {link.PROTOCOL.reason_name(f['reason'])}: the firmware did not commit the set "
+        raise CliError(f"{what}: NACK {PROTOCOL.reason_name(f['reason'])}: the firmware did not commit the set "
                        f"(group [{g}] not staged); nothing changed", EXIT_NACK) from None
     except link.LinkError as e:
         raise CliError(f"{what}: COMMIT_PARAMS: {e} within {s.client.timeout:g} s", EXIT_TIMEOUT) from None
@@ -257,15 +259,15 @@ def upload(params_file: str | None, persist: bool, use_defaults: bool, port: str
 # ---------------------------------------------------------------- simple commands
 def end_reason_text(st: dict) -> str:
     """STATUS.end_reason in words."""
-    r = link.PROTOCOL.end_reason_name(st.get("end_reason", 0))
+    r = PROTOCOL.end_reason_name(st.get("end_reason", 0))
     return {"WALK_DONE": "all steps played (walk done)",
             "STOP": "a STOP command (from this or another process)",
             "LINK_LOST": "the firmware lost the host link (no frame within link_timeout_ms)",
             "ESTOP": "an ESTOP command (emergency stop)",
             "ESTOP_INPUT": "the hardware e-stop input (emergency stop)",
             "FAULT": f"servo {st.get('fault_id', 0)} fault 0x{st.get('fault_code', 0):02X}"
-                     + (f" ({link.PROTOCOL.servo_results[st['fault_code']]})"
-                        if 0 < st.get("fault_code", 0) < len(link.PROTOCOL.servo_results) else "")}.get(r, r)
+                     + (f" ({PROTOCOL.servo_results[st['fault_code']]})"
+                        if 0 < st.get("fault_code", 0) < len(PROTOCOL.servo_results) else "")}.get(r, r)
 
 
 ESTOP_SEQ = 0xE5          # the seq of `marcha estop`'s frame (any value: the firmware obeys ESTOP without a session)
@@ -287,13 +289,13 @@ def send_direct(ser, name: str, seq: int, timeout_s: float) -> bool:
     read. So we read only until our ACK arrives and at most ESTOP_ACK_WINDOW_S (the walk's client
     asks again for a STATUS reply we took), and the walk's client skips the ACK meant for us
     (another seq) and sees the firmware's state ESTOP at its next status poll."""
-    frame = b"\x00" + link.encode_frame(link.PROTOCOL.by_name[name].id, seq)   # 0x00: ends any half frame
+    frame = b"\x00" + codec.encode_frame(PROTOCOL.by_name[name].id, seq)   # 0x00: ends any half frame
     ser.write(frame)
     ser.flush()
     if timeout_s <= 0:
         return False
-    dec = link.FrameDecoder()
-    estop_id, ack_id = link.PROTOCOL.by_name[name].id, link.PROTOCOL.by_name["ACK"].id
+    dec = codec.FrameDecoder()
+    estop_id, ack_id = PROTOCOL.by_name[name].id, PROTOCOL.by_name["ACK"].id
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         try:
@@ -308,10 +310,10 @@ def send_direct(ser, name: str, seq: int, timeout_s: float) -> bool:
         if not data:
             continue
         for item in dec.feed(data):
-            if isinstance(item, link.Frame) and item.type == ack_id:
+            if isinstance(item, codec.Frame) and item.type == ack_id:
                 try:
-                    _, f = link.unpack(item.type, item.payload)
-                except link.ProtocolError:
+                    _, f = codec.unpack(item.type, item.payload)
+                except codec.ProtocolError:
                     continue
                 if f["ref_type"] == estop_id and f["ref_seq"] == seq:
                     return True
@@ -327,7 +329,7 @@ def write_only(path: str, port: str, name: str, seq: int) -> None:
     holder has not read yet (its LOG records); a plain write-only open touches nothing but the
     output. A USB serial port (the Teensy) and a pty take it at any baud rate."""
     import os
-    frame = b"\x00" + link.encode_frame(link.PROTOCOL.by_name[name].id, seq)   # 0x00: ends any half frame
+    frame = b"\x00" + codec.encode_frame(PROTOCOL.by_name[name].id, seq)   # 0x00: ends any half frame
     try:
         fd = os.open(path, os.O_WRONLY | os.O_NOCTTY | os.O_NONBLOCK)
     except OSError as e:
@@ -380,7 +382,7 @@ def _direct_command(port: str | None, name: str, seq: int, timeout_s: float, don
                 stack.callback(c.close)
                 c.hello()
                 st = c.status()
-                state = f"; state {link.PROTOCOL.state_name(st['state'])}, torque {'on' if st['torque'] else 'off'}"
+                state = f"; state {PROTOCOL.state_name(st['state'])}, torque {'on' if st['torque'] else 'off'}"
             except (link.LinkError, serial.SerialException, OSError):
                 pass
             return True, f"acknowledged by the firmware{state}"
@@ -444,7 +446,7 @@ def clear(port: str | None, timeout_s: float) -> None:
             s.client.request("CLEAR")
         except link.Nack as e:
             f = e.fields
-            if f["reason"] == link.PROTOCOL.nack.get("ALARM"):
+            if f["reason"] == PROTOCOL.nack.get("ALARM"):
                 raise CliError(f"CLEAR refused: {link.alarm_text(f['field'], f['value'])} and still reports it after "
                                f"the e-manual's recovery (Torque Limit rewritten): let it cool down or take the load "
                                f"off, then `marcha clear` again; PLAN and START stay refused", EXIT_NACK) from None
@@ -452,7 +454,7 @@ def clear(port: str | None, timeout_s: float) -> None:
         except link.LinkError as e:
             raise CliError(f"CLEAR: {e} within {s.client.timeout:g} s", EXIT_TIMEOUT) from None
         st = s.request("GET_STATUS")[1]
-        click.echo(f"CLEAR accepted; state {link.PROTOCOL.state_name(st['state'])}, "
+        click.echo(f"CLEAR accepted; state {PROTOCOL.state_name(st['state'])}, "
                    f"torque {'on' if st['torque'] else 'off'}")
         if before.get("alarm_id") and not st.get("alarm_id"):
             click.echo(f"recovered: {link.alarm_text(before['alarm_id'], before['alarm_error'])} "

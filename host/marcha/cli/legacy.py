@@ -109,6 +109,7 @@ def _enter_legacy(ser, port: str, timeout_s: float) -> None:
 def _leave_legacy(ser, port: str, timeout_s: float) -> None:
     """A zero byte back to frames; then the firmware's own count of accepted/rejected lines."""
     from marcha.device import link
+    from marcha.device.protocol import PROTOCOL
     ser.write(b"\x00")
     ser.flush()
     time.sleep(0.05)
@@ -121,4 +122,4 @@ def _leave_legacy(ser, port: str, timeout_s: float) -> None:
         client.close()
     if "legacy_lines" in st:
         click.echo(f"firmware: {st['legacy_lines']} legacy lines accepted, {st.get('legacy_rejected', 0)} rejected; "
-                   f"state {link.PROTOCOL.state_name(st['state'])}")
+                   f"state {PROTOCOL.state_name(st['state'])}")

@@ -13,7 +13,7 @@ from marcha.cli.common import CliError
 
 def app_from_log(log: logs.WalkLog) -> dict | None:
     """The [app] values the walk used (name: C value), from the log's `app_c_values` metadata."""
-    from marcha.device.link import PROTOCOL
+    from marcha.device.protocol import PROTOCOL
     text = log.meta.get("app_c_values")
     names = [a["name"] for a in PROTOCOL.app_params]
     try:

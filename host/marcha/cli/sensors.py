@@ -10,13 +10,13 @@ import numpy as np
 
 from marcha.cli.common import EXIT_CODES_DOC, EXIT_FAILURE, CliError
 from marcha.cli.session import Session, port_options, session
-from marcha.device import link
+from marcha.device.protocol import PROTOCOL
 from marcha.gait import params as P
 from marcha.gait.paramfile import GROUP_ORDER, field_names
 from marcha.sense import calibrate as cal
 from marcha.sense import estimator as est
 
-P_ = link.PROTOCOL
+P_ = PROTOCOL
 EST_BITS = ("attitude", "soles", "ZMP", "left support", "kinematic support", "right loaded", "left loaded", "CoM settled")
 SOLE_WHERE = [f"cell {c} ({'right' if c < 4 else 'left'} {cal.CELL_NAMES[c % 4]})" for c in range(8)] + \
     ["right foot", "left foot", "ADC"]

@@ -14,7 +14,7 @@ from marcha.cli.common import (EXIT_CODES_DOC, EXIT_FAILURE, EXIT_INTERRUPTED, E
 from marcha.cli.device import set_group, upload_file
 from marcha.cli.session import Session, fw_version, port_options, session
 from marcha.device import link
-from marcha.device.link import cycles_unit
+from marcha.device.protocol import PROTOCOL, cycles_unit
 from marcha.device.logs import CsvLog
 from marcha.gait.paramfile import ParamFile, field_names, load_param_file
 
@@ -51,7 +51,7 @@ def walk_session(s: Session, log_path: Path, steps: int | None, pf: ParamFile | 
     one of ESTOP_KEYS sends ESTOP."""
     from marcha.cli.keys import ESTOP_KEYS, KEYS_HELP
     from marcha.gait import params as P
-    P_STATE = link.PROTOCOL.state
+    P_STATE = PROTOCOL.state
     if pf is not None:
         upload_file(s, pf)
     gait_vals = list(s.request("GET_PARAMS", "GET_PARAMS gait", group=0)[1]["values"])
@@ -80,7 +80,7 @@ def walk_session(s: Session, log_path: Path, steps: int | None, pf: ParamFile | 
     budget = _budget(s, gait_vals)
     meta["cycles_unit"] = cycles_unit(s.hello)[1]
     meta["cycles_hz"] = str(s.hello["cycles_hz"])
-    meta["cycles_source"] = link.PROTOCOL.cycles_source_name(s.hello["cycles_source"])
+    meta["cycles_source"] = PROTOCOL.cycles_source_name(s.hello["cycles_source"])
     if budget:
         meta["budget_cycles"] = str(budget)
     log = CsvLog(log_path, meta)
@@ -106,8 +106,8 @@ def walk_session(s: Session, log_path: Path, steps: int | None, pf: ParamFile | 
     def publish(st: dict, force: bool = False, **extra) -> None:
         """What `marcha info` / `stop` / `estop` of another process read while this walk holds the port."""
         if lock is not None:
-            lock.update(force=force, state=link.PROTOCOL.state_name(st["state"]), step=st["step"], steps=k,
-                        records=log.n, end_reason=link.PROTOCOL.end_reason_name(st.get("end_reason", 0)), **extra)
+            lock.update(force=force, state=PROTOCOL.state_name(st["state"]), step=st["step"], steps=k,
+                        records=log.n, end_reason=PROTOCOL.end_reason_name(st.get("end_reason", 0)), **extra)
 
     try:
         s.request("TORQUE", "torque on", on=1)     # the walk needs the servos holding (START refuses otherwise)
@@ -133,7 +133,7 @@ def walk_session(s: Session, log_path: Path, steps: int | None, pf: ParamFile | 
             while events_seen < len(client.events):
                 ev = client.events[events_seen]
                 events_seen += 1
-                name = link.PROTOCOL.event_name(ev["code"])
+                name = PROTOCOL.event_name(ev["code"])
                 seen.setdefault(name, ev)
                 log.note("event", f"{name} detail {ev['detail']} value {ev['value']} t {ev['time_us']} us")
 
@@ -202,8 +202,8 @@ def walk_session(s: Session, log_path: Path, steps: int | None, pf: ParamFile | 
         log.close(end or "aborted", rec)
         if lock is not None:
             lock.update(force=True, end=end or "aborted", records=log.n, lost=rec["lost"],
-                        **({"state": link.PROTOCOL.state_name(final["state"]),
-                            "end_reason": link.PROTOCOL.end_reason_name(final.get("end_reason", 0))} if final else {}))
+                        **({"state": PROTOCOL.state_name(final["state"]),
+                            "end_reason": PROTOCOL.end_reason_name(final.get("end_reason", 0))} if final else {}))
     return {"records": log.n, "expected": expected, "end": end, "code": code, "path": log_path,
             "budget_cycles": budget, "last": log.last, "produced": rec["produced"], "lost": rec["lost"],
             "dropped": rec["dropped"]}
@@ -238,15 +238,15 @@ def _walk_end(st: dict, seen: dict, log, sent: set[str] = frozenset()) -> tuple[
     """Why a walk ended, and the exit code: the device's STATUS.end_reason (it holds the reason
     even when the EVENT saying it was lost), the events only where it says nothing (an older
     firmware). sent: what this walk itself sent to end it ("STOP", "ESTOP")."""
-    state = link.PROTOCOL.state_name(st["state"])
+    state = PROTOCOL.state_name(st["state"])
     late = f"{st['plans_late']} plan(s) late"
-    reason = link.PROTOCOL.end_reason_name(st.get("end_reason", 0))
+    reason = PROTOCOL.end_reason_name(st.get("end_reason", 0))
     where = _where(log.last)
     if reason == "NONE":                       # no reason from the device: what the events say
         reason = next((r for r, ev in (("WALK_DONE", "WALK_DONE"), ("LINK_LOST", "LINK_LOST"),
                                        ("FAULT", "SERVO_FAULT"), ("ESTOP_INPUT", "ESTOP_INPUT"), ("ESTOP", "ESTOP"))
                        if ev in seen), "FAULT" if st["fault_id"] else "NONE")
-        if reason == "NONE" and st["state"] == link.PROTOCOL.state["ESTOP"]:
+        if reason == "NONE" and st["state"] == PROTOCOL.state["ESTOP"]:
             reason = "ESTOP"
     if reason == "WALK_DONE":
         return f"walk done: {log.n} records, {late}", 0
@@ -261,7 +261,7 @@ def _walk_end(st: dict, seen: dict, log, sent: set[str] = frozenset()) -> tuple[
         ev = seen.get("FALL")
         if ev is None:
             what = "a fall"
-        elif link.PROTOCOL.fall_cause.get("TILT") == ev["detail"]:
+        elif PROTOCOL.fall_cause.get("TILT") == ev["detail"]:
             what = f"a fall (the torso tilted {ev['value'] / 100:.1f} deg)"
         else:
             what = f"a fall (the capture point {ev['value'] / 10:.1f} mm from the support sole)"
@@ -280,7 +280,7 @@ def _walk_end(st: dict, seen: dict, log, sent: set[str] = frozenset()) -> tuple[
 
 def fault_name(code: int) -> str:
     """' (servo overload (alarm))' of a STATUS.fault_code (lib/dynamixel's result names, protocol.toml)."""
-    names = link.PROTOCOL.servo_results
+    names = PROTOCOL.servo_results
     return f" ({names[code]})" if 0 < code < len(names) else ""
 
 
@@ -304,7 +304,7 @@ def _events_why(client, events_from: int) -> tuple[str, int]:
     code that goes with it (every event is sent before the state changes, so it is already here)."""
     evs = {}
     for ev in client.events[events_from:]:
-        evs.setdefault(link.PROTOCOL.event_name(ev["code"]), ev)
+        evs.setdefault(PROTOCOL.event_name(ev["code"]), ev)
     if "LINK_LOST" in evs:
         return (f": the firmware lost the host link (no frame within {evs['LINK_LOST']['value']} ms) and stopped "
                 f"planning", EXIT_LINK_LOST)
@@ -327,7 +327,7 @@ def _wait_state(s: Session, ok: set[int], bad: set[int], timeout_s: float, what:
     ev0 = len(s.client.events) if events_from is None else events_from
     while True:
         st = s.client.status()
-        name = link.PROTOCOL.state_name(st["state"])
+        name = PROTOCOL.state_name(st["state"])
         if st["state"] in ok:
             return st
         if st["state"] in bad:

@@ -219,7 +219,7 @@ RING_CAPACITY = 16                  # lib/gait GAIT_RING_N
 
 def walk_static() -> dict:
     """The WALK message's static field ranges (protocol.toml): {field: (min, max)}."""
-    from marcha.device.link import PROTOCOL
+    from marcha.device.protocol import PROTOCOL
     m = PROTOCOL.by_name["WALK"]
     return {f.name: (f.min, f.max) for f in m.fields if f.name in ("forward_mm", "lateral_mm", "turn_cdeg")}
 

@@ -2,7 +2,7 @@
 sizes, codes) and source (pack, unpack, the range checks, the app group's rules)."""
 from __future__ import annotations
 
-from marcha.device.link import Field, Message, PROTOCOL, Protocol, _limits
+from marcha.device.protocol import Field, Message, PROTOCOL, Protocol
 from marcha.gait.paramfile import app_param_range
 
 
@@ -203,7 +203,7 @@ def gen_c_source(proto: Protocol | None = None) -> str:
                 L.append("        " + rd(f, f"m->{f.name}[i]"))
                 L.append(f"        pos += {f.size}u;")
                 if f.min is not None or f.max is not None:
-                    lo, hi = _limits(f)
+                    lo, hi = f.limits
                     L.append(f"        v = (int64_t)m->{f.name}[i];")
                     L.append(f"        if (v < {lo}LL || v > {hi}LL) return range_error(err, {i}u, v, {lo}LL, {hi}LL);")
                 L.append("    }")
@@ -211,7 +211,7 @@ def gen_c_source(proto: Protocol | None = None) -> str:
                 L.append("    " + rd(f, f"m->{f.name}"))
                 L.append(f"    pos += {f.size}u;")
                 if f.min is not None or f.max is not None:
-                    lo, hi = _limits(f)
+                    lo, hi = f.limits
                     L.append(f"    v = (int64_t)m->{f.name};")
                     L.append(f"    if (v < {lo}LL || v > {hi}LL) return range_error(err, {i}u, v, {lo}LL, {hi}LL);")
         L.append("    if (pos != len) return length_error(err, len, pos, pos);")

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import tomllib
 
-from marcha.device.link import CRC_SIZE, HEADER_SIZE, PROTOCOL, PROTOCOL_FILE, Protocol, _limits, encode_frame
+from marcha.device.codec import CRC_SIZE, HEADER_SIZE, encode_frame
+from marcha.device.protocol import PROTOCOL, PROTOCOL_FILE, Protocol
 from marcha.gait.paramfile import app_param_range
 from marcha.codegen.protocol_c import HEADER_NOTE
 
@@ -17,8 +18,9 @@ _DOC_HEAD = """# marcha host link protocol
 The host tool (or any client) talks to the firmware, on the Teensy over USB serial or to the SITL
 over its pseudo-terminal, with small framed binary messages. The message layouts below are the
 ONE definition in `host/marcha/data/protocol.toml`; the C side (`lib/host_link/include/host_link_msgs.h`,
-`lib/host_link/src/host_link_msgs.c`) and this page are generated from it, and `host/marcha/device/link.py`
-reads it at run time. C and Python share the test vectors `test/vectors/host_link_vectors.h`.
+`lib/host_link/src/host_link_msgs.c`) and this page are generated from it, and `host/marcha/device/protocol.py`
+reads it at run time for the Python codec (`host/marcha/device/codec.py`) and client
+(`host/marcha/device/link.py`). C and Python share the test vectors `test/vectors/host_link_vectors.h`.
 
 ## Framing
 
@@ -323,7 +325,7 @@ def gen_protocol_doc(proto: Protocol | None = None) -> str:
             for f in m.fields:
                 rng = ""
                 if f.min is not None or f.max is not None:
-                    lo, hi = _limits(f)
+                    lo, hi = f.limits
                     rng = f"{lo}..{hi}"
                 if f.is_array:
                     rng = f"`{f.count}` elements, at most {f.max_count}"

@@ -5,7 +5,8 @@ from __future__ import annotations
 
 from cobs import cobs
 
-from marcha.device.link import FrameDecoder, Message, PROTOCOL, crc16, encode_frame, pack
+from marcha.device.codec import FrameDecoder, crc16, encode_frame, pack
+from marcha.device.protocol import Message, PROTOCOL
 from marcha.codegen.protocol_c import HEADER_NOTE, c_name
 
 
@@ -134,7 +135,7 @@ def _c_int(v: int, base: str) -> str:
 
 def gen_vectors() -> str:
     L = [f"/* {HEADER_NOTE} */",
-         "/* Host link vectors from host/marcha/device/link.py: the C codec must produce and accept these bytes. */",
+         "/* Host link vectors from host/marcha/device/codec.py: the C codec must produce and accept these bytes. */",
          "#ifndef HOST_LINK_VECTORS_H", "#define HOST_LINK_VECTORS_H", "", "#include <stdint.h>",
          '#include "host_link_msgs.h"', "",
          "typedef struct {", "    const char *name;", "    uint8_t type, seq;", "    uint16_t payload_len;",

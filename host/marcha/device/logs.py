@@ -189,7 +189,7 @@ def read_log(path: str | Path) -> WalkLog:
 def log_fields() -> list[str]:
     """The CSV columns: the LOG message's fields in order, a fixed array one column per element
     (``q_bam16_0`` .. ``q_bam16_9``)."""
-    from marcha.device.link import PROTOCOL
+    from marcha.device.protocol import PROTOCOL
     out = []
     for f in PROTOCOL.by_name["LOG"].fields:
         out += [f"{f.name}_{j}" for j in range(f.fixed)] if f.fixed else [f.name]
@@ -198,7 +198,7 @@ def log_fields() -> list[str]:
 
 def estimate_columns() -> list[str]:
     """The CSV columns of protocol 6's state estimate (LOG's fields after the joint angles)."""
-    from marcha.device.link import PROTOCOL
+    from marcha.device.protocol import PROTOCOL
     fields = PROTOCOL.by_name["LOG"].fields
     i = [f.name for f in fields].index(Q_FIELD)
     out = []
@@ -208,7 +208,7 @@ def estimate_columns() -> list[str]:
 
 
 def flat_record(rec: dict) -> dict:
-    """A LOG record (marcha.device.link.unpack's dict: arrays as lists) with one key per CSV column; a
+    """A LOG record (marcha.device.codec.unpack's dict: arrays as lists) with one key per CSV column; a
     record without the state estimate (protocol 5) has it as 0: est_flags 0, nothing valid."""
     out = {}
     for k, v in rec.items():

@@ -215,7 +215,8 @@ class Sitl:
 # ---------------------------------------------------------------- scripted runs (--script)
 def script_line(t_us: int, name: str, seq: int, **values) -> str:
     """One `--script` line: host link message `name` reaching the firmware at simulated t_us."""
-    from marcha.device.link import PROTOCOL, encode_frame, pack
+    from marcha.device.codec import encode_frame, pack
+    from marcha.device.protocol import PROTOCOL
     frame = encode_frame(PROTOCOL.by_name[name].id, seq, pack(name, **values))
     return f"{int(t_us)} {frame.hex()}"
 
@@ -226,7 +227,7 @@ def walk_script(steps: int = 2, start_us: int = 1_500_000, stand_after_us: int =
     defaults) with gait.k = steps and no link supervision, TORQUE on, PLAN, START at start_us, quit
     after the walk's duration + stand_after_us (or at quit_us). The same script gives the same
     firmware output bit for bit with --clock model."""
-    from marcha.device.link import PROTOCOL
+    from marcha.device.protocol import PROTOCOL
     from marcha.gait.paramfile import GROUP_ORDER, defaults_param_file, field_names
     wire = (params or defaults_param_file()).wire_values()
     gait = list(gait_c) if gait_c is not None else wire["gait"]
@@ -274,7 +275,7 @@ def run_script(script: str, physics: bool | str | None = None, speed: float = 0.
 
 def decode_output(data: bytes) -> list[tuple[str, dict]]:
     """The messages of a SITL's host link output, in order (a bad frame raises)."""
-    from marcha.device.link import FrameDecoder, ProtocolError, unpack
+    from marcha.device.codec import FrameDecoder, ProtocolError, unpack
     out = []
     for f in FrameDecoder().feed(data):
         if isinstance(f, ProtocolError):
@@ -285,7 +286,7 @@ def decode_output(data: bytes) -> list[tuple[str, dict]]:
 
 def walk(speed: float = 20.0, eeprom: Path | None = None, echo=print) -> dict:
     """A short walk in SITL end to end: handshake, torque, plan, start, wait, summary."""
-    from marcha.device.link import PROTOCOL
+    from marcha.device.protocol import PROTOCOL
     st_ = PROTOCOL.state
     eeprom = eeprom or REPO / "build" / "native" / "sitl_walk_eeprom.bin"
     with Sitl(eeprom=eeprom, speed=speed) as s:

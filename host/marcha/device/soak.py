@@ -23,7 +23,8 @@ from pathlib import Path
 
 import serial
 
-from marcha.device.link import PROTOCOL, Client, LinkError
+from marcha.device.link import Client, LinkError
+from marcha.device.protocol import PROTOCOL
 from marcha.device.sitl import Sitl
 
 S = PROTOCOL.state

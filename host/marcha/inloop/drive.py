@@ -50,7 +50,7 @@ class Command:
 
 
 def _walk_ranges() -> dict[str, tuple[int, int]]:
-    from marcha.device.link import PROTOCOL
+    from marcha.device.protocol import PROTOCOL
     return {f.name: (f.min, f.max) for f in PROTOCOL.by_name["WALK"].fields}
 
 
@@ -104,7 +104,7 @@ def drive_script(cmds: list[Command], params=None, quit_us: int | None = None) -
     """The SITL `--script` of the commands (params: a marcha.gait.paramfile.ParamFile, default the
     defaults). quit_us default: the last command's time + a step per step the firmware may still play
     after it (the latency, 8 steps) + STAND_S."""
-    from marcha.device.link import PROTOCOL
+    from marcha.device.protocol import PROTOCOL
     from marcha.device.sitl import script_line
     from marcha.gait.paramfile import GROUP_ORDER, defaults_param_file, field_names
     check(cmds)
@@ -162,7 +162,8 @@ def run_drive(cmds: list[Command], params=None, binary: Path | None = None, time
               keep: Path | None = None) -> DriveResult:
     """The commands with the firmware in the loop on the physics world (see the module's doc)."""
     from marcha.device import sitl
-    from marcha.device.link import PROTOCOL, FrameDecoder, ProtocolError, unpack
+    from marcha.device.codec import FrameDecoder, ProtocolError, unpack
+    from marcha.device.protocol import PROTOCOL
     from marcha.gait.paramfile import defaults_param_file
     pf = params or defaults_param_file()
     script = drive_script(cmds, pf)

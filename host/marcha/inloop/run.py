@@ -135,7 +135,8 @@ def bridge_command(walk: Walk, variant, params_path: Path, record_path: Path, st
 
 def _events(out: bytes) -> list[str]:
     """The EVENT names of the SITL's host link output (a frame cut by a stopped run is skipped)."""
-    from marcha.device.link import PROTOCOL, FrameDecoder, ProtocolError, unpack
+    from marcha.device.codec import FrameDecoder, ProtocolError, unpack
+    from marcha.device.protocol import PROTOCOL
     names = []
     ev = PROTOCOL.by_name["EVENT"].id
     for f in FrameDecoder().feed(out):

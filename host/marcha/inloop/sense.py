@@ -101,7 +101,7 @@ def _at(rows: list[dict], t_s: np.ndarray, key: str) -> np.ndarray:
 def measure(steps: int | None = None, seed: int = 1, bridge_args: tuple[str, ...] = ()) -> SenseFigures:
     """A walk of the defaults (steps: [gait] k, default the defaults') on the physics world, measured."""
     from marcha.device import sitl
-    from marcha.device.link import PROTOCOL
+    from marcha.device.protocol import PROTOCOL
     from marcha.gait.paramfile import defaults_param_file, field_names
     if steps is None:
         steps = defaults_param_file().wire_values()["gait"][field_names("gait").index("k")]
