@@ -10,7 +10,7 @@ from click.testing import CliRunner
 from marcha.cli import main
 from marcha.inloop import limits, run as irun
 from marcha.physics.disturb import Push, push_time_s
-from marcha.physics.world import Variant
+from marcha.physics.variant import Variant
 
 
 @pytest.fixture(scope="module")

@@ -11,7 +11,8 @@ from marcha.gait import reference as gref
 from marcha.gait.params import default_params
 from marcha.physics import bridge, disturb, lockstep
 from marcha.physics.disturb import DisturbanceError, Push, parse_push, push_time_s
-from marcha.physics.world import Variant, World
+from marcha.physics.variant import Variant
+from marcha.physics.world import World
 
 
 def _in_air(world: World) -> World:

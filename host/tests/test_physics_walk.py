@@ -12,7 +12,8 @@ from marcha.gait.paramfile import parse_param_tables
 from marcha.optimize.walks import walk_joints
 from marcha.physics import walk
 from marcha.physics.robustness import CASES, run_cases
-from marcha.physics.world import Variant, World
+from marcha.physics.variant import Variant
+from marcha.physics.world import World
 
 TWO = {"gait": {"k": 2}}
 

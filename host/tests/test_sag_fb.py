@@ -10,7 +10,7 @@ from marcha.gait.params import default_params
 from marcha.optimize import sag
 from marcha.optimize.walks import walk_joints
 from marcha.physics.walk import metrics, play, trajectory
-from marcha.physics.world import Variant
+from marcha.physics.variant import Variant
 
 
 def test_sag_fb_is_an_app_parameter_with_its_range():

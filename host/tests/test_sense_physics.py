@@ -22,7 +22,8 @@ from marcha.gait.paramfile import parse_param_tables
 from marcha.optimize.walks import walk_joints
 from marcha.physics import walk
 from marcha.physics.servo import CENTRE, UNITS_PER_DEG
-from marcha.physics.world import World, rpy_of
+from marcha.physics.readings import rpy_of
+from marcha.physics.world import World
 from marcha.sense import estimator as est
 from marcha.sense import calibrate, parts, synth
 

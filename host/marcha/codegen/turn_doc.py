@@ -109,7 +109,7 @@ def _walk(turn_deg: float, forward_mm: float, mu: float, pattern=None, kick=None
     from marcha.optimize import sag
     from marcha.optimize.walks import walk_joints
     from marcha.physics.walk import metrics, play, trajectory
-    from marcha.physics.world import Variant
+    from marcha.physics.variant import Variant
     ps = default_params()
     app = check_app_table({})
     if pattern is not None:

@@ -2,7 +2,7 @@
 on lib/dxl_sim's bus) on the physics world through the lockstep interface (marcha.physics.bridge),
 measured with the figures of marcha.physics.walk.
 
-- ``run``: one case: a scripted walk of a parameter file on one world (a marcha.physics.world.Variant,
+- ``run``: one case: a scripted walk of a parameter file on one world (a marcha.physics.variant.Variant,
   disturbances included), its walking figures against marcha.optimize's plan of the same file;
 - ``cases``: the robustness set and the disturbance cases, run in parallel (one SITL and its bridge
   per case);

@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Callable
 
 from marcha.physics.disturb import DIRECTION_TEXT, PHASE_TEXT, PHASES, Push
-from marcha.physics.world import Variant
+from marcha.physics.variant import Variant
 
 PUSH_GRID, PUSH_TOP = 0.01, 1.00        # m/s
 SLOPE_GRID, SLOPE_TOP = 0.5, 25.0       # deg

@@ -2,7 +2,8 @@
 
 - ``model``: the MJCF generated from robot.toml (bodies, joints, inertias, soles, floor);
 - ``servo``: the AX-18A model (compliance margin / slope / punch, torque-speed line, registers);
-- ``world``: ``World`` and ``Variant``, the API the SITL bridge and ``marcha physics`` use.
+- ``world``: ``World``, the API the SITL bridge and ``marcha physics`` use (its read-outs: ``readings``);
+- ``variant``: ``Variant``, the perturbations and disturbances a World is built with.
 """
 import os
 
@@ -11,6 +12,7 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from marcha.physics.servo import REGISTERS, ServoBank, ServoParams, load_servo_params
-from marcha.physics.world import N_JOINTS, Variant, World
+from marcha.physics.variant import Variant
+from marcha.physics.world import N_JOINTS, World
 
 __all__ = ["World", "Variant", "N_JOINTS", "REGISTERS", "ServoBank", "ServoParams", "load_servo_params"]

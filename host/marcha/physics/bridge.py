@@ -15,7 +15,7 @@ codec (firmware/sitl/lockstep.h is the SITL's copy).
                                     [world options] [--push DV,DIR,PHASE[,STEP]]
                                     [--params FILE] [--steps K] [--record FILE.npz] [--stop-on-fall]
 
-World options (marcha.physics.world.Variant, marcha.physics.disturb): --link-mass-scale,
+World options (marcha.physics.variant.Variant, marcha.physics.disturb): --link-mass-scale,
 --torso-mass-scale, --latency-ms, --rotor-inertia-scale, --slope-deg (uphill along +x; negative:
 downhill), --cross-slope-deg (the floor rising towards +y), --bumps-mm, --bumps-seed and --bumps-shape. --push
 applies a push at a phase of a step of the walk, timed from the walk's start (the first goal change
@@ -280,7 +280,7 @@ def parser() -> argparse.ArgumentParser:
     """The bridge's command line."""
     ap = argparse.ArgumentParser(prog="python -m marcha.physics.bridge", description=__doc__.split("\n\n")[0])
     ap.add_argument("--slope-factor", type=float, default=1.0,
-                    help="compliance slope x factor (2: servos half as stiff; marcha.physics.world.Variant)")
+                    help="compliance slope x factor (2: servos half as stiff; marcha.physics.variant.Variant)")
     ap.add_argument("--friction", type=float, default=None, help="sole-floor friction (default robot.toml's)")
     ap.add_argument("--trace", default=None, help="CSV of the torso pose every --trace-every-ms")
     ap.add_argument("--goals", default=None, help="CSV of the servos' registers (goals, torque, slope, margin, "
@@ -295,7 +295,7 @@ def parser() -> argparse.ArgumentParser:
                     "block and the IMU/ADC configuration every --trace-every-ms")
     ap.add_argument("--no-stand", action="store_true",
                     help="no stand: the robot is free from frame 0 (limp until its servos get torque)")
-    g = ap.add_argument_group("world (marcha.physics.world.Variant) and disturbances (marcha.physics.disturb)")
+    g = ap.add_argument_group("world (marcha.physics.variant.Variant) and disturbances (marcha.physics.disturb)")
     g.add_argument("--link-mass-scale", type=float, default=1.0, help="every leg link's mass and inertia x scale")
     g.add_argument("--torso-mass-scale", type=float, default=1.0, help="the torso's mass and inertia x scale")
     g.add_argument("--latency-ms", type=float, default=0.0, help="every goal write acts this much later")
@@ -359,7 +359,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def variant_options(v) -> list[str]:
-    """The bridge's command-line options of a marcha.physics.world.Variant (its push included; its
+    """The bridge's command-line options of a marcha.physics.variant.Variant (its push included; its
     compliance is the firmware's to write, from the parameter file's [app], so it has no option)."""
     out = []
     for f, opt, nominal in (("slope_factor", "--slope-factor", 1.0), ("link_mass_scale", "--link-mass-scale", 1.0),
@@ -385,7 +385,7 @@ def _world_setup(a):
     option and its range."""
     from dataclasses import replace
     from marcha.physics import disturb
-    from marcha.physics.world import Variant
+    from marcha.physics.variant import Variant
     push = disturb.parse_push(a.push) if a.push else None
     v = Variant(name="bridge", slope_factor=a.slope_factor, friction=a.friction, link_mass_scale=a.link_mass_scale,
                 torso_mass_scale=a.torso_mass_scale, latency_s=a.latency_ms / 1000.0,

@@ -17,7 +17,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 from marcha.physics.disturb import Push
 from marcha.physics.walk import Trajectory, metrics, play
-from marcha.physics.world import Variant
+from marcha.physics.variant import Variant
 
 CASES = (
     Variant("nominal"),

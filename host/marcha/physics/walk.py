@@ -22,7 +22,8 @@ from marcha.gait import reference as gait
 from marcha.model import kinematics as kin
 from marcha.model.robot import ROBOT
 from marcha.physics.servo import CENTRE, UNITS_PER_DEG
-from marcha.physics.world import N_JOINTS, Variant, World
+from marcha.physics.variant import Variant
+from marcha.physics.world import N_JOINTS, World
 
 TICK_S = playback.TICK_S  # lib/app APP_TICK_US
 SETTLE_S = 0.5            # standing at the first pose before the walk starts

@@ -116,7 +116,7 @@ class Space:
     base: dict[str, dict[str, Any]]        # gait, ga, app -> field -> value: base file + [fixed], the search's steps
     settings: dict[str, Any]
     targets: dict[str, float | None]
-    cases: tuple = field(default_factory=tuple)   # marcha.physics.world.Variant, in evaluation order
+    cases: tuple = field(default_factory=tuple)   # marcha.physics.variant.Variant, in evaluation order
 
     @property
     def ga_seed(self) -> int:
