@@ -9,6 +9,7 @@ import pytest
 from marcha.codegen import gait as gait_vectors
 from marcha.gait import footsteps as fs
 from marcha.gait import reference as gait
+from marcha.gait import polygon
 from marcha.gait.params import GaitParams
 from marcha.model import kinematics as model
 
@@ -86,7 +87,7 @@ def test_commanded_walk_properties():
     assert np.abs(np.diff(ref.zmp, axis=0)).max() < 600.0 * dt
     assert np.abs(np.diff(ref.hip[:, :2], axis=0)).max() < 400.0 * dt
     # the ZMP reference inside the support polygon at every sample, the support foot on the floor
-    assert all(gait.inside_polygon(ref.zmp[i], ref.poly[i]) for i in range(len(ref)))
+    assert all(polygon.inside_polygon(ref.zmp[i], ref.poly[i]) for i in range(len(ref)))
     for j in range(P.k):
         sup = model.RIGHT if j % 2 == 0 else model.LEFT
         idx = np.nonzero((ref.step == j) & (ref.phase == gait.PHASE_SINGLE))[0]

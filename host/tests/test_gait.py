@@ -5,6 +5,9 @@ import numpy as np
 import pytest
 
 from marcha.gait import reference as gait
+from marcha.gait import human
+from marcha.gait import human_pose
+from marcha.gait import polygon
 from marcha.model import kinematics as model
 from marcha.codegen import gait as gait_vectors
 from marcha.gait import params
@@ -82,11 +85,11 @@ def test_swing_lands_on_footprint_and_support_stays(p):
 @pytest.mark.parametrize("p", [DEF, OTHER], ids=["default", "other"])
 def test_zmp_reference_inside_support_polygon(p):
     ref = gait.reference(p)
-    assert all(gait.inside_polygon(ref.zmp[i], ref.poly[i]) for i in range(len(ref)))
+    assert all(polygon.inside_polygon(ref.zmp[i], ref.poly[i]) for i in range(len(ref)))
     # single support: the sole rectangle, 4 vertices; double support with the feet apart: 6
     assert {len(ref.poly[i]) for i in np.nonzero(ref.phase == gait.PHASE_SINGLE)[0]} == {4}
     assert 6 in {len(ref.poly[i]) for i in np.nonzero(ref.phase == gait.PHASE_DOUBLE)[0]}
-    assert not gait.inside_polygon(np.array([0.0, 0.0]), ref.poly[gait.start_samples(p)])
+    assert not polygon.inside_polygon(np.array([0.0, 0.0]), ref.poly[gait.start_samples(p)])
 
 
 @pytest.mark.parametrize("p", [DEF, OTHER], ids=["default", "other"])
@@ -124,29 +127,29 @@ def test_q5():
 
 
 def test_human_data_and_loader():
-    h = gait.HUMAN
+    h = human.HUMAN
     assert len(h.percent) == 51 and h.percent[-1] == 100
     assert any("Schwartz" in l for l in h.provenance)
     assert h.mean_deg[0] == pytest.approx([-1.576, 35.8264, 5.5537, -2.0993])
     # interpolation hits the published points and the midpoints linearly
-    np.testing.assert_allclose(gait.human_angles(0.02), h.mean_deg[1])
-    np.testing.assert_allclose(gait.human_angles(0.03), (h.mean_deg[1] + h.mean_deg[2]) / 2)
-    np.testing.assert_allclose(gait.human_angles(0.99), (h.mean_deg[49] + h.mean_deg[0]) / 2)
+    np.testing.assert_allclose(human.human_angles(0.02), h.mean_deg[1])
+    np.testing.assert_allclose(human.human_angles(0.03), (h.mean_deg[1] + h.mean_deg[2]) / 2)
+    np.testing.assert_allclose(human.human_angles(0.99), (h.mean_deg[49] + h.mean_deg[0]) / 2)
 
 
 def test_joint_map_signs_and_mirror():
     hd = np.array([2.0, 20.0, 30.0, 5.0])
-    qr = gait.map_joints(hd, DEF, model.RIGHT)
-    ql = gait.map_joints(hd, DEF, model.LEFT)
+    qr = human.map_joints(hd, DEF, model.RIGHT)
+    ql = human.map_joints(hd, DEF, model.LEFT)
     np.testing.assert_allclose(ql, -qr)
     # identity map: +adduction = +q1, +flexion = +q2, knee flexion = -q3, +dorsiflexion = +q4
-    ident = DEF.replace(**{f: (1.0 if "scale" in f else 0.0) for f in gait.MAP_FIELDS})
-    np.testing.assert_allclose(np.degrees(gait.map_joints(hd, ident, model.RIGHT)), [2, 20, -30, 5, 0])
+    ident = DEF.replace(**{f: (1.0 if "scale" in f else 0.0) for f in human_pose.MAP_FIELDS})
+    np.testing.assert_allclose(np.degrees(human.map_joints(hd, ident, model.RIGHT)), [2, 20, -30, 5, 0])
 
 
 def test_default_map_gives_a_sensible_pose():
     ref = gait.reference(SPEC)
-    b = gait.baseline(ref)
+    b = human_pose.baseline(ref)
     for side, q in ((0, ref.q_right), (1, ref.q_left)):
         qd = np.degrees(q if side == 0 else -q)
         assert np.all(qd <= ROBOT.joint_max_deg + 1e-9) and np.all(qd >= ROBOT.joint_min_deg - 1e-9)
@@ -161,15 +164,15 @@ def test_default_map_gives_a_sensible_pose():
 
 def test_default_map_is_the_fitted_optimum():
     # the documented least-squares choice: no single coefficient step improves the residual
-    r0 = np.sum(gait.map_residuals(SPEC) ** 2)
+    r0 = np.sum(human_pose.map_residuals(SPEC) ** 2)
     for f in ("map_offset_q2", "map_offset_q3", "map_scale_q2"):
         for dv in (-0.05, 0.05):
             p = SPEC.replace(**{f: getattr(SPEC, f) + dv})
-            assert np.sum(gait.map_residuals(p) ** 2) >= r0 * (1 - 1e-6)
+            assert np.sum(human_pose.map_residuals(p) ** 2) >= r0 * (1 - 1e-6)
 
 
 def test_baseline_figures():
-    b = gait.baseline(gait.reference(SPEC))
+    b = human_pose.baseline(gait.reference(SPEC))
     # docs/gait.md records these (the spec's hip); the optimizer must beat them
     assert b.mean_mm == pytest.approx(20.5, abs=0.3)
     assert b.max_mm == pytest.approx(51.4, abs=0.5)
@@ -177,9 +180,9 @@ def test_baseline_figures():
 
 
 def test_convex_hull():
-    sq = gait.convex_hull([(0, 0), (2, 0), (2, 2), (0, 2), (1, 1), (0, 1)])
+    sq = polygon.convex_hull([(0, 0), (2, 0), (2, 2), (0, 2), (1, 1), (0, 1)])
     np.testing.assert_array_equal(sq, [[0, 0], [2, 0], [2, 2], [0, 2]])
-    assert gait.inside_polygon([1, 1], sq) and not gait.inside_polygon([3, 1], sq)
+    assert polygon.inside_polygon([1, 1], sq) and not polygon.inside_polygon([3, 1], sq)
 
 
 # ---------------------------------------------------------------- the cart-table hip (hip_mode 1)
@@ -318,9 +321,9 @@ def test_cart_table_kernel():
 def test_cart_table_baseline_figures():
     # docs/gait.md records these: the reference is ZMP-consistent for the hip, what remains is the
     # CoM-vs-hip residual of the unoptimized pose (mostly the x offset Dcp + the pose's CoM offset)
-    b = gait.baseline(gait.reference(DEF.replace(hip_mode=1)))
+    b = human_pose.baseline(gait.reference(DEF.replace(hip_mode=1)))
     assert b.mean_mm == pytest.approx(9.76, abs=0.1) and b.inside_share == 1.0
-    b = gait.baseline(gait.reference(DEF.replace(hip_mode=1, Dcp=1.4)))
+    b = human_pose.baseline(gait.reference(DEF.replace(hip_mode=1, Dcp=1.4)))
     assert b.mean_mm == pytest.approx(2.61, abs=0.1) and b.max_mm == pytest.approx(4.74, abs=0.1)
 
 
@@ -355,7 +358,7 @@ def test_rest_shift_figures():
     assert abs(a_s[0]) < 0.05 and abs(a_e[0]) < 0.05
     assert ref.zmp[:s0 + 1, 1].max() == pytest.approx(10.44, abs=0.05)
     for i in list(range(s0 + 1)) + list(range(len(ref) - 1 - s0, len(ref))):
-        assert gait.inside_polygon(ref.zmp[i], ref.poly[i], margin=20.0)
+        assert polygon.inside_polygon(ref.zmp[i], ref.poly[i], margin=20.0)
 
 
 @pytest.mark.parametrize("zy, zx", [(10.0, 20.0), (20.0, 40.0)])
@@ -379,7 +382,7 @@ def test_zmp_under_the_sole(zy, zx):
             np.testing.assert_allclose(base.zmp[idx], np.broadcast_to(f[:2], (nss, 2)), atol=1e-9)
     # within the ranges at least 10 mm inside the support polygon on every sample (continuity:
     # test_continuity_at_every_piece_and_step_boundary on OTHER, Zy 6, Zx 10)
-    assert all(gait.inside_polygon(ref.zmp[i], ref.poly[i], margin=10.0) for i in range(len(ref)))
+    assert all(polygon.inside_polygon(ref.zmp[i], ref.poly[i], margin=10.0) for i in range(len(ref)))
     np.testing.assert_allclose(ref.zmp[[0, -1]], base.zmp[[0, -1]], atol=1e-12)
     # only the ZMP reference and the hip x, y of the cart-table hip change
     np.testing.assert_array_equal(ref.foot, base.foot)

@@ -5,6 +5,7 @@ import numpy as np
 from click.testing import CliRunner
 
 from marcha.gait import reference as gait
+from marcha.gait import human_pose
 from marcha.gait import params
 from marcha.cli import main
 from marcha.cli.plan import CSV_NAME, FLOOR_PNG, JOINTS_PNG, ZMP_PNG
@@ -27,7 +28,7 @@ def test_plan_defaults_writes_csv_pngs_and_prints_baseline(tmp_path):
     p = params.GaitParams()
     assert len(rows) == gait.sample_count(p)
     ref = gait.reference(p)
-    b = gait.baseline(ref)
+    b = human_pose.baseline(ref)
     np.testing.assert_allclose([float(x["hip_y_mm"]) for x in rows], ref.hip[:, 1], atol=1e-4)
     np.testing.assert_allclose([float(x["q_r3_deg"]) for x in rows], np.degrees(ref.q_right[:, 2]), atol=1e-4)
     np.testing.assert_allclose([float(x["zmp_err_mm"]) for x in rows], b.error, atol=1e-4)

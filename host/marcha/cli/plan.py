@@ -10,6 +10,8 @@ import click
 import numpy as np
 
 from marcha.gait import reference as gait
+from marcha.gait import human
+from marcha.gait import human_pose
 from marcha.gait import params, paramfile
 
 CSV_NAME = "gait_reference.csv"
@@ -19,7 +21,7 @@ ZMP_PNG = "zmp_time.png"
 JOINT_LABELS = ("q1 hip roll", "q2 hip pitch", "q3 knee", "q4 ankle pitch")
 
 
-def reference_csv(ref: gait.GaitRef, base: gait.Baseline) -> str:
+def reference_csv(ref: gait.GaitRef, base: human_pose.Baseline) -> str:
     """One row per sample: references (mm, mm/s, mm/s^2, deg) and the unoptimized pose's CoM/ZMP."""
     cols = (["n", "t_s", "step", "phase", "support"]
             + [f"hip_{a}_mm" for a in "xyz"] + [f"hip_v{a}_mm_s" for a in "xyz"] + [f"hip_a{a}_mm_s2" for a in "xyz"]
@@ -42,7 +44,7 @@ def reference_csv(ref: gait.GaitRef, base: gait.Baseline) -> str:
     return buf.getvalue()
 
 
-def _figures(ref: gait.GaitRef, base: gait.Baseline) -> dict[str, bytes]:
+def _figures(ref: gait.GaitRef, base: human_pose.Baseline) -> dict[str, bytes]:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -86,11 +88,11 @@ def _figures(ref: gait.GaitRef, base: gait.Baseline) -> dict[str, bytes]:
     pct = 100 * ref.phase_human[steady, 0][order]
     qr = np.degrees(ref.q_right[steady][order])
     ql = -np.degrees(ref.q_left[steady][order])
-    h = gait.human_angles(ref.phase_human[steady, 0][order])
+    h = human.human_angles(ref.phase_human[steady, 0][order])
     for c, a in enumerate(axs.ravel()):
         a.plot(pct, qr[:, c], color="tab:red", label="right (robot q)")
         a.plot(pct, ql[:, c], color="tab:green", ls="--", label="left, sign-flipped (robot q)")
-        a.plot(pct, h[:, c] * gait.JOINT_SIGN[c], color="gray", lw=0.8,
+        a.plot(pct, h[:, c] * human.JOINT_SIGN[c], color="gray", lw=0.8,
                label="human curve, spec sign (before scale/offset)")
         a.set_title(JOINT_LABELS[c], fontsize=9)
         a.set_ylabel("deg")
@@ -124,10 +126,10 @@ def _png(fig, plt) -> bytes:
     return buf.getvalue()
 
 
-def plan(p: params.GaitParams) -> tuple[gait.GaitRef, gait.Baseline, dict[str, bytes]]:
+def plan(p: params.GaitParams) -> tuple[gait.GaitRef, human_pose.Baseline, dict[str, bytes]]:
     """Everything `marcha plan` writes, in memory: (reference, baseline, {file name: bytes})."""
     ref = gait.reference(p)
-    base = gait.baseline(ref)
+    base = human_pose.baseline(ref)
     files = {CSV_NAME: reference_csv(ref, base).encode()}
     files.update(_figures(ref, base))
     return ref, base, files

@@ -112,12 +112,13 @@ def optimizer_figures() -> dict:
 def gait_baselines() -> dict:
     """`marcha plan`'s baseline (the unoptimized pose's ZMP) on the spec's walk and the cart-table hip."""
     from marcha.gait import reference
+    from marcha.gait import human_pose
     from marcha.gait.params import GaitParams
     d = GaitParams()
     out = {}
     spec = d.replace(hip_mode=0, samples_per_step=50, Ep=20.0, Zy=0.0, Zx=0.0)     # the spec's walk: its ZMP, its hip
     for key, p in (("s", spec), ("c", d.replace(hip_mode=1)), ("c14", d.replace(hip_mode=1, Dcp=1.4))):
-        b = reference.baseline(reference.reference(p))
+        b = human_pose.baseline(reference.reference(p))
         out.update({f"{key}_mean": b.mean_mm, f"{key}_max": float(b.error.max()),
                     f"{key}_in": 100.0 * float(b.inside.mean())})
         if key == "c":
@@ -139,6 +140,7 @@ def gait_figures() -> dict:
     import numpy as np
     from marcha.gait import params as P
     from marcha.gait import reference as R
+    from marcha.gait import human_pose
     d = P.GaitParams()
     out: dict = {"N": d.samples_per_step, "cycle": 2 * d.samples_per_step, "dt_ms": 1000.0 * R.sample_period(d),
                  "Zc": d.Zc, "Zy": d.Zy, "Zx": d.Zx}
@@ -169,7 +171,7 @@ def gait_figures() -> dict:
     a_s, _ = R.rest_shift(d, zmp)
     out.update(ax=float(a_s[0]), ay=float(a_s[1]), zpeak=float(ref.zmp[:s0 + 1, 1].max()), zfoot=float(ref.zmp[s0, 1]),
                vend=float(np.abs(ref.hip_vel[[0, -1], :2]).max()))
-    b = R.baseline(ref)
+    b = human_pose.baseline(ref)
     out.update(b_mean=b.mean_mm, b_max=b.max_mm, b_in=100.0 * b.inside_share)
     return out
 

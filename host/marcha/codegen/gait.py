@@ -3,7 +3,8 @@ vectors, with the named test gaits they use (registered in marcha.codegen.GENERA
 from __future__ import annotations
 import math
 from marcha.gait.params import GaitParams
-from marcha.gait.reference import HUMAN, POLY_MAX, cart_table_kernel, human_periodic_rows, reference
+from marcha.gait.human import HUMAN, human_periodic_rows
+from marcha.gait.reference import POLY_MAX, cart_table_kernel, reference
 
 
 # ---------------------------------------------------------------- C generators

@@ -1,3 +1,5 @@
 """The gait: its parameters (``params``: the definition data/params.toml, validation; ``paramfile``:
 parameter files with their [gait], [ga] and [app] tables) and the reference it samples instant by
-instant (``reference``: human joint map, footprints, hip, ZMP reference). Imports marcha.model only."""
+instant (``reference``: footprints, hip, ZMP reference; ``human``: the human joint data and the
+joint map; ``polygon``: support polygons; ``human_pose``: the unoptimized pose and the joint map's
+fit). Imports marcha.model only."""

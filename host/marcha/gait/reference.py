@@ -3,7 +3,9 @@
 Everything the optimizer starts from, on one common time grid: hip position, velocity and
 acceleration, both feet, the ZMP reference, the support polygon of each instant and the human
 joint references mapped to robot joint angles. ``lib/gait`` is the fixed-point C version, checked
-against this module through ``test/vectors/gait_vectors.h``.
+against this module through ``test/vectors/gait_vectors.h``. The human data and the joint map are
+marcha.gait.human's, the polygons' geometry marcha.gait.polygon's, the unoptimized pose (the
+baseline) and the joint map's fit marcha.gait.human_pose's.
 
 Units: mm, s, mm/s, mm/s^2, radians (joint angles), degrees only for the human data.
 
@@ -21,26 +23,22 @@ Time line of a walk of ``k`` steps (see docs/gait.md):
 """
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import dataclass
-from importlib import resources
 
 import numpy as np
 
 from marcha.model import kinematics as model
 from marcha.gait import footsteps
 from marcha.gait.footsteps import Footsteps
+from marcha.gait.human import human_angles, map_joints
 from marcha.gait.params import GaitParams
+from marcha.gait.polygon import convex_hull, sole_rectangle
 from marcha.model.robot import ROBOT, Robot
 
 PHASE_START, PHASE_SINGLE, PHASE_DOUBLE, PHASE_END = 0, 1, 2, 3
 SUPPORT_RIGHT, SUPPORT_LEFT, SUPPORT_BOTH = 1, 2, 3
 POLY_MAX = 8
-HUMAN_CSV = "data/human_gait_schwartz2008_free.csv"
-# human columns in robot joint order q1..q4 and the sign of 1.1 (right leg; the left leg negates)
-HUMAN_JOINTS = ("hip_adduction", "hip_flexion", "knee_flexion", "ankle_dorsiflexion")
-JOINT_SIGN = (1.0, 1.0, -1.0, 1.0)
 
 
 # ---------------------------------------------------------------- polynomials
@@ -54,60 +52,6 @@ def q5(u):
 def smooth3(s):
     """3s^2 - 2s^3 (the spec's cubic for the swing foot)."""
     return s * s * (3.0 - 2.0 * s)
-
-
-# ---------------------------------------------------------------- human joint data
-@dataclass(frozen=True)
-class HumanGait:
-    percent: np.ndarray            # (51,) 0..100 in 2 % steps
-    mean_deg: np.ndarray           # (51, 4) in HUMAN_JOINTS order
-    sd_deg: np.ndarray
-    provenance: tuple[str, ...]    # the CSV's comment header
-
-
-def load_human(text: str | None = None) -> HumanGait:
-    if text is None:
-        text = resources.files("marcha").joinpath(HUMAN_CSV).read_text(encoding="utf-8")
-    lines = text.splitlines()
-    prov = tuple(l[1:].strip() for l in lines if l.startswith("#"))
-    rows = list(csv.DictReader(l for l in lines if not l.startswith("#")))
-    pct = np.array([float(r["gait_cycle_percent"]) for r in rows])
-    mean = np.array([[float(r[f"{j}_mean_deg"]) for j in HUMAN_JOINTS] for r in rows])
-    sd = np.array([[float(r[f"{j}_sd_deg"]) for j in HUMAN_JOINTS] for r in rows])
-    if not (len(pct) >= 3 and np.allclose(np.diff(pct), pct[1] - pct[0]) and pct[0] == 0 and pct[-1] == 100):
-        raise ValueError("human gait CSV: gait_cycle_percent must run 0..100 in equal steps")
-    return HumanGait(pct, mean, sd, prov)
-
-
-HUMAN = load_human()
-
-
-def human_periodic_rows(h: HumanGait = HUMAN) -> np.ndarray:
-    """The rows the interpolation uses: 0 % .. (100 - step) %; the 100 % row closes the cycle and is
-    replaced by the 0 % row, so the reference is periodic (they differ by < 1 deg)."""
-    return h.mean_deg[:-1]
-
-
-def human_angles(phase, h: HumanGait = HUMAN) -> np.ndarray:
-    """Human joint angles (deg, HUMAN_JOINTS order) at gait phase(s) in [0, 1), linear interpolation."""
-    rows = human_periodic_rows(h)
-    m = len(rows)
-    ph = np.mod(np.asarray(phase, dtype=float), 1.0)
-    pos = ph * m
-    i = np.floor(pos).astype(int) % m
-    f = (pos - np.floor(pos))[..., None]
-    return rows[i] + (rows[(i + 1) % m] - rows[i]) * f
-
-
-def map_joints(h_deg: np.ndarray, p: GaitParams, side: int) -> np.ndarray:
-    """Human angles (..., 4) deg -> robot joint angles (..., 5) rad (q5 = 0), spec 1.1 signs."""
-    scale = np.array([p.map_scale_q1, p.map_scale_q2, p.map_scale_q3, p.map_scale_q4])
-    offset = np.array([p.map_offset_q1, p.map_offset_q2, p.map_offset_q3, p.map_offset_q4])
-    side_sign = 1.0 if side == model.RIGHT else -1.0
-    q = side_sign * np.array(JOINT_SIGN) * (scale * np.asarray(h_deg) + offset)
-    out = np.zeros(q.shape[:-1] + (5,))
-    out[..., :4] = np.radians(q)
-    return out
 
 
 # ---------------------------------------------------------------- time grid
@@ -274,34 +218,6 @@ def instant_at(p: GaitParams, j: int, tau: float, single: bool, robot: Robot = R
 
 
 # ---------------------------------------------------------------- support polygon
-def _cross(o, a, b) -> float:
-    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-
-def convex_hull(points) -> np.ndarray:
-    """Counter-clockwise convex hull (Andrew's monotone chain), collinear points dropped; the
-    C version (gait_convex_hull) is the same algorithm."""
-    pts = sorted({(float(x), float(y)) for x, y in points})
-    if len(pts) <= 2:
-        return np.array(pts)
-    lower, upper = [], []
-    for pt in pts:
-        while len(lower) >= 2 and _cross(lower[-2], lower[-1], pt) <= 0:
-            lower.pop()
-        lower.append(pt)
-    for pt in reversed(pts):
-        while len(upper) >= 2 and _cross(upper[-2], upper[-1], pt) <= 0:
-            upper.pop()
-        upper.append(pt)
-    return np.array(lower[:-1] + upper[:-1])
-
-
-def sole_rectangle(foot, robot: Robot = ROBOT) -> np.ndarray:
-    hl, hw = robot.sole_length_mm / 2.0, robot.sole_width_mm / 2.0
-    x, y = foot[0], foot[1]
-    return np.array([[x - hl, y - hw], [x + hl, y - hw], [x + hl, y + hw], [x - hl, y + hw]])
-
-
 def support_polygon(feet: np.ndarray, support: int, robot: Robot = ROBOT) -> np.ndarray:
     """The sole rectangle of the support foot, or the convex hull of both in double support."""
     if support == SUPPORT_RIGHT:
@@ -310,16 +226,6 @@ def support_polygon(feet: np.ndarray, support: int, robot: Robot = ROBOT) -> np.
         return convex_hull(sole_rectangle(feet[model.LEFT], robot))
     return convex_hull(np.vstack([sole_rectangle(feet[0], robot), sole_rectangle(feet[1], robot)]))
 
-
-def inside_polygon(pt, poly: np.ndarray, margin: float = 0.0) -> bool:
-    """True when pt is inside the CCW convex polygon (or on its edge), at least `margin` mm in."""
-    m = len(poly)
-    for i in range(m):
-        a, b = poly[i], poly[(i + 1) % m]
-        e = b - a
-        if _cross(a, b, pt) < margin * math.hypot(e[0], e[1]):
-            return False
-    return True
 
 
 # ---------------------------------------------------------------- the whole walk
@@ -472,95 +378,3 @@ def reference(p: GaitParams, robot: Robot = ROBOT, rest: bool = True, steps: Foo
         phase_human=np.stack([pr, pl], axis=1),
         q_right=map_joints(human_angles(pr), p, model.RIGHT),
         q_left=map_joints(human_angles(pl), p, model.LEFT))
-
-
-# ---------------------------------------------------------------- the unoptimized pose
-@dataclass
-class Baseline:
-    com: np.ndarray          # (n, 3) mm
-    zmp: np.ndarray          # (n, 2) mm, cart-table with the hip reference acceleration
-    error: np.ndarray        # (n,) |zmp - zmp_ref|, mm
-    inside: np.ndarray       # (n,) bool: zmp inside the support polygon
-    sole: np.ndarray         # (n, 2, 3) sole points of the pose, mm
-
-    @property
-    def mean_mm(self) -> float:
-        return float(self.error.mean())
-
-    @property
-    def max_mm(self) -> float:
-        return float(self.error.max())
-
-    @property
-    def inside_share(self) -> float:
-        return float(self.inside.mean())
-
-
-def baseline(ref: GaitRef, robot: Robot = ROBOT, form: str = "corrected") -> Baseline:
-    """The unoptimized pose: human-reference joints at the reference hip; its CoM and cart-table ZMP
-    (spec 1.3, CoM acceleration = the hip reference acceleration)."""
-    n = len(ref)
-    com = np.empty((n, 3))
-    zmp = np.empty((n, 2))
-    sole = np.empty((n, 2, 3))
-    for i in range(n):
-        com[i] = model.com(ref.q_right[i], ref.q_left[i], ref.hip[i], robot)
-        zmp[i] = model.zmp_cart_table(com[i], ref.hip_acc[i], robot.g_mm_s2, form)
-        sole[i, 0] = model.sole_point(model.RIGHT, ref.q_right[i], ref.hip[i], robot)
-        sole[i, 1] = model.sole_point(model.LEFT, ref.q_left[i], ref.hip[i], robot)
-    err = np.linalg.norm(zmp - ref.zmp, axis=1)
-    inside = np.array([inside_polygon(zmp[i], ref.poly[i]) for i in range(n)])
-    return Baseline(com, zmp, err, inside, sole)
-
-
-# ---------------------------------------------------------------- choosing the joint map
-MAP_FIELDS = ("map_scale_q1", "map_offset_q1", "map_scale_q2", "map_offset_q2",
-              "map_scale_q3", "map_offset_q3", "map_scale_q4", "map_offset_q4")
-
-
-def map_residuals(p: GaitParams, ref: GaitRef | None = None, tilt_lever_mm: float = 50.0,
-                  robot: Robot = ROBOT) -> np.ndarray:
-    """Residuals of the joint map over the walk's steady steps: sole-point distance to the reference
-    foot (x, y, z, mm) and sole pitch (q2 + q3 + q4, as mm at the sole's half length)."""
-    ref = ref if ref is not None else reference(p, robot)
-    steady = (ref.step >= 1) & (ref.step <= ref.params.k - 2)
-    idx = np.nonzero(steady)[0]
-    res = []
-    for side, q in ((model.RIGHT, map_joints(human_angles(ref.phase_human[idx, 0]), p, model.RIGHT)),
-                    (model.LEFT, map_joints(human_angles(ref.phase_human[idx, 1]), p, model.LEFT))):
-        for k_, i in enumerate(idx):
-            s = model.sole_point(side, q[k_], ref.hip[i], robot)
-            res.extend(s - ref.foot[i, side])
-            res.append(tilt_lever_mm * (q[k_][1] + q[k_][2] + q[k_][3]))
-        # joint limits (right-leg signs; the left leg's angles are negated): 10 mm per degree beyond
-        qr = np.degrees(q[:, :4] if side == model.RIGHT else -q[:, :4])
-        over = np.maximum(qr - robot.joint_max_deg[:4], 0.0) + np.maximum(robot.joint_min_deg[:4] - qr, 0.0)
-        res.extend(10.0 * over.ravel())
-    return np.array(res)
-
-
-def fit_joint_map(p: GaitParams, iterations: int = 12, robot: Robot = ROBOT) -> GaitParams:
-    """Least-squares (Gauss-Newton, numeric Jacobian) fit of the 8 map coefficients so the mapped
-    human pose at the reference hip puts the soles on the reference feet, flat. Offline tool: the
-    result, rounded to 0.001, is the default in data/params.toml (docs/gait.md)."""
-    ref = reference(p, robot)
-    x = np.array([getattr(p, f) for f in MAP_FIELDS], dtype=float)
-
-    def resid(v):
-        return map_residuals(p.replace(**dict(zip(MAP_FIELDS, v))), ref, robot=robot)
-
-    for _ in range(iterations):
-        r0 = resid(x)
-        jac = np.empty((len(r0), len(x)))
-        for c in range(len(x)):
-            h = 1e-4 if c % 2 == 0 else 1e-3
-            xp = x.copy()
-            xp[c] += h
-            jac[:, c] = (resid(xp) - r0) / h
-        step = np.linalg.lstsq(jac, -r0, rcond=None)[0]
-        x = x + step
-        if np.max(np.abs(step)) < 1e-6:
-            break
-    return p.replace(**{f: float(round(v, 3)) for f, v in zip(MAP_FIELDS, x)})
-
-

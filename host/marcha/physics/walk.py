@@ -19,6 +19,7 @@ import numpy as np
 from marcha.gait import playback
 from marcha.gait import sag_fb
 from marcha.gait import reference as gait
+from marcha.gait import polygon
 from marcha.model import kinematics as kin
 from marcha.model.robot import ROBOT
 from marcha.physics.servo import CENTRE, UNITS_PER_DEG
@@ -376,7 +377,7 @@ def metrics(pb: Playback) -> dict:
         if not loaded.any():
             continue
         pts = r["sole_poly"][k][loaded].reshape(-1, 2)
-        poly = gait.convex_hull(pts)
+        poly = polygon.convex_hull(pts)
         at_edge.append(_hull_distance(cop[k], poly) < EDGE_MM)
     out["cop_at_edge_pct"] = float(100.0 * np.mean(at_edge)) if at_edge else float("nan")
     # foot slip: horizontal travel of a sole while it carries load (20 % of the weight)

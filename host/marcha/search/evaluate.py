@@ -89,7 +89,7 @@ def window_times_s(evals: np.ndarray, n: int, harmonics: int, poses=None, sag: b
 def support_margin(rec: dict, walk_mask: np.ndarray) -> np.ndarray:
     """Signed distance (mm, > 0 inside) of the measured CoP to the polygon of the loaded soles,
     at every walk tick with a loaded sole."""
-    from marcha.gait.reference import convex_hull
+    from marcha.gait.polygon import convex_hull
     from marcha.optimize.played import polygon_margin
     from marcha.physics.walk import LOADED_N
     cop = rec["cop"]

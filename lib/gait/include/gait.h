@@ -184,7 +184,7 @@ void gait_joint_refs(const gait_params_t *p, int32_t t_us, uint32_t phase[2], ui
 void gait_human_angles(uint32_t phase, int32_t h_bam[GAIT_HUMAN_JOINTS]);
 
 /* Counter-clockwise convex hull (monotone chain, collinear points dropped) of up to
- * GAIT_POLY_MAX points; returns the vertex count. Same algorithm as marcha.gait.reference.convex_hull. */
+ * GAIT_POLY_MAX points; returns the vertex count. Same algorithm as marcha.gait.polygon.convex_hull. */
 uint8_t gait_convex_hull(const int32_t pts[][2], uint8_t n, int32_t hull[GAIT_POLY_MAX][2]);
 
 /* 1 when (x, y) is inside the counter-clockwise convex polygon or on its edge, else 0. */
