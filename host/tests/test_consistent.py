@@ -207,7 +207,8 @@ def test_played_sole_ga_meets_every_played_target(seed):
 def test_played_sole_physics_walk_is_the_played_walks():
     """The nominal physics walk of the corrected IK walk with the ZMP under the sole: no fall, forward
     travel within 5 % and the CoP-ZMP error within 1 mm of the played.toml walk's."""
-    from marcha.physics.walk import metrics, play, trajectory
+    from marcha.physics.walk import play, trajectory
+    from marcha.physics.walk_figures import metrics
     m = [metrics(play(trajectory(*walk_joints(_variant(v), "ik"), "ik"))) for v in ("played", "played_sole")]
     assert not m[0]["fell"] and not m[1]["fell"]
     assert abs(m[1]["forward_mm"] - m[0]["forward_mm"]) < 0.05 * m[0]["forward_mm"]

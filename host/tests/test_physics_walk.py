@@ -11,6 +11,7 @@ from marcha.cli import main
 from marcha.gait.paramfile import parse_param_tables
 from marcha.optimize.walks import walk_joints
 from marcha.physics import walk
+from marcha.physics import walk_figures
 from marcha.physics.robustness import CASES, run_cases
 from marcha.physics.variant import Variant
 from marcha.physics.world import World
@@ -34,7 +35,7 @@ def played(ik2):
 
 
 def test_two_step_ik_walk_ends_standing(played, ik2):
-    m = walk.metrics(played)
+    m = walk_figures.metrics(played)
     assert not m["fell"] and m["fell_at_s"] is None
     assert m["planned_forward_mm"] == pytest.approx(ik2.hip[-1, 0] - ik2.hip[0, 0])
     # it walks forward (the 2-step walk plans 30 mm) and stays upright and on course
@@ -60,7 +61,7 @@ def test_playback_is_deterministic(ik2, played):
     again = walk.play(ik2)
     for k in ("hip", "cop", "torque", "sole"):
         assert np.array_equal(again.rec[k], played.rec[k], equal_nan=True), k
-    assert walk.metrics(again) == walk.metrics(played)
+    assert walk_figures.metrics(again) == walk_figures.metrics(played)
 
 
 def test_tick_goals_interpolate_between_instants_like_the_firmware(ik2):
@@ -164,13 +165,13 @@ def test_cli_errors_are_one_line_and_name_the_problem(tmp_path):
 def test_a_fall_is_detected_timed_and_ends_the_playback(ik2):
     # servos twenty times softer than the factory compliance: the robot sags and tips over
     pb = walk.play(ik2, Variant("soft", slope_factor=20.0))
-    m = walk.metrics(pb)
+    m = walk_figures.metrics(pb)
     assert m["fell"] and 0.0 < m["fell_at_s"] < ik2.duration_s
     assert m["fell_after_steps"] == 0                     # before the first step was done
     assert len(pb.rec["t"]) < 50 + len(walk.tick_goals(ik2, World()))   # stopped at the fall
     last = pb.rec["rpy"][-1]
     assert max(abs(np.degrees(last[:2]))) > 45.0 or pb.rec["other"][-1]
-    assert "at " in walk.markdown_table([m]).splitlines()[2]
+    assert "at " in walk_figures.markdown_table([m]).splitlines()[2]
 
 
 def test_cli_robustness_prints_the_played_figures(tmp_path):

@@ -9,7 +9,8 @@ from marcha.gait.paramfile import check_app_table
 from marcha.gait.params import default_params
 from marcha.optimize import sag
 from marcha.optimize.walks import walk_joints
-from marcha.physics.walk import metrics, play, trajectory
+from marcha.physics.walk import play, trajectory
+from marcha.physics.walk_figures import metrics
 from marcha.physics.variant import Variant
 
 

@@ -116,12 +116,13 @@ def play_cmd(source_path, params_file, source, case_name, out_dir, gif, fps, plo
     """Play a trajectory CSV (`marcha plan` / `marcha optimize`) or a parameter file in physics and
     report the walking figures."""
     from marcha.physics import walk
+    from marcha.physics import walk_figures
     from dataclasses import replace
     traj, plan = _trajectory(source_path, params_file, source)
     # the servos' compliance of the parameter file, as the firmware writes it at torque-on
     variant = replace(_case(case_name), compliance=compliance_of(_param_file(source_path, params_file)))
     pb = walk.play(traj, variant, frames_every_s=1.0 / fps if gif else None, stop_on_fall=False)
-    m = walk.metrics(pb)
+    m = walk_figures.metrics(pb)
     from marcha.optimize.played import format_played, played_figures
     pf = played_figures(plan.ref, plan.q, plan.hip).summary()   # of the plan, not the sag offsets
     m["played"] = pf
@@ -130,16 +131,16 @@ def play_cmd(source_path, params_file, source, case_name, out_dir, gif, fps, plo
         out.mkdir(parents=True, exist_ok=True)
         mg, sl, pu = variant.compliance
         m["servo_compliance"] = {"margin": mg, "slope": sl, "punch": pu}
-        lines = walk.format_metrics(m) + [f"servos: compliance margin {mg}, slope {sl}, punch {pu} (the parameter "
+        lines = walk_figures.format_metrics(m) + [f"servos: compliance margin {mg}, slope {sl}, punch {pu} (the parameter "
                                           "file's [app] servo_margin/slope/punch)", "played trajectory (the goals at the tick as lib/app plays them, multi-body "
                                           "ZMP of the link centres; no physics):", *format_played(pf).splitlines()]
         (out / "metrics.txt").write_text("\n".join(lines) + "\n", encoding="utf-8")
         (out / "metrics.json").write_text(json.dumps(m, indent=1) + "\n", encoding="utf-8")
         files = [out / "metrics.txt", out / "metrics.json"]
         if plots:
-            files += walk.plots(pb, out)
+            files += walk_figures.plots(pb, out)
         if gif and pb.frames:
-            files.append(walk.write_gif(pb.frames, out / "walk.gif", fps))
+            files.append(walk_figures.write_gif(pb.frames, out / "walk.gif", fps))
     except OSError as e:
         raise CliError(f"--out {out_dir}: cannot write: {e}") from None
     for line in lines:
@@ -178,7 +179,8 @@ def robustness_cmd(params_file, playback, source, versus, case_set, out_dir, job
     latency, all combined, then the disturbances (pushes, floor slopes, bumps, rotor inertia x0.5 / x2);
     one table, one row a case, then the targets (host/marcha/data/targets.toml) with the worst case,
     over the nine cases and over the disturbances."""
-    from marcha.physics import robustness, walk
+    from marcha.physics import robustness
+    from marcha.physics import walk_figures
     from marcha.inloop import cases as icases
     from dataclasses import replace
     if not playback and (source not in (None, "optimized") or versus):
@@ -216,7 +218,7 @@ def robustness_cmd(params_file, playback, source, versus, case_set, out_dir, job
             raise CliError(str(e)) from None
         plan = w.plan
         label, duration = f"{w.label} (the SITL's firmware)", plan.duration_s
-    table = walk.markdown_table(rows)
+    table = walk_figures.markdown_table(rows)
     k = pf.params.gait.k
     out = Path(out_dir)
     record = {"file": str(params_file), "k": k, "kind": kind, "source": source if playback else "sitl",
@@ -225,10 +227,10 @@ def robustness_cmd(params_file, playback, source, versus, case_set, out_dir, job
         record["versus"] = {"source": versus, "label": traj_b.label, "rows": other}
     try:
         out.mkdir(parents=True, exist_ok=True)
-        (out / "robustness.csv").write_text(walk.csv_text(rows), encoding="utf-8")
+        (out / "robustness.csv").write_text(walk_figures.csv_text(rows), encoding="utf-8")
         (out / "robustness.md").write_text(f"{label} [{kind}]\n\n{table}", encoding="utf-8")
         if other is not None:
-            (out / f"robustness_{versus}.csv").write_text(walk.csv_text(other), encoding="utf-8")
+            (out / f"robustness_{versus}.csv").write_text(walk_figures.csv_text(other), encoding="utf-8")
         (out / "targets.json").write_text(json.dumps(record, indent=1) + "\n", encoding="utf-8")
     except OSError as e:
         raise CliError(f"--out {out_dir}: cannot write: {e}") from None
@@ -239,7 +241,7 @@ def robustness_cmd(params_file, playback, source, versus, case_set, out_dir, job
         click.echo(line)
     if other is not None:
         click.echo(f"{traj_b.label}: the same {len(other)} cases")
-        click.echo(walk.markdown_table(other), nl=False)
+        click.echo(walk_figures.markdown_table(other), nl=False)
         for line in icases.set_targets(other, k, warn=False):
             click.echo(line)
         for line in versus_lines(rows, other, source, versus):

@@ -34,13 +34,14 @@ CLOSED = "app.balance=1"      # the closed loop beside the open one: the balance
 def robustness_section(jobs: int, progress: bool) -> str:
     from marcha.inloop import cases, run
     from marcha.optimize import targets as tg
-    from marcha.physics import robustness, walk
+    from marcha.physics import robustness
+    from marcha.physics import walk_figures
     steps = tg.load().steps
     w = run.load_walk(str(REPO / PARAMS), steps=steps, label="the defaults")
     rows = cases.run_cases(w, robustness.ALL, jobs=jobs, progress=progress)
     lines = cases.set_targets(rows, steps)
     return "\n".join([ROB_BEGIN, "", f"The defaults (`{PARAMS}`, [gait] k = {steps}: {w.plan.duration_s:.2f} s walk), "
-                      "[physics, firmware in the loop]:", "", walk.markdown_table(rows).rstrip("\n"), "", "```",
+                      "[physics, firmware in the loop]:", "", walk_figures.markdown_table(rows).rstrip("\n"), "", "```",
                       *lines, "```", "", ROB_END])
 
 

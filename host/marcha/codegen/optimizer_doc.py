@@ -18,7 +18,8 @@ from marcha.codegen.physics_doc import WALKS, _params
 from marcha.optimize import gait_run, instants
 from marcha.optimize.played import played_figures
 from marcha.optimize.walks import walk_joints
-from marcha.physics.walk import metrics, play, trajectory
+from marcha.physics.walk import play, trajectory
+from marcha.physics.walk_figures import metrics
 
 REPO = Path(__file__).resolve().parents[3]
 DOC = REPO / "docs" / "optimizer.md"

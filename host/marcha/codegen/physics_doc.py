@@ -15,7 +15,8 @@ from pathlib import Path
 from marcha.codegen.doc_tables import PHYSICS, write_or_check
 from marcha.optimize.walks import walk_joints
 from marcha.physics.robustness import run_cases
-from marcha.physics.walk import markdown_table, trajectory
+from marcha.physics.walk import trajectory
+from marcha.physics.walk_figures import markdown_table
 
 REPO = Path(__file__).resolve().parents[3]
 DOC = REPO / "docs" / "physics.md"

@@ -108,7 +108,8 @@ def chain_pose(pitch_deg: float, yaw_deg: float, height_mm: float = 212.0):
 def _walk(turn_deg: float, forward_mm: float, mu: float, pattern=None, kick=None) -> dict:
     from marcha.optimize import sag
     from marcha.optimize.walks import walk_joints
-    from marcha.physics.walk import metrics, play, trajectory
+    from marcha.physics.walk import play, trajectory
+    from marcha.physics.walk_figures import metrics
     from marcha.physics.variant import Variant
     ps = default_params()
     app = check_app_table({})

@@ -1,6 +1,6 @@
 """Walks with the firmware in the loop: the SITL (build/native/marcha_sitl, the firmware application
 on lib/dxl_sim's bus) on the physics world through the lockstep interface (marcha.physics.bridge),
-measured with the figures of marcha.physics.walk.
+measured with the figures of marcha.physics.walk_figures.
 
 - ``run``: one case: a scripted walk of a parameter file on one world (a marcha.physics.variant.Variant,
   disturbances included), its walking figures against marcha.optimize's plan of the same file;

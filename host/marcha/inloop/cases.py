@@ -9,7 +9,7 @@ from marcha.inloop.run import Walk, run_case
 
 
 def run_cases(walk: Walk, cases, jobs: int = 2, progress: bool = True, stop_on_fall: bool = False) -> list[dict]:
-    """The figures of every case (marcha.physics.walk.metrics, engine "sitl"), in the order of
+    """The figures of every case (marcha.physics.walk_figures.metrics, engine "sitl"), in the order of
     ``cases``; a fall ends its case when stop_on_fall (the figures then stop there, as
     marcha.physics.walk.play's do)."""
     from tqdm import tqdm

@@ -5,7 +5,7 @@ file's [gait], [ga] and [app] groups uploaded with SET_PARAMS, [gait] k = walk.s
 PLAN, START at START_US) with `--physics` on `python -m marcha.physics.bridge` and the variant's
 options (marcha.physics.bridge.variant_options), the bridge recording the walk
 (marcha.physics.recorder). The record's rows are put on the walk's time (0 = the first goal change
-after the stand's release) and measured by marcha.physics.walk.metrics against marcha.optimize's plan
+after the stand's release) and measured by marcha.physics.walk_figures.metrics against marcha.optimize's plan
 of the same parameters (``Walk.plan``: its gait reference, hip and joints; the firmware sends the
 plan's goals within 2 units, docs/physics.md), the same figures as the Python playback's. The
 servos' compliance is what the firmware writes at torque-on from [app], not the variant's.
@@ -152,7 +152,7 @@ def _events(out: bytes) -> list[str]:
 
 def run_case(walk: Walk, variant, stop_on_fall: bool = True, binary: Path | None = None,
              timeout: float = TIMEOUT_S, keep: Path | None = None) -> CaseResult:
-    """The walk on one world with the firmware in the loop; its figures (marcha.physics.walk.metrics)
+    """The walk on one world with the firmware in the loop; its figures (marcha.physics.walk_figures.metrics)
     against the walk's plan. keep: a folder to leave the record (record.npz), the script and the
     bridge's stderr in."""
     from marcha.device import sitl
@@ -189,10 +189,11 @@ def run_case(walk: Walk, variant, stop_on_fall: bool = True, binary: Path | None
 
 
 def figures(walk: Walk, variant, z: dict) -> dict:
-    """marcha.physics.walk.metrics of a bridge record against the walk's plan: the rows on walk time
+    """marcha.physics.walk_figures.metrics of a bridge record against the walk's plan: the rows on walk time
     (from the walk's start as the recorder found it; the script's START + 1 ms if the robot fell
     before it), up to the plan's end + the standing second (walk.END_S)."""
     from marcha.physics import walk as pwalk
+    from marcha.physics import walk_figures
     plan = walk.plan
     expected = START_US / 1e6 + 0.001
     t0 = z["walk_start_s"]
@@ -212,7 +213,7 @@ def figures(walk: Walk, variant, z: dict) -> dict:
     if fell is not None and fell > plan.duration_s + pwalk.END_S + pwalk.TICK_S + 1e-9:
         fell = None
     pb = pwalk.Playback(plan, variant, rec, fell, [], 0)
-    m = pwalk.metrics(pb)
+    m = walk_figures.metrics(pb)
     m["walk_start_s"] = float(t0)
     m["engine"] = "sitl"
     m["push_at_s"] = m["push_impulse_ns"] = None

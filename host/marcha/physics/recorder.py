@@ -1,6 +1,6 @@
 """The bridge's walk recorder: what marcha.physics.bridge needs to know about the walk the SITL plays
 (its start, from the servo goals alone), the push it applies at its phase, and the walk's record for
-the figures of marcha.physics.walk.metrics.
+the figures of marcha.physics.walk_figures.metrics.
 
 The SITL's firmware does not tell the physics when it walks; the recorder finds it in the goals:
 

@@ -16,7 +16,8 @@ from __future__ import annotations
 from concurrent.futures import ProcessPoolExecutor
 
 from marcha.physics.disturb import Push
-from marcha.physics.walk import Trajectory, metrics, play
+from marcha.physics.walk import Trajectory, play
+from marcha.physics.walk_figures import metrics
 from marcha.physics.variant import Variant
 
 CASES = (

@@ -91,7 +91,7 @@ def support_margin(rec: dict, walk_mask: np.ndarray) -> np.ndarray:
     at every walk tick with a loaded sole."""
     from marcha.gait.polygon import convex_hull
     from marcha.optimize.played import polygon_margin
-    from marcha.physics.walk import LOADED_N
+    from marcha.physics.walk_figures import LOADED_N
     cop = rec["cop"]
     out = []
     for k in np.nonzero(walk_mask & np.isfinite(cop[:, 0]))[0]:
@@ -141,6 +141,7 @@ def evaluate(task: dict) -> dict:
     import marcha.physics  # noqa: F401  (MUJOCO_GL before mujoco loads)
     from marcha.optimize.played import played_figures
     from marcha.physics import walk
+    from marcha.physics import walk_figures
     t_cpu = time.process_time()
     cases = task["cases"]
     stages = 3 + len(cases)          # params, on-chip, played, then one stage per case
@@ -194,7 +195,7 @@ def evaluate(task: dict) -> dict:
     speeds, margins = [], []
     for i, v in enumerate(cases):
         pb = walk.play(traj, replace(v, compliance=comp))
-        m = walk.metrics(pb)
+        m = walk_figures.metrics(pb)
         r = pb.rec
         mask = r["t"] >= 0.0
         mg = support_margin(r, mask)
