@@ -13,23 +13,25 @@ from marcha.model.sensors import IMU, SOLES, load_imu, load_soles
 from marcha.model.robot import robot_toml_text
 from marcha.optimize.walks import walk_joints
 from marcha.physics import sensors as S
+from marcha.physics import imu
+from marcha.physics import soles
 from marcha.physics import walk
 from marcha.physics.world import World
 
 
-def ideal_imu(**cfg) -> S.Mpu6050:
+def ideal_imu(**cfg) -> imu.Mpu6050:
     """A part without offsets, scale or cross-axis errors and without noise."""
-    m = S.Mpu6050(seed=3)
+    m = imu.Mpu6050(seed=3)
     m._m6 = np.zeros((6, 6))
-    m._m6[:3, :3] = np.eye(3) / S.G0
+    m._m6[:3, :3] = np.eye(3) / imu.G0
     m._m6[3:, 3:] = np.eye(3) * 180.0 / math.pi
     m._off6 = np.zeros(6)
     m._sigma_v = np.zeros(6)
-    m.configure(S.ImuConfig(**{**S.ImuConfig.of().__dict__, **cfg}))
+    m.configure(imu.ImuConfig(**{**imu.ImuConfig.of().__dict__, **cfg}))
     return m
 
 
-def settle(m: S.Mpu6050, omega=(0, 0, 0), f=(0, 0, S.G0), n=400):
+def settle(m: imu.Mpu6050, omega=(0, 0, 0), f=(0, 0, imu.G0), n=400):
     for _ in range(n):
         m.step(np.asarray(omega, float), np.asarray(f, float))
     return m.registers()
@@ -41,10 +43,10 @@ def test_accelerometer_lsb_per_g_and_saturation(afs):
     """PS-MPU-6000A 6.2: 16384 / 8192 / 4096 / 2048 LSB/g at +-2 / 4 / 8 / 16 g, 16-bit saturation."""
     lsb = (16384, 8192, 4096, 2048)[afs]
     m = ideal_imu(accel_config=afs << 3)
-    ax, ay, az = settle(m, f=(0.5 * S.G0, -0.25 * S.G0, S.G0))[:3]
+    ax, ay, az = settle(m, f=(0.5 * imu.G0, -0.25 * imu.G0, imu.G0))[:3]
     assert (ax, ay, az) == (lsb // 2, -lsb // 4, lsb)
     fs_g = (2, 4, 8, 16)[afs]
-    ax, ay, _ = settle(m, f=(1.5 * fs_g * S.G0, -1.5 * fs_g * S.G0, S.G0))[:3]
+    ax, ay, _ = settle(m, f=(1.5 * fs_g * imu.G0, -1.5 * fs_g * imu.G0, imu.G0))[:3]
     assert (ax, ay) == (32767, -32768)
 
 
@@ -71,16 +73,16 @@ def test_temperature_register_is_the_register_maps_conversion():
 def test_noise_rms_is_the_density_over_the_configured_bandwidth(cfg):
     """Rate noise 0.005 deg/s/sqrt(Hz), accel 400 ug/sqrt(Hz), through the DLPF: RMS = density x
     sqrt(ENBW); at DLPF_CFG 2 the datasheet's 'total RMS noise 0.05 deg/s (100 Hz)'."""
-    m = S.Mpu6050(seed=11)
-    m.configure(S.ImuConfig(0x01, 0, cfg, 0, 0))        # FS 250 deg/s, 2 g: the datasheet's conditions
+    m = imu.Mpu6050(seed=11)
+    m.configure(imu.ImuConfig(0x01, 0, cfg, 0, 0))        # FS 250 deg/s, 2 g: the datasheet's conditions
     settle(m, n=50)
-    regs = np.array([(m.step(np.zeros(3), np.array([0, 0, S.G0])), m.registers())[1] for _ in range(30000)])
+    regs = np.array([(m.step(np.zeros(3), np.array([0, 0, imu.G0])), m.registers())[1] for _ in range(30000)])
     gyro = regs[:, 4:].std(0) / 131.0
     acc = regs[:, :3].std(0) / 16384.0
-    g_model, a_model = S.noise_rms(IMU, cfg)
+    g_model, a_model = imu.noise_rms(IMU, cfg)
     assert gyro == pytest.approx([g_model] * 3, rel=0.05)
     assert acc == pytest.approx([a_model] * 3, rel=0.05)
-    enbw_g = S.filter_enbw_hz(IMU.dlpf_gyro_hz[cfg], 1000.0)
+    enbw_g = imu.filter_enbw_hz(IMU.dlpf_gyro_hz[cfg], 1000.0)
     assert g_model == pytest.approx(0.005 * math.sqrt(enbw_g))
     if cfg == 2:
         assert gyro.mean() == pytest.approx(0.05, rel=0.1)
@@ -94,14 +96,14 @@ def test_dlpf_minus_3db_point_is_the_register_maps_bandwidth(cfg):
     out = []
     for k in range(4000):
         w = math.radians(amp) * math.sin(2 * math.pi * fc * k / 1000.0)
-        m.step(np.array([w, 0, 0]), np.array([0, 0, S.G0]))
+        m.step(np.array([w, 0, 0]), np.array([0, 0, imu.G0]))
         out.append(m.registers()[4])
     y = np.array(out[2000:]) / 65.5
     assert y.max() == pytest.approx(amp / math.sqrt(2), rel=0.04)
 
 
 def test_offsets_are_within_the_datasheets_bounds_and_show_in_the_registers():
-    parts = [S.Mpu6050(seed=s) for s in range(300)]
+    parts = [imu.Mpu6050(seed=s) for s in range(300)]
     zro = np.array([p.zro_dps for p in parts])
     zg = np.array([p.zero_g for p in parts])
     assert np.abs(zro).max() <= 20.0 and np.abs(zg[:, :2]).max() <= 0.050 and np.abs(zg[:, 2]).max() <= 0.080
@@ -115,8 +117,8 @@ def test_offsets_are_within_the_datasheets_bounds_and_show_in_the_registers():
         assert np.abs(np.diag(d)).max() <= 0.03 + 1e-12 and np.abs(d - np.diag(np.diag(d))).max() <= 0.02 + 1e-12
     # at rest the part's offsets are what the registers read on average
     p = parts[7]
-    p.configure(S.ImuConfig.of())
-    regs = np.array([(p.step(np.zeros(3), np.array([0, 0, S.G0])), p.registers())[1] for _ in range(4000)])[200:]
+    p.configure(imu.ImuConfig.of())
+    regs = np.array([(p.step(np.zeros(3), np.array([0, 0, imu.G0])), p.registers())[1] for _ in range(4000)])[200:]
     assert regs[:, 4:].mean(0) / 65.5 == pytest.approx(p.zro_dps, abs=0.01)
     want_g = p.accel_m @ np.array([0, 0, 1.0]) + p.zero_g
     assert regs[:, :3].mean(0) / 8192 == pytest.approx(want_g, abs=6e-4)   # 3.8 s of 2.8 mg rms noise at 44 Hz: 0.15 mg
@@ -124,9 +126,9 @@ def test_offsets_are_within_the_datasheets_bounds_and_show_in_the_registers():
 
 def test_seeded_parts_repeat_bit_for_bit_and_differ_between_seeds():
     def run(seed):
-        m = S.Mpu6050(seed=seed)
-        m.configure(S.ImuConfig.of())
-        return [(m.step(np.array([0.1, 0, 0]), np.array([0, 0, S.G0])), m.registers())[1] for _ in range(200)]
+        m = imu.Mpu6050(seed=seed)
+        m.configure(imu.ImuConfig.of())
+        return [(m.step(np.array([0.1, 0, 0]), np.array([0, 0, imu.G0])), m.registers())[1] for _ in range(200)]
     assert run(5) == run(5)
     assert run(5) != run(6)
 
@@ -136,33 +138,33 @@ def test_sample_rate_divider_sleep_and_the_power_on_state():
     changes = 0
     last = m.registers()
     for k in range(200):
-        m.step(np.array([math.radians(k), 0, 0]), np.array([0, 0, S.G0]))
+        m.step(np.array([math.radians(k), 0, 0]), np.array([0, 0, imu.G0]))
         if m.registers() != last:
             changes += 1
             last = m.registers()
     assert changes == 20                          # 1 kHz / (1 + 9) = 100 Hz over 0.2 s
     # power-on: PWR_MGMT_1 0x40 (asleep), registers 0; no sample while asleep
-    p = S.Mpu6050(seed=1)
+    p = imu.Mpu6050(seed=1)
     assert p.cfg.pwr_mgmt_1 == 0x40 and not p.cfg.sampling
     settle(p, n=10)
     assert p.registers() == (0,) * 7 and p.samples == 0
-    p.configure(S.ImuConfig.of())
+    p.configure(imu.ImuConfig.of())
     settle(p, n=10)
     held = p.registers()
     assert held[2] > 7000
-    p.configure(S.ImuConfig(**{**S.ImuConfig.of().__dict__, "pwr_mgmt_1": 0x41}))   # SLEEP again
-    settle(p, f=(0, 0, -S.G0), n=10)
+    p.configure(imu.ImuConfig(**{**imu.ImuConfig.of().__dict__, "pwr_mgmt_1": 0x41}))   # SLEEP again
+    settle(p, f=(0, 0, -imu.G0), n=10)
     assert p.registers() == held
     for pwr in (0x07, 0x04, 0x21):               # clock stopped, external clock absent, cycle mode
-        assert not S.ImuConfig(**{**S.ImuConfig.of().__dict__, "pwr_mgmt_1": pwr}).sampling
-    assert not S.ImuConfig(present=False).sampling
+        assert not imu.ImuConfig(**{**imu.ImuConfig.of().__dict__, "pwr_mgmt_1": pwr}).sampling
+    assert not imu.ImuConfig(present=False).sampling
 
 
 def test_ext_sync_set_clears_the_selected_lsb_fsync_tied_low():
     for sync, k in ((1, 3), (2, 4), (5, 0), (7, 2)):
         m = ideal_imu(config=(sync << 3) | 3)
         for _ in range(50):
-            m.step(np.radians([33.3, 0, 0]), np.array([0.0, 0.0, S.G0 * 1.0001]))
+            m.step(np.radians([33.3, 0, 0]), np.array([0.0, 0.0, imu.G0 * 1.0001]))
             assert m.registers()[k] % 2 == 0
 
 
@@ -187,13 +189,13 @@ def test_fsr_curve_at_the_data_sheets_points():
 
 
 def test_fsr_part_to_part_spread_is_six_percent_one_sigma():
-    k = np.concatenate([S.FsrCells(seed=s).k_part for s in range(200)])
+    k = np.concatenate([soles.FsrCells(seed=s).k_part for s in range(200)])
     assert k.std() == pytest.approx(0.06, rel=0.12) and abs(k.mean() - 1.0) < 0.01
     assert np.abs(k - 1.0).max() <= 0.18
 
 
 def test_fsr_hysteresis_is_ten_percent_between_loading_and_unloading():
-    c = S.FsrCells(seed=2)
+    c = soles.FsrCells(seed=2)
     c.drift[:] = 0.0
     up = [c.step(np.full(8, f))[0] for f in np.linspace(0.0, 12.0, 400)]
     down = [c.step(np.full(8, f))[0] for f in np.linspace(12.0, 0.0, 400)]
@@ -206,7 +208,7 @@ def test_fsr_hysteresis_is_ten_percent_between_loading_and_unloading():
 
 
 def test_fsr_drift_under_constant_load_is_within_five_percent_per_decade():
-    c = S.FsrCells(seed=4)
+    c = soles.FsrCells(seed=4)
     r = [c.step(np.full(8, 8.0)) for _ in range(10000)]      # 10 s at 8 N
     change = 1.0 - r[-1] / r[0]
     assert (change >= 0).all()
@@ -216,7 +218,7 @@ def test_fsr_drift_under_constant_load_is_within_five_percent_per_decade():
 
 
 def test_fsr_repeatability_is_drawn_per_actuation():
-    c = S.FsrCells(seed=9)
+    c = soles.FsrCells(seed=9)
     ks = []
     for _ in range(300):
         c.step(np.full(8, 5.0))
@@ -227,7 +229,7 @@ def test_fsr_repeatability_is_drawn_per_actuation():
 
 
 def test_adc_noise_averaging_and_bits():
-    a = S.Adc(seed=3)
+    a = soles.Adc(seed=3)
     ohm = np.full(8, 2000.0)
     ideal = 3300.0 / 5300.0 * 4096
     spread = {}
@@ -258,18 +260,18 @@ def test_distribution_keeps_the_sum_and_the_cop_inside_the_cells():
     rng = np.random.default_rng(1)
     for _ in range(2000):
         p = rng.uniform(-lim, lim)
-        f, used = S.distribute(10.0, p, cells)
+        f, used = soles.distribute(10.0, p, cells)
         assert (f >= -1e-12).all()
         assert f.sum() == pytest.approx(10.0, abs=1e-12)
-        assert S.cells_cop(f, cells) == pytest.approx(p, abs=1e-9)
-        assert S._Plate(cells)(10.0, *p) == pytest.approx(list(f), abs=1e-12)
-        both = S.Soles(seed=1)
+        assert soles.cells_cop(f, cells) == pytest.approx(p, abs=1e-9)
+        assert soles._Plate(cells)(10.0, *p) == pytest.approx(list(f), abs=1e-12)
+        both = soles.Soles(seed=1)
         both.step_loads((10.0, 0.0), (p, None))
         assert both.forces[:4] == pytest.approx(f) and (both.forces[4:] == 0).all()
     # at the centre each carries a quarter; on a corner all of it; outside the cells: clipped
-    assert S.distribute(8.0, (0, 0), cells)[0] == pytest.approx([2, 2, 2, 2])
-    assert S.distribute(8.0, tuple(cells[0]), cells)[0] == pytest.approx([8, 0, 0, 0])
-    f, used = S.distribute(8.0, (lim[0] + 8, 0), cells)
+    assert soles.distribute(8.0, (0, 0), cells)[0] == pytest.approx([2, 2, 2, 2])
+    assert soles.distribute(8.0, tuple(cells[0]), cells)[0] == pytest.approx([8, 0, 0, 0])
+    f, used = soles.distribute(8.0, (lim[0] + 8, 0), cells)
     assert list(used) == [lim[0], 0] and f.sum() == pytest.approx(8.0)
 
 
@@ -299,7 +301,7 @@ def _foot_check(w, s, stats):
         if n[k] < 0.5:
             continue
         stats["loaded"] += 1
-        got = S.cells_cop(cell_f, SOLES.cells_mm[k])
+        got = soles.cells_cop(cell_f, SOLES.cells_mm[k])
         stats["err"] = max(stats["err"], float(np.hypot(*(got - cs[k]))))
 
 
@@ -308,7 +310,7 @@ def test_cells_reproduce_the_feet_forces_and_cop_while_standing():
     q = np.radians([0, 20, -40, 20, 0, 0, -20, 40, -20, 0])
     w.reset_standing(q)
     s = S.WorldSensors(w)
-    s.configure(S.ImuConfig.of(), 12, 4)
+    s.configure(imu.ImuConfig.of(), 12, 4)
     stats = {"loaded": 0, "err": 0.0}
     for _ in range(1000):
         w.step(1)
@@ -336,7 +338,7 @@ def test_cells_reproduce_the_feet_forces_and_cop_while_walking():
     goals = walk.tick_goals(traj, w)
     w.reset_standing(traj.q[0], hip_xy=traj.hip[0][:2])
     s = S.WorldSensors(w)
-    s.configure(S.ImuConfig.of(), 12, 4)
+    s.configure(imu.ImuConfig.of(), 12, 4)
     stats = {"loaded": 0, "err": 0.0}
     for g in goals:
         w.set_goals(g)

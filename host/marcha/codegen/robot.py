@@ -283,7 +283,7 @@ def fsr_table() -> tuple[list[int], list[int]]:
 
 def gen_sensor_constants() -> str:
     from marcha.model.sensors import IMU, SOLES
-    from marcha.physics.sensors import noise_rms
+    from marcha.physics.imu import noise_rms
     imu, so = IMU, SOLES
     pos = ", ".join(str(um(v)) for v in imu.position_mm)
     cells = ",\n".join("    { " + ", ".join("{ " + f"{um(x)}, {um(y)}" + " }" for x, y in so.cells_mm[k]) + " }"
@@ -318,7 +318,7 @@ static const uint16_t MODEL_IMU_ACCEL_LSB_PER_G[4] = {{ {", ".join(str(int(v)) f
 /* temperature: C = TEMP_OUT / 340 + 36.53 */
 #define MODEL_IMU_TEMP_LSB_PER_C {int(imu.temp_lsb_per_c)}
 #define MODEL_IMU_TEMP_OFFSET_MILLI_C {int(round(imu.temp_offset_c * 1000))}
-/* the physics world's noise after the DLPF at DLPF_CFG 0..6 (marcha.physics.sensors: density x
+/* the physics world's noise after the DLPF at DLPF_CFG 0..6 (marcha.physics.imu: density x
  * sqrt(ENBW)): gyro micro-deg/s rms, accelerometer micro-g rms */
 static const uint32_t MODEL_IMU_GYRO_NOISE_UDPS[7] = {{ {", ".join(map(str, gn))} }};
 static const uint32_t MODEL_IMU_ACCEL_NOISE_UG[7] = {{ {", ".join(map(str, an))} }};

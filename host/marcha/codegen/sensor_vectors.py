@@ -1,6 +1,6 @@
 """Cross-check vectors of lib/sensor_sim (the SITL's synthetic soles) from the Python sensor models:
 the FSR 402's nominal reading through the divider and ADC (marcha.model.sensors.SoleParams.counts) and
-a foot's force shared by its cells (marcha.physics.sensors.distribute). test/test_sensor_sim reads them."""
+a foot's force shared by its cells (marcha.physics.soles.distribute). test/test_sensor_sim reads them."""
 from __future__ import annotations
 
 import numpy as np
@@ -16,7 +16,7 @@ def fsr_cases() -> list[tuple[int, int]]:
 
 def distribute_cases(n: int = 48) -> list[tuple]:
     from marcha.model.sensors import SOLES
-    from marcha.physics.sensors import distribute
+    from marcha.physics.soles import distribute
     rng = np.random.default_rng(23)
     out = []
     pts = [(0, 0), (50000, -30000), (-50000, 30000), (60000, 0), (0, -45000), (25000, 10000), (-40000, -25000)]
@@ -34,7 +34,7 @@ def gen_sensor_vectors() -> str:
     dist = ",\n".join(f"    {{ {foot}, {force}, {x}, {y}, {{ {', '.join(map(str, cells))} }} }}"
                       for foot, force, x, y, cells in distribute_cases())
     return f"""/* {HEADER_NOTE} */
-/* Cross-check vectors of lib/sensor_sim from marcha.model.sensors / marcha.physics.sensors
+/* Cross-check vectors of lib/sensor_sim from marcha.model.sensors / marcha.physics.soles
  * (host/marcha/codegen/sensor_vectors.py): the FSR 402's nominal counts at a force (mN), and a foot's
  * force (mN) at a CoP in its sole frame (um) shared by its four cells (mN, rounded). */
 #ifndef SENSOR_VECTORS_H

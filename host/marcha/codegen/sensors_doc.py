@@ -1,6 +1,6 @@
 """The generated figures of docs/hardware.md and the sensor parts of docs/physics.md: the FSR 402's
 reading through the divider and the ADC, the MPU-6050 model's low-pass filters and noise, the
-lockstep frames' sizes (marcha.model.sensors, marcha.physics.sensors, marcha.physics.lockstep;
+lockstep frames' sizes (marcha.model.sensors, marcha.physics.imu, marcha.physics.lockstep;
 `make gen` writes them through marcha.codegen.docs)."""
 from __future__ import annotations
 
@@ -33,7 +33,7 @@ def imu_table() -> dict:
     """Per DLPF_CFG: the register map's bandwidth and delay, the model filter's group delay, the noise
     that comes out (gyro deg/s, accel mg rms) and in LSB at the configuration the firmware writes."""
     from marcha.model.sensors import IMU
-    from marcha.physics.sensors import filter_enbw_hz, group_delay_ms, noise_rms
+    from marcha.physics.imu import filter_enbw_hz, group_delay_ms, noise_rms
     fs_g, fs_a = (IMU.gyro_config >> 3) & 3, (IMU.accel_config >> 3) & 3
     rows = ["| DLPF_CFG | accel bandwidth / delay (register map) | gyro bandwidth / delay (register map) | "
             "model group delay accel / gyro | gyro noise rms | accel noise rms | at the firmware's full scales |",

@@ -22,6 +22,9 @@ from marcha.model.robot import robot_toml_text
 
 CELLS_PER_FOOT = 4
 CHANNELS = 8
+# the seed of the physics world's sensor parts when none is given: one draw of the parts' spreads and
+# noise (marcha.physics.imu, marcha.physics.soles)
+DEFAULT_SEED = 1
 
 
 @dataclass(frozen=True)

@@ -212,7 +212,7 @@ def serve(make_world: Callable[[], object], rfile: BinaryIO, wfile: BinaryIO, na
         if recorder is not None:
             recorder.before_step(world, frame, [r[I_GOAL] for r in rows], on_stand, step_us)
         if sensors is not None and sn != last_sn:
-            from marcha.physics.sensors import ImuConfig
+            from marcha.physics.imu import ImuConfig
             sensors.configure(ImuConfig(sn["pwr_mgmt_1"], sn["smplrt_div"], sn["config"], sn["gyro_config"],
                                         sn["accel_config"], bool(sn["imu_flags"] & IMU_PRESENT)),
                               sn["adc_bits"], sn["adc_averaging"])

@@ -25,7 +25,7 @@ static const uint16_t MODEL_IMU_ACCEL_LSB_PER_G[4] = { 16384, 8192, 4096, 2048 }
 /* temperature: C = TEMP_OUT / 340 + 36.53 */
 #define MODEL_IMU_TEMP_LSB_PER_C 340
 #define MODEL_IMU_TEMP_OFFSET_MILLI_C 36530
-/* the physics world's noise after the DLPF at DLPF_CFG 0..6 (marcha.physics.sensors: density x
+/* the physics world's noise after the DLPF at DLPF_CFG 0..6 (marcha.physics.imu: density x
  * sqrt(ENBW)): gyro micro-deg/s rms, accelerometer micro-g rms */
 static const uint32_t MODEL_IMU_GYRO_NOISE_UDPS[7] = { 79925, 69390, 51258, 33999, 23539, 16659, 11782 };
 static const uint32_t MODEL_IMU_ACCEL_NOISE_UG[7] = { 6440, 5497, 4020, 2783, 1929, 1333, 943 };
