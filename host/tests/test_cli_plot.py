@@ -6,6 +6,7 @@ import pytest
 from click.testing import CliRunner
 
 from marcha.device import logs, log_report
+from marcha.device import log_zmp
 from marcha.cli import main
 from marcha.device.logs import CsvLog, log_fields
 
@@ -65,7 +66,7 @@ def test_measured_zmp_is_placed_at_the_support_foots_planned_sole(tmp_path):
     assert "meas_mean_mm" not in s0 and "est_records" not in s0          # no sensors: no line about them
     assert not any("measured ZMP" in l for l in log_report.format_summary(s0))
     log0 = logs.read_log(p0)
-    soles = logs.planned_soles_mm(log0)
+    soles = log_zmp.planned_soles_mm(log0)
     for i, r in enumerate(recs):
         left = i % 40 >= 20                      # the support foot changes every 20 records
         base = soles[i, 1 if left else 0, :2] * 1000.0
@@ -80,7 +81,7 @@ def test_measured_zmp_is_placed_at_the_support_foots_planned_sole(tmp_path):
     s = log_report.summary(log)
     assert s["meas_records"] == 59 and s["meas_mean_mm"] == pytest.approx(5.0, abs=0.002)
     assert s["est_roll_max_deg"] == pytest.approx(1.0, abs=0.01) and s["est_pitch_max_deg"] == pytest.approx(0.5, abs=0.01)
-    z = logs.measured_zmp(log)
+    z = log_zmp.measured_zmp(log)
     assert np.isnan(z[7]).all() and z[8] == pytest.approx([8 + 3, 4], abs=0.002)
     text = "\n".join(log_report.format_summary(s))
     assert "measured ZMP (the soles) vs reference: error mean 5.00 mm" in text and "|roll| max 1.00 deg" in text
@@ -104,8 +105,8 @@ def test_summary_counts_the_steps_asked_not_the_planning_windows(tmp_path):
 def test_inside_convex_polygon():
     sq = np.array([[0, 0], [10, 0], [10, 5], [0, 5]], float)
     pts = np.array([[5, 2], [10, 5], [11, 2], [5, -0.1]])
-    assert logs.inside_convex(pts, [sq[::-1]] * 4).tolist() == [True, True, False, False]
-    assert logs.inside_convex(pts[:1], [None]).tolist() == [False]
+    assert log_zmp.inside_convex(pts, [sq[::-1]] * 4).tolist() == [True, True, False, False]
+    assert log_zmp.inside_convex(pts[:1], [None]).tolist() == [False]
 
 
 def test_plot_writes_four_pngs_and_prints_summary(tmp_path):

@@ -18,7 +18,8 @@ from marcha.gait import paramfile
 from marcha.cli import main
 from marcha.device.protocol import PROTOCOL
 from marcha.cli.plot import polygons_for_log
-from marcha.device.logs import played_zmp, read_log
+from marcha.device.log_zmp import played_zmp
+from marcha.device.logs import read_log
 from marcha.device.log_report import summary
 from marcha.gait import playback
 from marcha.optimize.played import multibody_zmp
@@ -199,7 +200,7 @@ def test_walk_logs_every_record_and_plots(sitl, tmp_path):
     np.testing.assert_allclose(pz.zmp, multibody_zmp(tk.at(com)[:, None, :], np.array([1.0]), playback.TICK_S),
                                rtol=0, atol=1e-9)
     # the multi-body one: the link centres of the logged angles at the recovered hips, at the same ticks
-    from marcha.device.logs import hips_mm
+    from marcha.device.log_zmp import hips_mm
     from marcha.model import kinematics as kin
     q, hip = wl.angles_rad(), hips_mm(wl)
     qt, ht = tk.at(q), tk.at(hip)

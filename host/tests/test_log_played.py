@@ -1,4 +1,4 @@
-"""The played ZMP of a walk log (marcha.device.logs.played_zmp): the ZMP of the trajectory the
+"""The played ZMP of a walk log (marcha.device.log_zmp.played_zmp): the ZMP of the trajectory the
 servos were sent, from the logged CoMs at the servo ticks, against the host's independent model of
 the firmware's playback (marcha.gait.playback + marcha.optimize.played.multibody_zmp), the
 analytic ZMP of a sinusoidal CoM, and gaps in the record index."""
@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from marcha.device import logs, log_report
+from marcha.device import log_zmp
 from marcha.gait import playback
 from marcha.model.robot import ROBOT
 from marcha.optimize.played import multibody_zmp
@@ -58,7 +59,7 @@ def test_instants_at_the_tick_give_the_analytic_zmp_of_a_sinusoidal_com(tmp_path
     t = np.arange(n) * inst / 1e6
     com, zmp = sinusoid(t, period_s=1.2)
     log = write_log(tmp_path / "w.csv", com, inst)
-    pz = logs.played_zmp(log, body="point mass")
+    pz = log_zmp.played_zmp(log, body="point mass")
     assert len(pz.t_s) == n and pz.valid.all()
     np.testing.assert_array_equal(pz.t_s, (T0_US + np.arange(n) * inst) / 1e6)
     dyn = np.abs(zmp - com[:, :2]).max()                      # the dynamic term: 20 * w^2 * 165 / g mm
@@ -79,7 +80,7 @@ def test_played_zmp_is_the_playback_models_at_the_firmware_timing(tmp_path):
     com, zmp = sinusoid(t, period_s=1.0, az=4.0)
     com = np.rint(com * 1000) / 1000                           # the log's um
     log = write_log(tmp_path / "w.csv", com, inst, zmp_ref_mm=zmp)
-    pz = logs.played_zmp(log, body="point mass")
+    pz = log_zmp.played_zmp(log, body="point mass")
     tk = playback.ticks(n, N, inst)
     want = multibody_zmp(tk.at(com)[:, None, :], np.array([1.0]), playback.TICK_S)
     assert len(pz.t_s) == len(tk.t) == 300 and pz.valid.all()
@@ -101,13 +102,13 @@ def test_a_gap_is_not_differenced_across(tmp_path):
     t = np.arange(n) * inst / 1e6
     com, _ = sinusoid(t, period_s=1.0)
     com = np.rint(com * 1000) / 1000
-    full = logs.played_zmp(write_log(tmp_path / "full.csv", com, inst), body="point mass")
+    full = log_zmp.played_zmp(write_log(tmp_path / "full.csv", com, inst), body="point mass")
     shifted = com.copy()
     shifted[105:, 0] += 50.0
     keep = [i for i in range(n) if not 100 <= i <= 104]
     log = write_log(tmp_path / "gap.csv", shifted, inst, keep=keep)
     assert log.notes == ["1 gap(s) in the record index (5 record(s) missing between them)"]
-    pz = logs.played_zmp(log, body="point mass")
+    pz = log_zmp.played_zmp(log, body="point mass")
     t_gap0, t_gap1 = (T0_US + 99 * inst) / 1e6, (T0_US + 105 * inst) / 1e6
     assert not np.any((pz.t_s > t_gap0) & (pz.t_s < t_gap1))
     assert pz.runs == 2
@@ -134,7 +135,7 @@ def test_polygon_margin_and_the_summary_lines(tmp_path):
     log = write_log(tmp_path / "w.csv", com, inst)
     sq = np.array([[30.0, 30.0], [-30.0, 30.0], [-30.0, -30.0], [30.0, -30.0]])
     polys = [sq[[2, 0, 3, 1]]] * n                            # any vertex order
-    pz = logs.played_zmp(log, polys, body="point mass")
+    pz = log_zmp.played_zmp(log, polys, body="point mass")
     np.testing.assert_allclose(pz.margin, 30.0 - np.abs(pz.zmp).max(axis=1), atol=1e-9)
     s = log_report.summary(log, polys)
     assert s["played_inside"] == pytest.approx(float((pz.margin > 0).mean()))
@@ -159,7 +160,7 @@ def test_a_log_too_short_or_cut_short(tmp_path):
     hold the last pose: its last tick is left out."""
     com, _ = sinusoid(np.arange(2 * N) * 0.0125)
     one = write_log(tmp_path / "one.csv", com[:1], 12_500, end="link lost")
-    assert logs.played_zmp(one) is None and logs.played_zmp(one, body="point mass") is None
+    assert log_zmp.played_zmp(one) is None and log_zmp.played_zmp(one, body="point mass") is None
     assert "played ZMP: not computed (too few consecutive records)" in log_report.format_summary(log_report.summary(one))
     old = tmp_path / "old.csv"                   # a log of a firmware without the CoM fields
     write_log(old, com, 12_500)
@@ -169,9 +170,9 @@ def test_a_log_too_short_or_cut_short(tmp_path):
     old.write_text("\n".join(l if l.startswith("#") else ",".join(v for k, v in enumerate(l.split(",")) if k not in drop)
                              for l in lines) + "\n")
     legacy = logs.read_log(old)
-    assert "com_x_um" not in legacy.columns and logs.played_zmp(legacy) is None
+    assert "com_x_um" not in legacy.columns and log_zmp.played_zmp(legacy) is None
     assert "played ZMP: not computed (the log has no CoM columns)" in log_report.format_summary(log_report.summary(legacy))
-    cut = logs.played_zmp(write_log(tmp_path / "cut.csv", com, 12_500, keep=range(50), end="link lost after record 49"),
+    cut = log_zmp.played_zmp(write_log(tmp_path / "cut.csv", com, 12_500, keep=range(50), end="link lost after record 49"),
                           body="point mass")
     assert not cut.valid[-1] and cut.valid[:-1].all()
     assert cut.t_s[-1] <= (T0_US + 49 * 12_500) / 1e6
@@ -197,7 +198,7 @@ def test_the_logs_point_mass_zmp_is_near_the_multi_body_played_zmp_on_the_ik_wal
     com = np.concatenate([com, np.repeat(com[-1:], w - n, axis=0)])
     zr = np.concatenate([ref.zmp[:n], np.repeat(ref.zmp[n - 1:n], w - n, axis=0)])
     log = write_log(tmp_path / "ik.csv", com, playback.sample_period_us(ps.gait), zmp_ref_mm=zr)
-    pz = logs.played_zmp(log, body="point mass")
+    pz = log_zmp.played_zmp(log, body="point mass")
     assert len(pz.t_s) == len(mb.t) and pz.valid.all()
     d = np.linalg.norm(pz.zmp - mb.zmp, axis=1)
     assert d.mean() < 2.0 and d.max() < 5.0, (d.mean(), d.max())
@@ -235,17 +236,17 @@ def test_the_logs_multi_body_zmp_is_marcha_optimize_played_on_the_ik_walk(tmp_pa
     log, ref, q, hip = ik_walk_log(tmp_path / "ik.csv")
     n = len(q)
     assert np.degrees(np.abs(log.angles_rad()[:n] - q).max()) <= 180.0 / 65536 + 1e-12   # half a bam16
-    assert np.abs(logs.hips_mm(log)[:n] - hip).max() < 0.005
+    assert np.abs(log_zmp.hips_mm(log)[:n] - hip).max() < 0.005
     mb = played.played_figures(ref, q, hip)
-    pz = logs.played_zmp(log)
+    pz = log_zmp.played_zmp(log)
     assert pz.body == "multi-body" and len(pz.t_s) == len(mb.t) and pz.valid.all()
     d = np.linalg.norm(pz.zmp - mb.zmp, axis=1)
-    pm = np.linalg.norm(logs.played_zmp(log, body="point mass").zmp - mb.zmp, axis=1)
+    pm = np.linalg.norm(log_zmp.played_zmp(log, body="point mass").zmp - mb.zmp, axis=1)
     assert d.mean() < 0.3 and d.max() < 1.5, (d.mean(), d.max())
     assert pm.mean() > 3 * d.mean() and pm.max() > 2 * d.max(), (pm.mean(), pm.max())
     s = log_report.summary(log)
     assert s["played_body"] == "multi-body" and abs(s["played_mean_mm"] - float(mb.error.mean())) < 0.3
-    assert s["pm_mean_mm"] == pytest.approx(float(logs.played_zmp(log, body="point mass").error.mean()))
+    assert s["pm_mean_mm"] == pytest.approx(float(log_zmp.played_zmp(log, body="point mass").error.mean()))
 
 
 def test_a_gap_is_not_differenced_across_by_the_multi_body_zmp(tmp_path):
@@ -255,7 +256,7 @@ def test_a_gap_is_not_differenced_across_by_the_multi_body_zmp(tmp_path):
     full, *_ = ik_walk_log(tmp_path / "full.csv")
     n = len(full)
     gap, *_ = ik_walk_log(tmp_path / "gap.csv", keep=[i for i in range(n) if not 100 <= i <= 104])
-    a, b = logs.played_zmp(full), logs.played_zmp(gap)
+    a, b = log_zmp.played_zmp(full), log_zmp.played_zmp(gap)
     t0, t1 = full.t_s[99], full.t_s[105]
     assert b.runs == 2 and not np.any((b.t_s > t0) & (b.t_s < t1))
     bad = np.flatnonzero(~b.valid)
@@ -299,10 +300,10 @@ def test_the_sag_feed_forward_is_taken_off_the_logged_goals(tmp_path):
     qp, note = planned_angles_for_log(log)
     assert note.startswith("[app] sag_ff 100 %: the feed-forward's offsets taken off")
     assert np.degrees(np.abs(qp[:n] - q).max()) < 0.005
-    assert np.abs(logs.hips_mm(log, qp)[:n] - hip).max() < 0.01
+    assert np.abs(log_zmp.hips_mm(log, qp)[:n] - hip).max() < 0.01
     mb = played.played_figures(ref, q, hip)
-    d = np.linalg.norm(logs.played_zmp(log, q_rad=qp).zmp - mb.zmp, axis=1)
-    left_on = np.linalg.norm(logs.played_zmp(log).zmp - mb.zmp, axis=1)
+    d = np.linalg.norm(log_zmp.played_zmp(log, q_rad=qp).zmp - mb.zmp, axis=1)
+    left_on = np.linalg.norm(log_zmp.played_zmp(log).zmp - mb.zmp, axis=1)
     assert d.mean() < 0.3 and d.max() < 1.5 and left_on.max() > 10 * d.max(), (d.mean(), d.max(), left_on.max())
     s = log_report.summary(log, q_rad=qp, q_note=note)
     assert any(l.endswith(f"; {note})") for l in log_report.format_summary(s))

@@ -326,6 +326,7 @@ def test_the_logs_multi_body_played_zmp_is_marcha_optimize_played_of_the_same_pl
 
     from marcha.cli.plot import planned_angles_for_log
     from marcha.device import logs as L
+    from marcha.device import log_zmp
     from marcha.device import log_report
     from marcha.gait import params as P
     from marcha.optimize import played, sag
@@ -360,18 +361,18 @@ def test_the_logs_multi_body_played_zmp_is_marcha_optimize_played_of_the_same_pl
         want_g = sag.compensate(ref, q, hip, dict(zip([a["name"] for a in PROTOCOL.app_params], app)))
         assert np.degrees(np.abs(want_g - q).max()) > 1.0       # the offsets are there
         assert np.degrees(np.abs(g[:n] - want_g).max()) < 0.01
-        assert note.startswith("[app] sag_ff 100 %") and np.abs(L.hips_mm(wl)[:n] - hip).max() > 0.3
-        spiky = L.played_zmp(wl)                                # the goals' ZMP, not the plan's
+        assert note.startswith("[app] sag_ff 100 %") and np.abs(log_zmp.hips_mm(wl)[:n] - hip).max() > 0.3
+        spiky = log_zmp.played_zmp(wl)                                # the goals' ZMP, not the plan's
         assert np.linalg.norm(spiky.zmp - played.played_figures(ref, q, hip).zmp, axis=1).max() > 10.0
     else:
         assert qp is None and note is None
         qp = wl.angles_rad()
     assert np.degrees(np.abs(qp[:n] - q).max()) < 0.01
-    hr = L.hips_mm(wl, qp)
+    hr = log_zmp.hips_mm(wl, qp)
     assert np.abs(hr[:n] - hip).max() < 0.01, np.abs(hr[:n] - hip).max(axis=0)
     mb = played.played_figures(ref, q, hip)
-    pz = L.played_zmp(wl, q_rad=qp)
-    pm = L.played_zmp(wl, body="point mass")
+    pz = log_zmp.played_zmp(wl, q_rad=qp)
+    pm = log_zmp.played_zmp(wl, body="point mass")
     assert pz.body == "multi-body" and len(pz.t_s) == len(mb.t) and pz.valid.all()
     d = np.linalg.norm(pz.zmp - mb.zmp, axis=1)
     dp = np.linalg.norm(pm.zmp - mb.zmp, axis=1)
@@ -379,7 +380,7 @@ def test_the_logs_multi_body_played_zmp_is_marcha_optimize_played_of_the_same_pl
           f"max {d.max():.3f} mm; point mass: mean {dp.mean():.3f}, max {dp.max():.3f} mm")
     assert d.mean() < 0.5 and d.max() < 2.0
     assert dp.mean() > 2 * d.mean()
-    s_ = log_report.summary(wl, L.polygons_for_log(wl), q_rad=qp, q_note=note)
+    s_ = log_report.summary(wl, log_zmp.polygons_for_log(wl), q_rad=qp, q_note=note)
     assert s_["played_body"] == "multi-body"
     assert abs(s_["played_mean_mm"] - float(mb.error.mean())) < 0.2
 

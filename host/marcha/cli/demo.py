@@ -3,7 +3,7 @@
 Starts a SITL firmware, uploads the default parameters (host/examples/default.toml is the same
 file), walks a few steps, saves the log and the plots under one folder and prints a summary: the
 played trajectory's ZMP error and its share of servo ticks inside the support polygon, multi-body
-from the logged joint angles and the point mass's beside it (marcha.device.logs.played_zmp), then the firmware's planned-acceleration ZMP error before
+from the logged joint angles and the point mass's beside it (marcha.device.log_zmp.played_zmp), then the firmware's planned-acceleration ZMP error before
 and after optimization (the optimizer's criterion) and its share inside, and the worst replanning
 window's work against the step's time.
 """

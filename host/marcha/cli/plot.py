@@ -7,7 +7,9 @@ import click
 import numpy as np
 
 from marcha.device import logs, log_report
-from marcha.device.logs import gait_from_log, polygons_for_log
+from marcha.device import log_zmp
+from marcha.device.log_zmp import polygons_for_log
+from marcha.device.logs import gait_from_log
 from marcha.cli.common import CliError
 
 
@@ -37,7 +39,7 @@ def planned_angles_for_log(log: logs.WalkLog) -> tuple[np.ndarray | None, str | 
     adds them in place; the planned angles are not kept), so LOG.q_bam16 are the goals g = q + dq(q).
     The host takes them off with the feed-forward's model (marcha.optimize.sag, the twin of
     lib/sag_ff): q = g - gain dq(q, hip(q), support) by fixed-point iteration from q = g, the hip
-    recovered from the logged CoM (the planned pose's) at each iteration (marcha.device.logs.hips_mm),
+    recovered from the logged CoM (the planned pose's) at each iteration (marcha.device.log_zmp.hips_mm),
     the support of the record's reference sample. Records played late (the reference pose) carry
     no offsets and stand as logged."""
     from marcha.optimize import sag
@@ -58,7 +60,7 @@ def planned_angles_for_log(log: logs.WalkLog) -> tuple[np.ndarray | None, str | 
     off = (log.columns["flags"] & logs.FLAG_PLAN_LATE) == 0
     q = g.copy()
     for _ in range(SAG_ITERATIONS):
-        hip = logs.hips_mm(log, q)
+        hip = log_zmp.hips_mm(log, q)
         dq = gain * sag.compensation(q, hip, support, c)
         q, last = np.where(off[:, None], g - dq, g), q
         if np.abs(q - last).max() <= SAG_CONVERGED_RAD:

@@ -205,11 +205,11 @@ is `T_us / samples_per_step x cycles_hz / 10^6` counts.
 (65536 = one turn, 1 = 0.0055 deg), the planner's bam32 angles rounded to the nearest: the goals the
 servo ticks interpolate between (`lib/app` `send_log`), before the sag feedback's per-tick
 correction. From them and the logged CoM the host computes the multi-body ZMP of the trajectory the
-servos receive (`marcha.device.logs.played_zmp`, docs/usage.md "Played ZMP and planned acceleration"):
+servos receive (`marcha.device.log_zmp.played_zmp`, docs/usage.md "Played ZMP and planned acceleration"):
 
 - The hip is not logged: the links hang from the hip without rotation, so the planned hip is the
   logged CoM (that of the planned pose) minus the CoM of the joints' pose about the hip
-  (`marcha.device.logs.hips_mm`, marcha.model.kinematics); on a SITL walk it is the planned hip
+  (`marcha.device.log_zmp.hips_mm`, marcha.model.kinematics); on a SITL walk it is the planned hip
   within 0.01 mm (host/tests/test_sitl.py).
 - With `[app] sag_ff` > 0 the planner adds the sag feed-forward's offsets to its instants in place
   and keeps no copy of the planned angles (RAM: a copy is 40 bytes an instant), so `q_bam16` are the
@@ -228,7 +228,7 @@ measured ZMP (both soles' CoPs weighted by their forces), each foot's force and 
 frame, the capture point and the estimated CoM. The ZMP, the capture point and the CoM are in the
 level frame (the torso frame turned by roll and pitch: z up, x the torso's heading) relative to the
 support foot's sole point (`est_flags` bit 3: 0 right, 1 left); the host places them in the plan's
-frame at that foot's planned sole point (`marcha.device.logs.measured_zmp`), the plan's CoM and
+frame at that foot's planned sole point (`marcha.device.log_zmp.measured_zmp`), the plan's CoM and
 reference ZMP being in that frame. A field that is not valid is 0 and its flag bit clear.
 
 Sizes (generated from protocol.toml, firmware/fw_config.h and the parameter files): LOG payload {log_payload} bytes, {log_wire} bytes on the wire (COBS,

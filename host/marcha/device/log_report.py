@@ -1,16 +1,16 @@
 """A walk log's figures and plots (`marcha walk`, `marcha plot`, the demo): the summary of the
 played and planned ZMP, the plan's timing and the link's records (summary, format_summary), and
-the PNGs of the walk (plot_log). Reads marcha.device.logs."""
+the PNGs of the walk (plot_log). Reads marcha.device.logs and marcha.device.log_zmp."""
 from __future__ import annotations
 
 from pathlib import Path
 
 import numpy as np
 
-from marcha.device.logs import (
-    EST_ATTITUDE, EST_COM, EST_LEFT, EST_SOLES, EST_ZMP, FLAG_DEGRADED, FLAG_OPTIMIZED, FLAG_PLAN_LATE, MEASURED_FROM,
-    PLANNED_LABEL, LogError, PlayedZmp, WalkLog, attitude_deg, has_estimate, inside_convex, measured_zmp,
-    planned_soles_mm, played_zmp, polygon_margin)
+from marcha.device.log_zmp import (MEASURED_FROM, PLANNED_LABEL, PlayedZmp, attitude_deg, has_estimate, inside_convex,
+                                   measured_zmp, planned_soles_mm, played_zmp, polygon_margin)
+from marcha.device.logs import (EST_ATTITUDE, EST_COM, EST_LEFT, EST_SOLES, EST_ZMP, FLAG_DEGRADED, FLAG_OPTIMIZED,
+                                FLAG_PLAN_LATE, LogError, WalkLog)
 
 
 def _played_figures(pz: PlayedZmp | None, prefix: str) -> dict:

@@ -308,10 +308,11 @@ def walk(speed: float = 20.0, eeprom: Path | None = None, echo=print) -> dict:
         time.sleep(0.1)
         records = list(c.logs)
         from marcha.device import logs, log_report
+        from marcha.device import log_zmp
         end = "walk done" if any(PROTOCOL.event_name(e["code"]) == "WALK_DONE" for e in c.events) else None
         wl = logs.from_records(records, {"tick_hz": str(hello["tick_hz"]), "gait_c_values": " ".join(map(str, gait))},
                                end)
-        s_ = log_report.summary(wl, logs.polygons_for_log(wl)) if records else {}
+        s_ = log_report.summary(wl, log_zmp.polygons_for_log(wl)) if records else {}
         summary = {"state": PROTOCOL.state_name(st["state"]), "steps": gait[2], "records": len(records),
                    "records_produced": st["log_seq"], "records_dropped": st["log_dropped"],
                    "plans_late": st["plans_late"], "ticks": st["ticks"], "sim_time_s": st["time_us"] / 1e6,
@@ -337,7 +338,7 @@ def walk(speed: float = 20.0, eeprom: Path | None = None, echo=print) -> dict:
         echo(f"played ZMP, point mass at the logged CoM: mean {summary['zmp_err_point_mass_mm']:.2f} mm, "
              f"max {summary['zmp_err_point_mass_max_mm']:.2f} mm; inside {summary['point_mass_inside_pct']:.1f} %, "
              f"smallest margin {summary['point_mass_margin_min_mm']:.2f} mm")
-        echo(f"ZMP error vs reference (mean), {logs.PLANNED_LABEL}: {summary['zmp_err_before_mm']:.2f} mm "
+        echo(f"ZMP error vs reference (mean), {log_zmp.PLANNED_LABEL}: {summary['zmp_err_before_mm']:.2f} mm "
              f"before optimization, {summary['zmp_err_after_mm']:.2f} mm after")
         echo(f"events: {', '.join(summary['events'])}")
         return summary
