@@ -13,7 +13,8 @@ from click.testing import CliRunner
 from marcha.cli import main
 from marcha.search import run as R
 from marcha.search.engine import DaskEngine, InProcess, Pool
-from marcha.search.evaluate import planned_walk, window_times_s
+from marcha.optimize.chip_time import window_times_s
+from marcha.search.evaluate import planned_walk
 from marcha.search.space import SpaceError, decode, loads_space
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -59,7 +60,7 @@ def test_the_fast_walk_meets_the_played_targets_and_the_window_proxy():
     and its planner window (proxy) within 0.5 T."""
     from marcha.gait.paramfile import load_param_file
     from marcha.optimize.played import played_figures
-    from marcha.search.evaluate import correction_poses
+    from marcha.optimize.chip_time import correction_poses
     from marcha.search.space import load_space
     path = ROOT / "host/examples/fast_walk.toml"
     pf = load_param_file(path).check_firmware()
@@ -122,7 +123,7 @@ def test_the_planner_proxy_matches_bench_m4_on_the_default_gait():
     text = (ROOT / "docs/performance.md").read_text(encoding="utf-8")
     m = re.search(r"worst of (\d+) windows: [\d.]+ s at CPI 1\.25, ([\d.]+) s by the flash model", text)
     assert m, "docs/performance.md: the planner window's budget line"
-    from marcha.search.evaluate import correction_poses
+    from marcha.optimize.chip_time import correction_poses
     ps = default_params()
     ref, _, _, evals = planned_walk(ps, "optimized")
     cp = correction_poses(ref, ps.ga.correct, ps.ga.fitness)   # the defaults' hip correction and CoM targets
@@ -139,7 +140,7 @@ def test_the_planner_proxy_counts_the_correction_poses():
     (80 instants + 2 x 59 preview + 2), 518 for two; fewer samples a step, fewer poses."""
     from marcha.gait import reference as gait
     from marcha.gait.params import default_params, make
-    from marcha.search.evaluate import CORRECT_POSE_S, correction_poses
+    from marcha.optimize.chip_time import CORRECT_POSE_S, correction_poses
     ps = default_params()
     ref = gait.reference(ps.gait)
     assert not correction_poses(ref, 0).any()

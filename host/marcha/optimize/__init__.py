@@ -4,4 +4,5 @@ C parameter set), one instant's reference (``instants``), the leg IK (``ga_ik``)
 (``ga_fitness``), the smoothing (``ga_smooth``), its PRNG (``prng``) and the GA over a whole gait
 with its figures (``gait_run``); the played-consistent hip (``consistent``), the Newton hip tool
 (``newton``), and the joint trajectories a parameter set's walk plays in physics (``walks``:
-reference, IK, GA). Imports marcha.gait and marcha.model."""
+reference, IK, GA); the firmware planner's time on the chip by bench-m4's figures (``chip_time``).
+Imports marcha.gait and marcha.model."""
