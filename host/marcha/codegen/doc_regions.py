@@ -334,6 +334,13 @@ The static call-graph bound of the firmware's stack, every function-pointer call
 address-taken function, is {ram_stack_bound:,} B (it strings together ports that never call each other);
 with it in place of the painted path the total would be {ram_bound_total:,} B.
 """, _bench, measured=True, source="make bench-m4"),
+    # ---------------------------------------------------------------- docs/search.md
+    Region("docs/search.md", "chip-time", """{eval_us:.0f} us a fitness
+   evaluation, {instant_ms:.2f} ms the rest of an instant (its gait sampling and GA set-up), {slice_ms:.2f} ms a smoothing
+   or CoM/ZMP slice, with `[app] sag_ff` > 0 {sag_ms:.2f} ms a sag slice of {sag_batch} instants, and with `[ga] correct`
+   the correction's IK poses and multi-body ZMPs (each iteration's sample range and a neighbour each
+   side, `marcha.optimize.consistent.window_ranges`), with `[ga] fitness 1` one more pose an
+   instant (its CoM target), at {pose_ms:.2f} ms a pose""", doc_sources.chip_time_figures),
     Region("docs/performance.md", "default-evals", "The default GA does far less on the default gait: {cur_evals_mean:.1f} evaluations per\n"
            "instant mean, {cur_evals_max} max (`marcha optimize`)", _cur),
 ]

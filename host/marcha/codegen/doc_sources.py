@@ -211,3 +211,11 @@ def param_record() -> dict:
     size = define(h, "PS_HEADER_SIZE") + 4 * sum(n.values()) + define(h, "PS_TRAILER_SIZE")
     return {**n, "bytes": size, "slot": define(h, "PS_SLOT_SIZE"), "eeprom": define(fw, "FW_EEPROM_SIZE"),
             "layout": define(h, "PS_LAYOUT_VERSION")}
+
+
+def chip_time_figures() -> dict:
+    """The per-operation figures of the on-chip planner proxy (marcha.optimize.chip_time) that the gait
+    search's window check uses, as docs/search.md quotes them."""
+    from marcha.optimize import chip_time as C
+    return {"eval_us": C.EVAL_S * 1e6, "instant_ms": C.INSTANT_S * 1e3, "slice_ms": C.SMOOTH_SLICE_S * 1e3,
+            "sag_ms": C.SAG_SLICE_S * 1e3, "sag_batch": C.SAG_BATCH, "pose_ms": C.CORRECT_POSE_S * 1e3}
