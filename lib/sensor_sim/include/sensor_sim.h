@@ -135,7 +135,7 @@ void sensor_sim_config(const sensor_sim_t *s, uint8_t regs[5], uint8_t *present)
 void sensor_sim_synth(sensor_sim_t *s, const int32_t q_bam[10], uint32_t t_us);
 
 /* A foot's force (mN) at a CoP in its sole frame (um) shared by its four cells (mN, cell order) as a
- * rigid plate on four equally compliant cells shares it (marcha.physics.sensors.distribute): the plane
+ * rigid plate on four equally compliant cells shares it (marcha.physics.soles.distribute): the plane
  * solution while every cell stays loaded, else three cells; the CoP clipped into the cells' rectangle. */
 void sensor_sim_distribute(uint8_t foot, int32_t force_mn, int32_t cop_x_um, int32_t cop_y_um,
                            int32_t cell_mn[4]);
