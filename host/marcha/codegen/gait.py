@@ -3,7 +3,8 @@ vectors, with the named test gaits they use (registered in marcha.codegen.GENERA
 from __future__ import annotations
 import math
 from marcha.gait.params import GaitParams
-from marcha.gait.reference import HUMAN, POLY_MAX, cart_table_kernel, human_periodic_rows, reference
+from marcha.gait.human import HUMAN, human_periodic_rows
+from marcha.gait.reference import POLY_MAX, cart_table_kernel, reference
 
 
 # ---------------------------------------------------------------- C generators
@@ -224,7 +225,7 @@ RING_CAPACITY = 16                  # lib/gait GAIT_RING_N
 
 def walk_static() -> dict:
     """The WALK message's static field ranges (protocol.toml): {field: (min, max)}."""
-    from marcha.device.link import PROTOCOL
+    from marcha.device.protocol import PROTOCOL
     m = PROTOCOL.by_name["WALK"]
     return {f.name: (f.min, f.max) for f in m.fields if f.name in ("forward_mm", "lateral_mm", "turn_cdeg")}
 

@@ -215,7 +215,8 @@ class Sitl:
 # ---------------------------------------------------------------- scripted runs (--script)
 def script_line(t_us: int, name: str, seq: int, **values) -> str:
     """One `--script` line: host link message `name` reaching the firmware at simulated t_us."""
-    from marcha.device.link import PROTOCOL, encode_frame, pack
+    from marcha.device.codec import encode_frame, pack
+    from marcha.device.protocol import PROTOCOL
     frame = encode_frame(PROTOCOL.by_name[name].id, seq, pack(name, **values))
     return f"{int(t_us)} {frame.hex()}"
 
@@ -226,7 +227,7 @@ def walk_script(steps: int = 2, start_us: int = 1_500_000, stand_after_us: int =
     defaults) with gait.k = steps and no link supervision, TORQUE on, PLAN, START at start_us, quit
     after the walk's duration + stand_after_us (or at quit_us). The same script gives the same
     firmware output bit for bit with --clock model."""
-    from marcha.device.link import PROTOCOL
+    from marcha.device.protocol import PROTOCOL
     from marcha.gait.paramfile import GROUP_ORDER, defaults_param_file, field_names
     wire = (params or defaults_param_file()).wire_values()
     gait = list(gait_c) if gait_c is not None else wire["gait"]
@@ -274,7 +275,7 @@ def run_script(script: str, physics: bool | str | None = None, speed: float = 0.
 
 def decode_output(data: bytes) -> list[tuple[str, dict]]:
     """The messages of a SITL's host link output, in order (a bad frame raises)."""
-    from marcha.device.link import FrameDecoder, ProtocolError, unpack
+    from marcha.device.codec import FrameDecoder, ProtocolError, unpack
     out = []
     for f in FrameDecoder().feed(data):
         if isinstance(f, ProtocolError):
@@ -285,7 +286,7 @@ def decode_output(data: bytes) -> list[tuple[str, dict]]:
 
 def walk(speed: float = 20.0, eeprom: Path | None = None, echo=print) -> dict:
     """A short walk in SITL end to end: handshake, torque, plan, start, wait, summary."""
-    from marcha.device.link import PROTOCOL
+    from marcha.device.protocol import PROTOCOL
     st_ = PROTOCOL.state
     eeprom = eeprom or REPO / "build" / "native" / "sitl_walk_eeprom.bin"
     with Sitl(eeprom=eeprom, speed=speed) as s:
@@ -307,10 +308,11 @@ def walk(speed: float = 20.0, eeprom: Path | None = None, echo=print) -> dict:
         time.sleep(0.1)
         records = list(c.logs)
         from marcha.device import logs, log_report
+        from marcha.device import log_zmp
         end = "walk done" if any(PROTOCOL.event_name(e["code"]) == "WALK_DONE" for e in c.events) else None
         wl = logs.from_records(records, {"tick_hz": str(hello["tick_hz"]), "gait_c_values": " ".join(map(str, gait))},
                                end)
-        s_ = log_report.summary(wl, logs.polygons_for_log(wl)) if records else {}
+        s_ = log_report.summary(wl, log_zmp.polygons_for_log(wl)) if records else {}
         summary = {"state": PROTOCOL.state_name(st["state"]), "steps": gait[2], "records": len(records),
                    "records_produced": st["log_seq"], "records_dropped": st["log_dropped"],
                    "plans_late": st["plans_late"], "ticks": st["ticks"], "sim_time_s": st["time_us"] / 1e6,
@@ -336,7 +338,7 @@ def walk(speed: float = 20.0, eeprom: Path | None = None, echo=print) -> dict:
         echo(f"played ZMP, point mass at the logged CoM: mean {summary['zmp_err_point_mass_mm']:.2f} mm, "
              f"max {summary['zmp_err_point_mass_max_mm']:.2f} mm; inside {summary['point_mass_inside_pct']:.1f} %, "
              f"smallest margin {summary['point_mass_margin_min_mm']:.2f} mm")
-        echo(f"ZMP error vs reference (mean), {logs.PLANNED_LABEL}: {summary['zmp_err_before_mm']:.2f} mm "
+        echo(f"ZMP error vs reference (mean), {log_zmp.PLANNED_LABEL}: {summary['zmp_err_before_mm']:.2f} mm "
              f"before optimization, {summary['zmp_err_after_mm']:.2f} mm after")
         echo(f"events: {', '.join(summary['events'])}")
         return summary
