@@ -218,8 +218,16 @@ static void cart_table_hip_tabled(const gait_walk_t *w, uint32_t n, uint32_t s0,
 
 int32_t gait_ct_kernel(const gait_params_t *p, uint16_t *k_out)
 {
-    /* the walk's memo (gait_ct_constants) for a walk with a start phase; the kernel alone otherwise (a
-     * sample period longer than Tsd: no walk, but the kernel is defined) */
+    /* the memo's kernel when it holds a walk of these parameters (a footstep ring's walk too: asking
+     * for the kernel must not evict the ring walk's memo, which the next sample would rebuild); else
+     * the formula walk's memo (gait_ct_constants) for a walk with a start phase; the kernel alone
+     * otherwise (a sample period longer than Tsd: no walk, but the kernel is defined) */
+    int32_t r_memo;
+    uint16_t k_memo;
+    if (gait_ct_memo_kernel(p, &r_memo, &k_memo) == 0) {
+        if (k_out) *k_out = k_memo;
+        return r_memo;
+    }
     if (usable(p) && gait_sample_count(p) >= 2u && gait_start_samples(p) >= 1u) {
         const gait_walk_t w = { p, 0 };
         const ct_memo_t *m = gait_ct_constants(&w, gait_start_samples(p), gait_sample_count(p) - 1u);

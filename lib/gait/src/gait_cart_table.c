@@ -205,6 +205,19 @@ __attribute__((noinline)) void gait_cart_table_hip(const gait_walk_t *w, uint32_
 
 static ct_memo_t ct_memo;
 
+int gait_ct_memo_kernel(const gait_params_t *p, int32_t *r, uint16_t *k)
+{
+    const ct_memo_t *m = &ct_memo;
+    const int32_t key[GAIT_CT_MEMO_KEYS] = { p->t_us, (int32_t)p->samples_per_step, p->tsd_us, 0, p->lp_um, p->lcp_um,
+                                             p->zc_um, p->zy_um, p->zx_um };
+    if (!m->valid) return -1;
+    for (int i = 0; i < GAIT_CT_MEMO_KEYS; i++)
+        if (i != 3 && m->key[i] != key[i]) return -1;   /* key 3, the walk's steps, is not the kernel's */
+    *r = m->r;
+    *k = m->K;
+    return 0;
+}
+
 const ct_memo_t *gait_ct_constants(const gait_walk_t *w, uint32_t s0, uint32_t last)
 {
     /* Zy, Zx: the ZMP reference near the walk's ends (the start phase runs to step 0's sole point,

@@ -215,5 +215,8 @@ int32_t gait_ct_kernel_sum(const gait_params_t *p, uint16_t *k_out, int64_t *wsu
 void gait_ct_finish(const gait_params_t *p, uint32_t n, uint32_t lo, uint32_t hi, const int32_t zn[2], const int64_t s_c[2], const int64_t s_p[2], const int64_t s_m[2], const int64_t a0[2], const int64_t al[2], const int32_t ra[3], const int32_t rb[3], gait_sample_t *o);
 void gait_cart_table_hip(const gait_walk_t *w, uint32_t n, uint32_t s0, uint32_t last, gait_sample_t *o);
 const ct_memo_t *gait_ct_constants(const gait_walk_t *w, uint32_t s0, uint32_t last);
+/* the kernel (r, K) of p from the memo when it holds a walk of the same gait parameters (any ring,
+ * generation or end: the kernel is the parameters' alone), without rebuilding it; -1 when it does not */
+int gait_ct_memo_kernel(const gait_params_t *p, int32_t *r, uint16_t *k);
 
 #endif /* GAIT_INTERNAL_H */
