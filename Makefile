@@ -193,7 +193,12 @@ mem-m4: setup $(BENCH_M4)/bench.elf
 bench-sense: setup $(BENCH_M4)/bench.elf
 	@$(PY) -m marcha.bench.sense_m4 --elf $(BENCH_M4)/bench.elf --json $(BENCH_M4)/sense_figures.json
 
-.PHONY: bench-m4 mem-m4 bench-sense
+# the commanded walk on the same image (WALK at every step; marcha.bench.walk_m4): apart from bench-m4
+# while it misses its budget lines (docs/performance.md); exit 1 on a FAIL
+bench-walk: setup $(BENCH_M4)/bench.elf
+	@$(PY) -m marcha.bench.walk_m4 --elf $(BENCH_M4)/bench.elf --map $(BENCH_M4)/bench.map --json $(BENCH_M4)/walk_figures.json
+
+.PHONY: bench-m4 mem-m4 bench-sense bench-walk
 
 # ---------------------------------------------------------------- Dynamixel bus figures and fuzzing
 # make bench-dxl                  bus time per 100 Hz tick on the simulated AX-18A bus (docs/dynamixel.md)

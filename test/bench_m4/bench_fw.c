@@ -211,6 +211,20 @@ void bench_fw_send(uint32_t cmd_arg)
     }
 }
 
+/* not counted: queue a WALK (the commanded walk: each step's forward and lateral mm, the pivot in
+ * centi-degrees, stop) for the next polls */
+void bench_fw_walk(int32_t forward_mm, int32_t lateral_mm, int32_t turn_cdeg, uint32_t stop)
+{
+    hl_msg_t m;
+    uint8_t *z = (uint8_t *)&m;
+    for (uint32_t i = 0; i < sizeof m; i++) z[i] = 0;
+    m.walk.forward_mm = (int16_t)forward_mm;
+    m.walk.lateral_mm = (int16_t)lateral_mm;
+    m.walk.turn_cdeg = (int16_t)turn_cdeg;
+    m.walk.stop = (uint8_t)stop;
+    bench_fw_queue(HL_MSG_WALK, &m);
+}
+
 /* not counted: the servos' world moves on by us (bus line time is the simulated bus's own) */
 void bench_fw_advance(uint32_t us)
 {

@@ -85,30 +85,9 @@ def _at_models(w: dict, limit_s: float) -> str:
                      for m in MODELS)
 
 
-def budgets(res, p, glue: tuple[int, int], pio_elf: Path | None = PIO_ELF) -> None:
-    figures, acc, source = res.figures, res.acc, res.source
-    p("")
-    p("  budget lines (time budgets judged on the flash model; the margins at every price):")
-    from marcha.gait.params import GaParams
-    dga = GaParams()
-    fit = [("joint-gene GA", "fitness", True),
-           (f"analytic-IK GA, rate limit off, worst of level legs {figures['fitness_ik_level']:,} and clamped legs "
-            f"{figures['fitness_ik_clamped']:,}", "fitness_ik", True),
-           (f"the default configuration: IK, the CoM-tracking fitness ([ga] fitness = {dga.fitness}, w_acc {dga.w_acc:g}), "
-            f"joint-rate limit on with a previous instant, {figures['n_default']} inputs, {figures['n_default_tilted']} "
-            f"with a tilted sole, {figures['n_default_clamped']} with a leg at a joint limit", "fitness_default", True),
-           (f"the CoM-tracking fitness with w_acc 5, not shipped (the defaults: w_acc {dga.w_acc:g}), the default "
-            f"configuration's {figures['n_default']} inputs", "fitness_com", False)]
-    for mode, key, shipped in fit:
-        n = figures[key]
-        _line(figures, p, f"fitness evaluation ({mode}) <= {BUDGET_FITNESS_INSTR:,} instructions: worst {n:,} "
-              f"({fmt_t(n, figures[key + '_cycles'], figures[key + '_pess']).strip()})", n <= BUDGET_FITNESS_INSTR, shipped)
-    for key, mode in (("replan_step", "joint-gene GA"), ("replan_step_ik", "analytic-IK GA")):
-        _line(figures, p, f"replan one step ({mode}; 50 instants, pop 12, 12 gen, gate and early stop off) <= "
-              f"{BUDGET_STEP_S:.2f} s: {figures[key]:,} instr = "
-              f"{fmt_budget_s(figures[key], figures[key + '_cycles'], figures[key + '_pess'])}",
-              figures[key + "_cycles"] / F_CPU_HZ <= BUDGET_STEP_S)
-    walks = figures.get("walks", {})
+def walk_lines(figures: dict, p, walks: dict) -> None:
+    """The budget lines of the firmware walks on the chip (marcha.bench.fw_m4): each walk's worst
+    window, worst slice, late ticks and plans, and its servo tick."""
     for name, w in walks.items():
         limit = BUDGET_WINDOW_SHARE * w["step_s"]
         ww = w["windows"][w["worst"]]
@@ -135,6 +114,32 @@ def budgets(res, p, glue: tuple[int, int], pio_elf: Path | None = PIO_ELF) -> No
               f"buses; margin {100 * (1 - w['tick_total_ms'] * 1e-3 / BUDGET_TICK_S):+.0f} %); the tick's CPU at most "
               f"{t['instr']:,} instr: {t['s']['cpi1.25'] * 1e3:.2f} ms at CPI 1.25, {t['s']['flash'] * 1e3:.2f} ms flash "
               f"model, {t['s']['pess'] * 1e3:.2f} ms pessimistic", w["tick_total_ms"] * 1e-3 <= BUDGET_TICK_S)
+
+
+def budgets(res, p, glue: tuple[int, int], pio_elf: Path | None = PIO_ELF) -> None:
+    figures, acc, source = res.figures, res.acc, res.source
+    p("")
+    p("  budget lines (time budgets judged on the flash model; the margins at every price):")
+    from marcha.gait.params import GaParams
+    dga = GaParams()
+    fit = [("joint-gene GA", "fitness", True),
+           (f"analytic-IK GA, rate limit off, worst of level legs {figures['fitness_ik_level']:,} and clamped legs "
+            f"{figures['fitness_ik_clamped']:,}", "fitness_ik", True),
+           (f"the default configuration: IK, the CoM-tracking fitness ([ga] fitness = {dga.fitness}, w_acc {dga.w_acc:g}), "
+            f"joint-rate limit on with a previous instant, {figures['n_default']} inputs, {figures['n_default_tilted']} "
+            f"with a tilted sole, {figures['n_default_clamped']} with a leg at a joint limit", "fitness_default", True),
+           (f"the CoM-tracking fitness with w_acc 5, not shipped (the defaults: w_acc {dga.w_acc:g}), the default "
+            f"configuration's {figures['n_default']} inputs", "fitness_com", False)]
+    for mode, key, shipped in fit:
+        n = figures[key]
+        _line(figures, p, f"fitness evaluation ({mode}) <= {BUDGET_FITNESS_INSTR:,} instructions: worst {n:,} "
+              f"({fmt_t(n, figures[key + '_cycles'], figures[key + '_pess']).strip()})", n <= BUDGET_FITNESS_INSTR, shipped)
+    for key, mode in (("replan_step", "joint-gene GA"), ("replan_step_ik", "analytic-IK GA")):
+        _line(figures, p, f"replan one step ({mode}; 50 instants, pop 12, 12 gen, gate and early stop off) <= "
+              f"{BUDGET_STEP_S:.2f} s: {figures[key]:,} instr = "
+              f"{fmt_budget_s(figures[key], figures[key + '_cycles'], figures[key + '_pess'])}",
+              figures[key + "_cycles"] / F_CPU_HZ <= BUDGET_STEP_S)
+    walk_lines(figures, p, figures.get("walks", {}))
     ram = image_ram(figures, glue, pio_elf)
     figures["image_ram"] = ram
     parts = (f"statics {ram['statics']:,} (portable core {ram['portable']:,} incl. lib/gait's cart-table memo "
@@ -182,7 +187,7 @@ def doc_figures(figures: dict) -> dict:
         v[f"{p}_tick_bus_us"] = w["tick_total_bus_us"]
         v[f"{p}_tick_ok"] = verdict(w["tick_total_ms"] * 1e-3 <= BUDGET_TICK_S)
         v[f"{p}_walk_ticks"], v[f"{p}_balance_ticks"] = w["walk_ticks"], w["balance_ticks"]
-        v[f"{p}_estimate_ticks"] = w["estimate_ticks"]
+        v[f"{p}_estimate_ticks"], v[f"{p}_commands"] = w["estimate_ticks"], w["commands"]
         v[f"{p}_closed_instr"] = w["closed_tick"]["instr"]
         v[f"{p}_closed_flash_ms"] = w["closed_tick"]["s"]["flash"] * 1e3
         v[f"{p}_closed_cpi125_ms"] = w["closed_tick"]["s"]["cpi1.25"] * 1e3

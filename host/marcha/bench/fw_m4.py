@@ -76,6 +76,7 @@ class Walk:
     tick_cycles: list = field(default_factory=list)
     worst_command_at: str = ""
     ticks: int = 0
+    commands: int = 0                               # WALK commands sent while walking
     walk_ticks: int = 0                             # ticks while WALKING
     balance_ticks: int = 0                          # ... of them, ticks the balance layer moved the goals in
     estimate_ticks: int = 0                         # ... ticks with the estimate's attitude and CoM valid
@@ -116,11 +117,13 @@ def _firmware_work(r: Run, exclude: set[str]) -> Work:
 
 def walk(tgt: Target, map_path: Path, label: str = "defaults", ga: tuple[tuple[int, int], ...] = (),
          gait: tuple[tuple[int, int], ...] = (), gate_off: bool = False, app: tuple[tuple[int, int], ...] = (),
-         sensors: bool = False) -> Walk:
+         sensors: bool = False, commands: tuple[tuple[int, int, int], ...] = ()) -> Walk:
     """Boot the firmware, plan and walk the default gait (with the [ga], [gait] and [app] fields in ga,
     gait, app set by SET_PARAMS first, as (field index, C value); gate_off: the stability gate off once
-    PLAN has configured the planner; sensors: the board's IMU and soles wired to lib/sensor_sim), poll
-    by poll until WALK_DONE."""
+    PLAN has configured the planner; sensors: the board's IMU and soles wired to lib/sensor_sim;
+    commands: a commanded walk, (forward mm, lateral mm, turn cdeg) a step: the first sent before PLAN,
+    each next one as the step before it starts playing, a WALK stop after the last), poll by poll until
+    WALK_DONE."""
     if not tgt.has("bench_fw_poll"):
         raise HarnessError("the bench image has no bench_fw_poll (test/bench_m4/bench_fw.c)")
     # the plant's code (the simulated servos, the sensors' register file and ADC) is not the firmware's
@@ -134,9 +137,13 @@ def walk(tgt: Target, map_path: Path, label: str = "defaults", ga: tuple[tuple[i
     w.stack, w.stack_at = r.stack_bytes, "fw_init"
     queue = ([CMD_HELLO, CMD_TORQUE] + [CMD_SET_GA | (f << 24) | ((v & 0xFFFF) << 8) for f, v in ga]
              + [CMD_SET_GAIT | (f << 24) | ((v & 0xFFFF) << 8) for f, v in gait]
-             + [CMD_SET_APP | (f << 24) | ((v & 0xFFFF) << 8) for f, v in app] + [CMD_PLAN])
+             + [CMD_SET_APP | (f << 24) | ((v & 0xFFFF) << 8) for f, v in app])
     for c in queue:
         tgt.call("bench_fw_send", c, counted=False)
+    if commands:
+        tgt.call("bench_fw_walk", *(v & 0xFFFFFFFF for v in commands[0]), 0, counted=False)
+    tgt.call("bench_fw_send", CMD_PLAN, counted=False)
+    sent, last_step = 1, -1
     started = gate_done = False
     sim_us = 0
     next_keepalive = KEEPALIVE_US
@@ -197,6 +204,14 @@ def walk(tgt: Target, map_path: Path, label: str = "defaults", ga: tuple[tuple[i
         if not started and state == STATE_READY and ready and (imu_calibrated or not sensors):
             tgt.call("bench_fw_send", CMD_START, counted=False)
             started = True
+        if commands and started and _step != last_step:   # a new step plays: the next command (or the stop)
+            last_step = _step
+            if sent < len(commands):
+                tgt.call("bench_fw_walk", *(v & 0xFFFFFFFF for v in commands[sent]), 0, counted=False)
+            elif sent == len(commands):
+                tgt.call("bench_fw_walk", 0, 0, 0, 1, counted=False)
+            sent += 1
+            w.commands += 1
         if started and state == STATE_IDLE:
             break
         if state not in (STATE_PLANNING, STATE_READY, STATE_WALKING, STATE_IDLE):
@@ -232,7 +247,7 @@ def as_figures(w: Walk) -> dict:
             "worst_tick": _priced(w.worst_tick), "tick_median_cycles": ticks[len(ticks) // 2],
             "tick_profile": w.worst_tick_profile, "ticks": w.ticks, "walk_ticks": w.walk_ticks,
             "balance_ticks": w.balance_ticks, "estimate_ticks": w.estimate_ticks,
-            "closed_tick": _priced(w.worst_closed), "tick_total_ms": w.worst_tick_total_s * 1e3,
+            "commands": w.commands, "closed_tick": _priced(w.worst_closed), "tick_total_ms": w.worst_tick_total_s * 1e3,
             "tick_total_bus_us": w.worst_tick_total_bus_us,
             "worst_command": {**_priced(w.worst_command), "at": w.worst_command_at},
             "stack": w.stack, "stack_at": w.stack_at, "seen": w.seen, "tick_late_max_us": w.tick_late_max_us,
@@ -259,20 +274,35 @@ WALKS = (("defaults", "the defaults", {}),
           {"gait": ((2, 3),), "gate_off": True}),
          ("closed_loop", "the closed loop (IMU and soles, the estimate, [app] balance 1 with bal_dead_mm 0)",
           {"sensors": True, "app": "closed"}))
+# the commanded walk, run by `make bench-walk` (python -m marcha.bench.walk_m4): not yet within the budget
+# lines, so apart from bench-m4's shipped verdicts (docs/performance.md, "Not measured / not done")
+COMMANDED = (("commanded", "a commanded walk (WALK at every step: forward, backwards, sideways, turns both ways)",
+              {"commands": "changing"}),
+             ("commanded_constant", "a commanded walk (WALK 30 mm forward, the same at every step)",
+              {"commands": "constant"}))
+
+# the commanded walk's commands, one a step (forward mm, lateral mm, pivot cdeg): each differs from the one
+# before (the firmware moves each step's command towards it by at most the [walk] changes)
+COMMANDS = ((30, 0, 0), (50, 0, 1000), (40, 5, -1500), (0, -5, 2000), (-30, 0, 0), (-40, 10, -2000), (20, -10, 1500),
+            (50, 0, 0))
 
 
 def _walk_kw(kw: dict) -> dict:
     if kw.get("app") == "closed":
         kw = {**kw, "app": ((app_field("balance"), 1), (app_field("bal_dead_mm"), 0))}
+    if kw.get("commands") == "changing":
+        kw = {**kw, "commands": COMMANDS}
+    if kw.get("commands") == "constant":
+        kw = {**kw, "commands": ((30, 0, 0),) * len(COMMANDS)}
     return kw
 
 
-def run_walks(tgt: Target, map_path: Path, p) -> dict:
-    """Every walk of WALKS on the chip: the figures by walk, each window's row printed."""
+def run_walks(tgt: Target, map_path: Path, p, walks=WALKS) -> dict:
+    """Every walk of walks (default WALKS) on the chip: the figures by walk, each window's row printed."""
     from marcha.bench.report import fmt_t
 
     out = {}
-    for key, label, kw in WALKS:
+    for key, label, kw in walks:
         w = as_figures(walk(tgt, map_path, label, **_walk_kw(kw)))
         out[key] = w
         p("")
