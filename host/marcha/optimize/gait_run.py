@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from marcha.gait import params
+from marcha.gait.polygon import convex_hull
 from marcha.model.robot import ROBOT, Robot
 from marcha.optimize.ga_setup import GaFixed, HIP_X, ga_fixed
 from marcha.optimize.instants import InstantRef
@@ -26,26 +27,6 @@ def sole_corners(centre, yaw: float = 0.0, robot: Robot = ROBOT) -> np.ndarray:
     c, s = math.cos(yaw), math.sin(yaw)
     pts = np.array([[hl, hw], [-hl, hw], [-hl, -hw], [hl, -hw]])
     return np.asarray(centre)[:2] + pts @ np.array([[c, s], [-s, c]])
-
-
-def convex_hull(pts: np.ndarray) -> np.ndarray:
-    """Counter-clockwise convex hull (monotone chain) of 2-D points."""
-    p = sorted(map(tuple, np.asarray(pts, dtype=float)))
-    if len(p) <= 2:
-        return np.array(p)
-
-    def cross(o, a, b):
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-    lower, upper = [], []
-    for q in p:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], q) <= 0:
-            lower.pop()
-        lower.append(q)
-    for q in reversed(p):
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], q) <= 0:
-            upper.pop()
-        upper.append(q)
-    return np.array(lower[:-1] + upper[:-1])
 
 
 def support_polygon(ref: InstantRef) -> np.ndarray:
