@@ -276,7 +276,7 @@ WALKS = (("defaults", "the defaults", {}),
           {"sensors": True, "app": "closed"}))
 # the commanded walk, run by `make bench-walk` (python -m marcha.bench.walk_m4): not yet within the budget
 # lines, so apart from bench-m4's shipped verdicts (docs/performance.md, "Not measured / not done")
-COMMANDED = (("commanded", "a commanded walk (WALK at every step: forward, backwards, sideways, turns both ways)",
+COMMANDED = (("commanded", "a commanded walk (WALK at every step, forward, backwards, sideways, turns both ways)",
               {"commands": "changing"}),
              ("commanded_constant", "a commanded walk (WALK 30 mm forward, the same at every step)",
               {"commands": "constant"}))
