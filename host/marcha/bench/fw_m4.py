@@ -76,7 +76,7 @@ class Walk:
     tick_cycles: list = field(default_factory=list)
     worst_command_at: str = ""
     ticks: int = 0
-    commands: int = 0                               # WALK commands sent while walking
+    commands: int = 0                               # WALK commands sent while walking (the stop included)
     walk_ticks: int = 0                             # ticks while WALKING
     balance_ticks: int = 0                          # ... of them, ticks the balance layer moved the goals in
     estimate_ticks: int = 0                         # ... ticks with the estimate's attitude and CoM valid
@@ -143,7 +143,7 @@ def walk(tgt: Target, map_path: Path, label: str = "defaults", ga: tuple[tuple[i
     if commands:
         tgt.call("bench_fw_walk", *(v & 0xFFFFFFFF for v in commands[0]), 0, counted=False)
     tgt.call("bench_fw_send", CMD_PLAN, counted=False)
-    sent, last_step = 1, -1
+    last_step = -1
     started = gate_done = False
     sim_us = 0
     next_keepalive = KEEPALIVE_US
@@ -204,13 +204,11 @@ def walk(tgt: Target, map_path: Path, label: str = "defaults", ga: tuple[tuple[i
         if not started and state == STATE_READY and ready and (imu_calibrated or not sensors):
             tgt.call("bench_fw_send", CMD_START, counted=False)
             started = True
-        if commands and started and _step != last_step:   # a new step plays: the next command (or the stop)
-            last_step = _step
-            if sent < len(commands):
-                tgt.call("bench_fw_walk", *(v & 0xFFFFFFFF for v in commands[sent]), 0, counted=False)
-            elif sent == len(commands):
-                tgt.call("bench_fw_walk", 0, 0, 0, 1, counted=False)
-            sent += 1
+        if commands and started and _step != last_step and w.commands < len(commands):
+            last_step = _step   # a new step plays: the next command, after the last the stop
+            nxt = commands[w.commands + 1] if w.commands + 1 < len(commands) else None
+            tgt.call("bench_fw_walk", *((v & 0xFFFFFFFF for v in nxt) if nxt else (0, 0, 0)), 0 if nxt else 1,
+                     counted=False)
             w.commands += 1
         if started and state == STATE_IDLE:
             break
